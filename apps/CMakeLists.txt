@@ -1,0 +1,15 @@
+# The forestpilot command line (layer 11: thin, links the library layers).
+add_executable(forestpilot
+  main.cpp
+  features_command.cpp
+)
+target_include_directories(forestpilot PRIVATE ${PROJECT_SOURCE_DIR})
+target_link_libraries(forestpilot PRIVATE
+  forestpilot::control
+  forestpilot::vision
+  opencv_imgcodecs
+  CLI11::CLI11
+  spdlog::spdlog
+  nlohmann_json::nlohmann_json
+)
+forestpilot_warnings(forestpilot)

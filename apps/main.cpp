@@ -1,0 +1,28 @@
+// forestpilot: learn and fly monocular reactive control (Ross et al. 2013) in an embedded forest.
+#include <spdlog/spdlog.h>
+
+#include <CLI/CLI.hpp>
+#include <exception>
+#include <iostream>
+
+#include "apps/commands.hpp"
+#include "forestpilot/core/error.hpp"
+
+int main(int argc, char** argv) {
+  CLI::App app{"forestpilot: monocular reactive flight for small drones (Ross et al., ICRA 2013)"};
+  app.set_version_flag("--version", "forestpilot 0.1.0");
+  app.require_subcommand(1);
+  forestpilot::app::add_features_command(app);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  } catch (const forestpilot::Error& e) {
+    std::cerr << "error: " << e.what() << "\n";
+    return 2;
+  } catch (const std::exception& e) {
+    std::cerr << "internal error: " << e.what() << "\n";
+    return 3;
+  }
+  return 0;
+}

@@ -1,0 +1,6 @@
+forestpilot_layer(control
+  SOURCES
+    flight_features.cpp
+  PUBLIC_DEPS
+    forestpilot::vision
+)

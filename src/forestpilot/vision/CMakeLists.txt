@@ -1,0 +1,13 @@
+forestpilot_layer(vision
+  SOURCES
+    layout.cpp
+    windows.cpp
+  PUBLIC_DEPS
+    forestpilot::core
+    opencv_core
+    nlohmann_json::nlohmann_json
+  PRIVATE_DEPS
+    opencv_imgproc
+    opencv_video
+    opencv_optflow
+)
