@@ -1,0 +1,20 @@
+# OpenBLAS (Debian's libopenblas-dev: kernels chosen at run time for the CPU) for the rank-k
+# updates and the Cholesky solves; Eigen for everything else.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(OPENBLAS REQUIRED IMPORTED_TARGET openblas)
+
+forestpilot_layer(learning
+  SOURCES
+    blas.cpp
+    statistics.cpp
+    normalization.cpp
+    ridge.cpp
+    linear_model.cpp
+    trainer.cpp
+  PUBLIC_DEPS
+    forestpilot::vision
+    Eigen3::Eigen
+    nlohmann_json::nlohmann_json
+  PRIVATE_DEPS
+    PkgConfig::OPENBLAS
+)

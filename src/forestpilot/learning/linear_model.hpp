@@ -1,0 +1,81 @@
+// The linear controller and its file.
+//
+// A LinearModel is what training produces: the feature layout it was trained for, the
+// normalization, the weights and bias in normalized coordinates (u = w^T z + b), lambda and what it
+// was trained on. A LinearPolicy is its run-time form: normalization folded into one weight vector
+// and a bias, u = clamp(w'^T x + b', -1, 1) with w'_i = w_i / scale_i, b' = b - w'^T mean, one dot
+// product per frame.
+//
+// File format (JSON, docs/model-file.md): {"format": "forestpilot-linear-model", "version": 1,
+// "layout", "normalization": {"mean", "scale"}, "weights", "bias", "lambda", "training": {...}}.
+// Numbers are written shortest-round-trip, so a model saved and loaded predicts the same bits; the
+// file holds no time stamp, so training the same data twice gives the same file.
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <nlohmann/json_fwd.hpp>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "forestpilot/learning/normalization.hpp"
+#include "forestpilot/vision/layout.hpp"
+
+namespace forestpilot {
+
+// What a model was trained on.
+struct TrainingProvenance {
+  std::vector<std::string> sources;  // database or CSV files, as given
+  std::int64_t samples = 0;
+  std::int64_t heldout_samples = 0;
+  int flights = 0;
+  int heldout_flights = 0;
+  std::vector<int> iterations;  // DAgger iterations of the data (empty when unknown)
+  std::string split_rule;       // how held-out data was chosen
+  std::string lambda_rule;      // "held-out grid", "fixed", ...
+  double heldout_mse = 0.0;     // NaN when there was no held-out data
+  double train_mse = 0.0;
+};
+
+struct LinearModel {
+  FeatureLayout layout;
+  Normalization normalization;
+  Eigen::VectorXd weights;  // normalized coordinates, size layout.dim()
+  double bias = 0.0;
+  double lambda = 0.0;
+  TrainingProvenance training;
+
+  // u = w^T z + b (unclipped) on one raw feature vector, the slow reference form.
+  double predict_normalized(std::span<const float> features) const;
+
+  nlohmann::json to_json() const;
+  // Parses and validates (sizes against the layout, finite numbers); `what` names the source.
+  static LinearModel from_json(const nlohmann::json& j, const std::string& what = "model");
+
+  void save(const std::string& path) const;
+  // Loads `path`; when `expected` is given, a model for another layout is an Error that names the
+  // file, both layouts and what to do.
+  static LinearModel load(const std::string& path, const FeatureLayout* expected = nullptr);
+};
+
+class LinearPolicy {
+ public:
+  explicit LinearPolicy(const LinearModel& model);
+
+  // w'^T x + b', unclipped; x has layout().dim() values. Allocates nothing.
+  double predict_raw(std::span<const float> features) const;
+  // The lateral command: clamp(w'^T x + b', -1, 1) (NaN input gives 0, see clamp_command).
+  double predict(std::span<const float> features) const;
+
+  const FeatureLayout& layout() const { return layout_; }
+  const std::vector<double>& weights() const { return weights_; }
+  double bias() const { return bias_; }
+
+ private:
+  FeatureLayout layout_;
+  std::vector<double> weights_;
+  double bias_ = 0.0;
+};
+
+}  // namespace forestpilot

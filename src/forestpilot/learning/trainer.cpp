@@ -1,0 +1,211 @@
+#include "forestpilot/learning/trainer.hpp"
+
+#include <cassert>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <sstream>
+
+#include "forestpilot/core/error.hpp"
+#include "forestpilot/core/stopwatch.hpp"
+#include "forestpilot/learning/ridge.hpp"
+
+namespace forestpilot {
+namespace {
+
+std::string format_double(double v, const char* fmt = "%.4g") {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, fmt, v);
+  return buf;
+}
+
+}  // namespace
+
+bool TrainerOptions::is_valid(std::string* error) const {
+  auto fail = [&](const std::string& why) {
+    if (error) *error = why;
+    return false;
+  };
+  if (!statistics.is_valid(error)) return false;
+  if (lambda && !(*lambda >= 0 && std::isfinite(*lambda)))
+    return fail("lambda must be a finite number >= 0 (got " + format_double(*lambda) + ")");
+  if (!(heldout_fraction > 0 && heldout_fraction <= 0.5))
+    return fail("heldout_fraction must be in (0, 0.5] (got " + format_double(heldout_fraction) +
+                ")");
+  if (single_flight_blocks < 2)
+    return fail("single_flight_blocks must be at least 2 (got " +
+                std::to_string(single_flight_blocks) + ")");
+  return true;
+}
+
+std::string TrainingSummary::brief() const {
+  std::ostringstream os;
+  os << samples << " samples from " << flights << " flight(s): " << train_samples << " training, "
+     << heldout_samples << " held out (" << split_rule << ").\n";
+  os << "lambda = " << format_double(lambda)
+     << (lambda_chosen ? " (chosen on held-out data)" : " (not chosen on held-out data)")
+     << ", held-out MSE = " << (std::isnan(heldout_mse) ? "n/a" : format_double(heldout_mse))
+     << ", training MSE = " << format_double(train_mse) << ".\n";
+  if (constant_features > 0) os << constant_features << " constant feature(s) got weight 0.\n";
+  os << "accumulate " << format_double(accumulate_seconds, "%.1f") << " s, solve "
+     << format_double(solve_seconds, "%.1f") << " s.";
+  return os.str();
+}
+
+RidgeTrainer::RidgeTrainer(FeatureLayout layout, std::vector<FlightInfo> flights,
+                           TrainerOptions options)
+    : layout_(std::move(layout)),
+      flights_(std::move(flights)),
+      options_(std::move(options)),
+      stats_(SufficientStatistics::make_pair(layout_.dim(), options_.statistics)) {
+  std::string why;
+  if (!options_.is_valid(&why)) throw Error("training options: " + why);
+  seen_.assign(flights_.size(), 0);
+  if (flights_.size() == 1 && flights_[0].frames < 1)
+    throw Error("training: the only flight, " + flights_[0].name +
+                ", must state its number of frames to be split into held-out blocks");
+  k_ = std::max(2, static_cast<int>(std::lround(1.0 / options_.heldout_fraction)));
+  const int f = static_cast<int>(flights_.size());
+  heldout_flight_.assign(f, false);
+  if (f >= 2) {
+    bool any = false;
+    for (int i = 0; i < f; ++i) {
+      heldout_flight_[i] = (i + 1) % k_ == 0;
+      any = any || heldout_flight_[i];
+    }
+    if (!any) heldout_flight_[f - 1] = true;
+  }
+}
+
+bool RidgeTrainer::heldout(int flight) {
+  if (flights_.size() >= 2) return heldout_flight_[flight];
+  // one flight: contiguous blocks by position in the flight
+  const std::int64_t frames = std::max<std::int64_t>(flights_[0].frames, seen_[0] + 1);
+  const std::int64_t block = seen_[0] * options_.single_flight_blocks / frames;
+  return (block + 1) % k_ == 0;
+}
+
+void RidgeTrainer::add(int flight, std::span<const float> features, double label) {
+  assert(flight >= 0 && flight < static_cast<int>(flights_.size()));
+  if (static_cast<int>(features.size()) != layout_.dim())
+    throw Error(flights_[flight].name + ": a feature vector has " +
+                std::to_string(features.size()) + " values but the layout has " +
+                std::to_string(layout_.dim()));
+  for (std::size_t i = 0; i < features.size(); ++i)
+    if (!std::isfinite(features[i]))
+      throw Error(flights_[flight].name + ", sample " + std::to_string(seen_[flight]) +
+                  ": feature " + layout_.feature_name(static_cast<int>(i)) +
+                  " is not finite (NaN or Inf); fix the feature extractor or drop the flight");
+  if (!std::isfinite(label))
+    throw Error(flights_[flight].name + ", sample " + std::to_string(seen_[flight]) +
+                ": the label is not finite");
+  Stopwatch watch;
+  (heldout(flight) ? stats_.second : stats_.first).add(features, label);
+  ++seen_[flight];
+  ++added_;
+  accumulate_seconds_ += watch.elapsed();
+}
+
+TrainingResult RidgeTrainer::finish(const std::function<void(std::string_view)>& progress) {
+  auto say = [&](const std::string& line) {
+    if (progress) progress(line);
+  };
+  Stopwatch watch;
+  SufficientStatistics& train = stats_.first;
+  SufficientStatistics& held = stats_.second;
+  train.release_buffers();
+  held.release_buffers();
+  accumulate_seconds_ += watch.lap();
+  if (added_ == 0)
+    throw Error(
+        "no labelled samples to train on; record expert-labelled flights first (or check "
+        "the --iterations filter)");
+
+  TrainingSummary summary;
+  summary.samples = added_;
+  summary.flights = static_cast<int>(flights_.size());
+  summary.accumulate_seconds = accumulate_seconds_;
+  if (flights_.size() >= 2) {
+    for (bool h : heldout_flight_) summary.heldout_flights += h ? 1 : 0;
+    summary.split_rule = "every " + std::to_string(k_) + "th flight held out";
+  } else {
+    summary.heldout_flights = options_.single_flight_blocks / k_;
+    summary.split_rule = "one flight only: " + std::to_string(options_.single_flight_blocks) +
+                         " contiguous blocks, every " + std::to_string(k_) +
+                         "th held out (correlated with training frames)";
+  }
+
+  const SufficientStatistics* all_parts[] = {&train, &held};
+  const Normalization norm = Normalization::from_statistics(all_parts);
+  summary.constant_features = norm.dim() - norm.active_count();
+  const Eigen::VectorXd penalty = group_penalty(layout_);
+  const std::int64_t n_train = train.count();
+  summary.train_samples = n_train;
+  summary.heldout_samples = held.count();
+
+  // lambda on the held-out data, from the training-only system
+  double lambda = options_.lambda.value_or(1e-3 * static_cast<double>(added_));
+  summary.heldout_mse = std::numeric_limits<double>::quiet_NaN();
+  std::string lambda_rule = options_.lambda ? "fixed" : "default (no held-out data)";
+  if (n_train > 0 && held.count() > 0) {
+    const SufficientStatistics* train_parts[] = {&train};
+    say("building the training system (" + std::to_string(layout_.dim()) + " features)");
+    RidgeSystem system(train_parts, norm, penalty);
+    auto trial = [&](double lam) {
+      const RidgeSolution sol = system.solve(lam);
+      const double mse = mean_squared_error(held, norm, sol);
+      summary.trials.push_back({lam, mse});
+      say("lambda " + format_double(lam) + ": held-out MSE " + format_double(mse, "%.6g"));
+      return mse;
+    };
+    if (options_.lambda) {
+      summary.heldout_mse = trial(*options_.lambda);
+    } else {
+      const double nt = static_cast<double>(n_train);
+      double best_e = 0, best = std::numeric_limits<double>::infinity();
+      for (int e = -7; e <= 1; ++e) {
+        const double mse = trial(nt * std::pow(10.0, e));
+        if (mse < best) best = mse, best_e = e;
+      }
+      for (double e : {best_e - 0.5, best_e + 0.5}) {
+        const double mse = trial(nt * std::pow(10.0, e));
+        if (mse < best) best = mse, best_e = e;
+      }
+      lambda = nt * std::pow(10.0, best_e);
+      summary.heldout_mse = best;
+      summary.lambda_chosen = true;
+      lambda_rule = "held-out grid";
+    }
+  } else if (!options_.lambda) {
+    summary.split_rule += "; no held-out samples, lambda = 1e-3 * samples";
+  }
+
+  // refit on everything with the chosen lambda (the statistics' float scratch is no longer needed)
+  say("refitting on all " + std::to_string(added_) + " samples at lambda " + format_double(lambda));
+  RidgeSolution final_solution;
+  {
+    RidgeSystem system(all_parts, norm, penalty);
+    final_solution = system.solve(lambda);
+  }
+  const double train_mse_t = mean_squared_error(train, norm, final_solution);
+  const double train_mse_h = held.count() ? mean_squared_error(held, norm, final_solution) : 0.0;
+  summary.train_mse = (train_mse_t * static_cast<double>(n_train) +
+                       train_mse_h * static_cast<double>(held.count())) /
+                      static_cast<double>(added_);
+  if (n_train == 0) summary.train_mse = train_mse_h;
+  summary.lambda = lambda;
+  summary.solve_seconds = watch.lap();
+
+  LinearModel model{layout_, norm, final_solution.weights, final_solution.bias, lambda, {}};
+  model.training.samples = added_;
+  model.training.heldout_samples = held.count();
+  model.training.flights = summary.flights;
+  model.training.heldout_flights = summary.heldout_flights;
+  model.training.split_rule = summary.split_rule;
+  model.training.lambda_rule = lambda_rule;
+  model.training.heldout_mse = summary.heldout_mse;
+  model.training.train_mse = summary.train_mse;
+  return {std::move(model), std::move(summary)};
+}
+
+}  // namespace forestpilot

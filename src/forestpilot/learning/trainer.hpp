@@ -1,0 +1,109 @@
+// The streaming trainer: samples in, a LinearModel out, with lambda chosen on held-out flights.
+//
+//     RidgeTrainer trainer(layout, flights, options);
+//     for each sample: trainer.add(flight_index, features, expert_label);
+//     TrainingResult result = trainer.finish();   // result.model, result.summary
+//
+// Held-out split (fixed before the first sample, so that it streams): with F flights, listed in a
+// deterministic order, flight i is held out when (i + 1) % k == 0, k = round(1 / heldout_fraction)
+// (every fifth flight by default); with 2 <= F < k the last flight is held out. With one flight,
+// its frames are cut into `single_flight_blocks` contiguous blocks by position and every k-th
+// block is held out: neighbouring frames are correlated, so this estimate is weaker, and the
+// summary says so.
+//
+// Training and held-out statistics share one d x d matrix (SufficientStatistics::make_pair).
+// lambda: a log grid lambda = n_train * 10^e, e = -7, -6, ..., 1, then e +- 0.5 around the best;
+// the one with the smallest held-out mean squared error wins (unclipped predictions). The model is
+// then refit on all data (training + held-out) with that lambda; a fixed lambda skips the grid but
+// still reports the held-out error of the training-only fit.
+//
+// Memory: one d x d matrix of doubles for the statistics, one d x d float scratch while
+// accumulating (released before solving) and one d x d matrix of doubles for the solves: about
+// 750 MB at d = 6099, whatever the number of samples.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <optional>
+#include <span>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "forestpilot/learning/linear_model.hpp"
+#include "forestpilot/learning/statistics.hpp"
+#include "forestpilot/vision/layout.hpp"
+
+namespace forestpilot {
+
+struct FlightInfo {
+  std::string name;         // e.g. "a.db#3": shown in messages and provenance
+  std::int64_t frames = 0;  // labelled samples the flight will contribute
+};
+
+struct TrainerOptions {
+  StatisticsOptions statistics;
+  std::optional<double> lambda;  // fixed lambda; empty = choose on held-out flights
+  double heldout_fraction = 0.2;
+  int single_flight_blocks = 10;
+  bool is_valid(std::string* error) const;
+};
+
+struct LambdaTrial {
+  double lambda = 0.0;
+  double heldout_mse = 0.0;
+};
+
+struct TrainingSummary {
+  std::int64_t samples = 0;
+  std::int64_t train_samples = 0;
+  std::int64_t heldout_samples = 0;
+  int flights = 0;
+  int heldout_flights = 0;  // or held-out blocks with one flight
+  std::string split_rule;   // how the held-out set was chosen, in words
+  double lambda = 0.0;
+  bool lambda_chosen = false;       // chosen on the grid (not fixed, not defaulted)
+  double heldout_mse = 0.0;         // of the training-only fit at `lambda` (NaN: none)
+  double train_mse = 0.0;           // of the final fit on all data
+  std::vector<LambdaTrial> trials;  // in the order tried
+  int constant_features = 0;        // zero variance: weight 0
+  double accumulate_seconds = 0.0;  // add() and batch updates
+  double solve_seconds = 0.0;       // finish()
+  std::string brief() const;        // one paragraph for the command line
+};
+
+struct TrainingResult {
+  LinearModel model;
+  TrainingSummary summary;
+};
+
+class RidgeTrainer {
+ public:
+  RidgeTrainer(FeatureLayout layout, std::vector<FlightInfo> flights, TrainerOptions options = {});
+
+  // Adds one labelled sample of flight `flight` (index into the flights given). Samples of one
+  // flight come in their recorded order. Throws forestpilot::Error on a non-finite value or a
+  // dimension other than the layout's.
+  void add(int flight, std::span<const float> features, double label);
+
+  // Solves and returns the model; `progress` (optional) gets one line per step. Throws
+  // forestpilot::Error when no sample was added.
+  TrainingResult finish(const std::function<void(std::string_view)>& progress = {});
+
+  std::int64_t samples() const { return added_; }
+
+ private:
+  bool heldout(int flight);
+
+  FeatureLayout layout_;
+  std::vector<FlightInfo> flights_;
+  TrainerOptions options_;
+  std::vector<std::int64_t> seen_;  // samples so far per flight
+  std::vector<bool> heldout_flight_;
+  int k_ = 5;
+  std::pair<SufficientStatistics, SufficientStatistics> stats_;  // training, held-out
+  std::int64_t added_ = 0;
+  double accumulate_seconds_ = 0.0;
+};
+
+}  // namespace forestpilot
