@@ -28,6 +28,7 @@ include(cmake/ForestpilotTargets.cmake)
 # the layers, lowest first; a layer links only layers listed above it
 add_subdirectory(src/forestpilot/core)
 add_subdirectory(src/forestpilot/vision)
+add_subdirectory(src/forestpilot/learning)
 add_subdirectory(src/forestpilot/control)
 
 add_subdirectory(apps)
