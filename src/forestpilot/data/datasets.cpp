@@ -1,0 +1,208 @@
+#include "forestpilot/data/datasets.hpp"
+
+#include <charconv>
+#include <fstream>
+#include <map>
+#include <memory>
+#include <set>
+#include <unordered_map>
+
+#include "forestpilot/core/error.hpp"
+
+namespace forestpilot {
+namespace {
+
+constexpr std::int64_t kProgressEvery = 20000;
+
+std::string_view trim(std::string_view s) {
+  while (!s.empty() && (s.front() == ' ' || s.front() == '"')) s.remove_prefix(1);
+  while (!s.empty() && (s.back() == ' ' || s.back() == '"' || s.back() == '\r')) s.remove_suffix(1);
+  return s;
+}
+
+// Splits one CSV line (no quoting of commas) into `out`.
+void split(std::string_view line, std::vector<std::string_view>& out) {
+  out.clear();
+  std::size_t start = 0;
+  while (true) {
+    const std::size_t comma = line.find(',', start);
+    out.push_back(
+        trim(line.substr(start, comma == std::string_view::npos ? comma : comma - start)));
+    if (comma == std::string_view::npos) break;
+    start = comma + 1;
+  }
+}
+
+}  // namespace
+
+TrainingResult train_on_recordings(const std::vector<std::string>& paths,
+                                   const SampleFilter& filter, const TrainerOptions& options,
+                                   const ProgressFn& progress) {
+  if (paths.empty()) throw Error("no recording given; pass --data FILE.db");
+  std::vector<std::unique_ptr<RecordingReader>> readers;
+  for (const auto& p : paths) {
+    readers.push_back(std::make_unique<RecordingReader>(p));
+    if (!(readers.back()->layout() == readers.front()->layout()))
+      throw Error(p + ": its features have the layout '" + readers.back()->layout().describe() +
+                  "' but " + paths.front() + " has '" + readers.front()->layout().describe() +
+                  "'; train on recordings of one layout only");
+  }
+  // the flights, file by file: this order fixes the held-out split
+  std::vector<FlightInfo> flights;
+  std::vector<std::unordered_map<std::int64_t, int>> index(readers.size());
+  std::int64_t total = 0;
+  for (std::size_t r = 0; r < readers.size(); ++r)
+    for (const FlightRecord& f : readers[r]->flights(filter)) {
+      index[r][f.flight_id] = static_cast<int>(flights.size());
+      flights.push_back({paths[r] + "#" + std::to_string(f.flight_id), f.samples});
+      total += f.samples;
+    }
+  if (progress)
+    progress(std::to_string(total) + " labelled frames in " + std::to_string(flights.size()) +
+             " flight(s) of " + std::to_string(paths.size()) + " file(s)");
+  if (total == 0)
+    throw Error("the recordings hold no labelled frame" +
+                std::string(filter.iterations.empty() ? "" : " in the selected iterations") +
+                "; record expert-labelled flights first");
+
+  RidgeTrainer trainer(readers.front()->layout(), flights, options);
+  std::set<int> iterations;
+  std::int64_t done = 0;
+  for (std::size_t r = 0; r < readers.size(); ++r)
+    readers[r]->for_each_sample(filter, [&](const Sample& s) {
+      trainer.add(index[r].at(s.flight_id), s.features, s.label);
+      iterations.insert(s.iteration);
+      if (++done % kProgressEvery == 0 && progress)
+        progress("read " + std::to_string(done) + " / " + std::to_string(total) + " frames");
+    });
+  TrainingResult result = trainer.finish(progress);
+  result.model.training.sources = paths;
+  result.model.training.iterations.assign(iterations.begin(), iterations.end());
+  return result;
+}
+
+CsvDataset::CsvDataset(std::string path) : path_(std::move(path)) {
+  std::ifstream in(path_);
+  if (!in) throw Error(path_ + ": cannot open the CSV file; check the path");
+  std::string line;
+  if (!std::getline(in, line))
+    throw Error(path_ + ": the CSV file is empty; expected a header row of feature names");
+  std::vector<std::string_view> cols;
+  split(line, cols);
+  columns_ = static_cast<int>(cols.size());
+  if (cols.back() != "label")
+    throw Error(path_ + ": the last column of the header is '" + std::string(cols.back()) +
+                "', expected 'label'");
+  label_column_ = columns_ - 1;
+  for (int c = 0; c < label_column_; ++c) {
+    if (cols[c] == "flight") {
+      flight_column_ = c;
+      continue;
+    }
+    if (cols[c].find('[') == std::string_view::npos || cols[c].back() != ']')
+      throw Error(path_ + ": header column " + std::to_string(c + 1) + " is '" +
+                  std::string(cols[c]) + "', expected a feature name like 'radon[0]'");
+    features_.emplace_back(cols[c]);
+  }
+  if (features_.empty()) throw Error(path_ + ": the header names no feature column");
+}
+
+FeatureLayout CsvDataset::paper_layout(int nx, int ny) const {
+  std::set<std::string> names;
+  for (const auto& f : features_) names.insert(f.substr(0, f.find('[')));
+  GroupSelection g;
+  g.radon = names.count(std::string(kRadon)) > 0;
+  g.structure_tensor = names.count(std::string(kStructureTensor)) > 0;
+  g.laws = names.count(std::string(kLaws)) > 0;
+  g.flow = names.count(std::string(kFlow)) > 0;
+  g.command_history = names.count(std::string(kCommandHistory)) > 0;
+  g.drift = names.count(std::string(kDrift)) > 0;
+  g.yaw_deviation = names.count(std::string(kYawDeviation)) > 0;
+  return FeatureLayout::paper(nx, ny, g);
+}
+
+TrainingResult CsvDataset::train(const FeatureLayout& layout, const TrainerOptions& options,
+                                 const ProgressFn& progress) const {
+  if (static_cast<int>(features_.size()) != layout.dim())
+    throw Error(path_ + ": the header names " + std::to_string(features_.size()) +
+                " feature columns but the layout '" + layout.describe() + "' has " +
+                std::to_string(layout.dim()) + "; pass the grid the features were made with");
+  for (int i = 0; i < layout.dim(); ++i)
+    if (features_[i] != layout.feature_name(i))
+      throw Error(path_ + ": feature column " + std::to_string(i + 1) + " is '" + features_[i] +
+                  "' but the layout '" + layout.describe() + "' expects '" +
+                  layout.feature_name(i) + "' there; write the columns in layout order");
+
+  // pass 1: the flights in order of first appearance and their row counts
+  std::vector<FlightInfo> flights;
+  std::map<std::string, int> flight_index;
+  std::string line;
+  std::vector<std::string_view> cols;
+  {
+    std::ifstream in(path_);
+    std::getline(in, line);
+    std::int64_t row = 0;
+    while (std::getline(in, line)) {
+      ++row;
+      if (trim(line).empty()) continue;
+      std::string key = "all";
+      if (flight_column_ >= 0) {
+        split(line, cols);
+        if (static_cast<int>(cols.size()) != columns_)
+          throw Error(path_ + ": row " + std::to_string(row) + " has " +
+                      std::to_string(cols.size()) + " columns, the header " +
+                      std::to_string(columns_));
+        key = std::string(cols[flight_column_]);
+      }
+      auto [it, fresh] = flight_index.emplace(key, static_cast<int>(flights.size()));
+      if (fresh) flights.push_back({path_ + "#" + key, 0});
+      ++flights[it->second].frames;
+    }
+  }
+  if (flights.empty()) throw Error(path_ + ": the CSV file has a header but no data row");
+  if (progress) progress(path_ + ": " + std::to_string(flights.size()) + " flight(s)");
+
+  // pass 2: parse and train
+  RidgeTrainer trainer(layout, flights, options);
+  std::ifstream in(path_);
+  std::getline(in, line);
+  std::vector<float> x(layout.dim());
+  std::int64_t row = 0;
+  while (std::getline(in, line)) {
+    ++row;
+    if (trim(line).empty()) continue;
+    split(line, cols);
+    if (static_cast<int>(cols.size()) != columns_)
+      throw Error(path_ + ": row " + std::to_string(row) + " has " + std::to_string(cols.size()) +
+                  " columns, the header " + std::to_string(columns_));
+    int k = 0;
+    double label = 0.0;
+    for (int c = 0; c < columns_; ++c) {
+      if (c == flight_column_) continue;
+      const std::string_view v = cols[c];
+      double value = 0.0;
+      const auto [end, ec] = std::from_chars(v.data(), v.data() + v.size(), value);
+      const bool is_nan = v == "nan" || v == "NaN" || v == "-nan";
+      if (!is_nan && (ec != std::errc() || end != v.data() + v.size()))
+        throw Error(path_ + ": row " + std::to_string(row) + ", column " + std::to_string(c + 1) +
+                    ": '" + std::string(v) + "' is not a number");
+      if (is_nan) value = std::numeric_limits<double>::quiet_NaN();
+      if (c == label_column_)
+        label = value;
+      else
+        x[k++] = static_cast<float>(value);
+    }
+    const std::string key = flight_column_ >= 0 ? std::string(cols[flight_column_]) : "all";
+    try {
+      trainer.add(flight_index.at(key), x, label);
+    } catch (const Error& e) {
+      throw Error("row " + std::to_string(row) + " of " + std::string(e.what()));
+    }
+    if (row % kProgressEvery == 0 && progress) progress("read " + std::to_string(row) + " rows");
+  }
+  TrainingResult result = trainer.finish(progress);
+  result.model.training.sources = {path_};
+  return result;
+}
+
+}  // namespace forestpilot

@@ -1,0 +1,56 @@
+// Training sets: recordings (SQLite) and CSV files streamed into the ridge trainer.
+//
+// Neither loads the data into memory: samples go one by one into RidgeTrainer's sufficient
+// statistics (learning/trainer.hpp), so the number of frames is bounded by time, not memory.
+#pragma once
+
+#include <functional>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "forestpilot/data/recording.hpp"
+#include "forestpilot/learning/trainer.hpp"
+
+namespace forestpilot {
+
+using ProgressFn = std::function<void(std::string_view)>;
+
+// Trains on the labelled frames (passing `filter`) of every recording in `paths`. All recordings
+// must hold the same feature layout; flights are listed file by file in flight order, which fixes
+// the held-out split. Errors (forestpilot::Error): a missing or foreign file, layouts that differ
+// between files (naming both), a NaN feature (naming file, flight and frame), no labelled frame.
+TrainingResult train_on_recordings(const std::vector<std::string>& paths,
+                                   const SampleFilter& filter, const TrainerOptions& options,
+                                   const ProgressFn& progress = {});
+
+// A CSV of feature vectors and labels: a header row names each feature column as
+// FeatureLayout::feature_name() does ("radon[0]", ...) in layout order, the last column is
+// "label", and an optional column "flight" (anywhere before "label") groups rows into flights for
+// the held-out split; without it the file is one flight.
+class CsvDataset {
+ public:
+  // Reads the header. Throws forestpilot::Error on a missing file or a malformed header.
+  explicit CsvDataset(std::string path);
+
+  const std::vector<std::string>& feature_columns() const { return features_; }
+  bool has_flight_column() const { return flight_column_ >= 0; }
+
+  // The paper's layout over an nx x ny grid with the groups the header names.
+  FeatureLayout paper_layout(int nx, int ny) const;
+
+  // Trains on every row; the header must match `layout` column for column (Error naming the first
+  // column that differs). Reads the file twice (flights first, for the held-out split).
+  TrainingResult train(const FeatureLayout& layout, const TrainerOptions& options,
+                       const ProgressFn& progress = {}) const;
+
+ private:
+  std::string path_;
+  std::vector<std::string> features_;
+  int flight_column_ = -1;
+  int label_column_ = -1;
+  int columns_ = 0;
+};
+
+}  // namespace forestpilot

@@ -1,0 +1,183 @@
+// Tests src/forestpilot/data/datasets.cpp.
+#include "forestpilot/data/datasets.hpp"
+
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "forestpilot/core/error.hpp"
+#include "forestpilot/core/rng.hpp"
+
+namespace forestpilot {
+namespace {
+
+FeatureLayout small_layout() {
+  return FeatureLayout(2, 1, {{"a", 3, true}, {"b", 2, false}});
+}
+
+std::string fresh_path(const std::string& name) {
+  const auto p = std::filesystem::temp_directory_path() /
+                 ("forestpilot_datasets_" + std::to_string(::getpid()) + "_" + name);
+  for (const char* ext : {"", "-wal", "-shm"}) std::filesystem::remove(p.string() + ext);
+  return p.string();
+}
+
+struct Row {
+  std::vector<float> x;
+  double y;
+};
+
+// `flights` flights of `frames` labelled frames from one noisy linear teacher
+std::vector<std::vector<Row>> make_flights(int flights, int frames, std::uint64_t seed) {
+  Rng rng(seed, "datasets-test");
+  std::vector<std::vector<Row>> out(flights);
+  for (auto& flight : out)
+    for (int i = 0; i < frames; ++i) {
+      Row r{std::vector<float>(8), 0.0};
+      for (int k = 0; k < 8; ++k) r.x[k] = static_cast<float>(k + (k + 1) * rng.normal());
+      r.y = 0.3 * r.x[0] - 0.1 * r.x[5] + 0.05 * rng.normal();
+      flight.push_back(r);
+    }
+  return out;
+}
+
+void write_recording(const std::string& path, const FeatureLayout& layout,
+                     const std::vector<std::vector<Row>>& flights) {
+  Recorder rec(path, layout, {});
+  for (std::size_t f = 0; f < flights.size(); ++f) {
+    rec.begin_segment({.flight_id = static_cast<std::int64_t>(f + 1), .iteration = 1});
+    for (std::size_t i = 0; i < flights[f].size(); ++i) {
+      rec.add_frame({.frame_index = static_cast<std::int64_t>(i),
+                     .features = flights[f][i].x,
+                     .expert_label = flights[f][i].y});
+      // an unlabelled frame between labelled ones is skipped by training
+      rec.add_frame(
+          {.frame_index = static_cast<std::int64_t>(i) + 100000, .features = flights[f][i].x});
+    }
+    rec.commit_segment();
+  }
+}
+
+std::string train_directly(const std::vector<std::vector<Row>>& a,
+                           const std::vector<std::vector<Row>>& b) {
+  std::vector<FlightInfo> info;
+  for (const auto& f : a) info.push_back({"x", static_cast<std::int64_t>(f.size())});
+  for (const auto& f : b) info.push_back({"x", static_cast<std::int64_t>(f.size())});
+  RidgeTrainer trainer(small_layout(), info);
+  int index = 0;
+  for (const auto* set : {&a, &b})
+    for (const auto& flight : *set) {
+      for (const auto& r : flight) trainer.add(index, r.x, r.y);
+      ++index;
+    }
+  auto result = trainer.finish();
+  return nlohmann::json(result.model.weights.size()).dump() +
+         result.model.to_json()["weights"].dump() + std::to_string(result.model.lambda);
+}
+
+TEST(Datasets, TrainingOnRecordingsEqualsFeedingTheTrainerDirectly) {
+  const auto a = make_flights(4, 40, 1), b = make_flights(3, 50, 2);
+  const std::string pa = fresh_path("a.db"), pb = fresh_path("b.db");
+  write_recording(pa, small_layout(), a);
+  write_recording(pb, small_layout(), b);
+  const TrainingResult r = train_on_recordings({pa, pb}, {}, {});
+  EXPECT_EQ(r.summary.samples, 4 * 40 + 3 * 50);
+  EXPECT_EQ(r.summary.flights, 7);
+  EXPECT_EQ(r.model.training.sources, (std::vector<std::string>{pa, pb}));
+  EXPECT_EQ(r.model.training.iterations, (std::vector<int>{1}));
+  EXPECT_EQ(nlohmann::json(r.model.weights.size()).dump() + r.model.to_json()["weights"].dump() +
+                std::to_string(r.model.lambda),
+            train_directly(a, b));
+  EXPECT_NEAR(r.model.weights[0] / r.model.normalization.scale[0], 0.3, 0.02);
+}
+
+TEST(Datasets, BadRecordingsAreClearErrors) {
+  const std::string pa = fresh_path("la.db"), pb = fresh_path("lb.db");
+  write_recording(pa, small_layout(), make_flights(2, 10, 3));
+  Recorder(pb, FeatureLayout(3, 1, {{"a", 3, true}, {"b", 2, false}}), {});
+  try {
+    train_on_recordings({pa, pb}, {}, {});
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find(pb), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("layout"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(train_on_recordings({fresh_path("missing.db")}, {}, {}), Error);
+  // only iteration 1 exists: asking for iteration 3 leaves nothing to train on
+  EXPECT_THROW(train_on_recordings({pa}, {.iterations = {3}}, {}), Error);
+}
+
+void write_csv(const std::string& path, const std::vector<std::vector<Row>>& flights,
+               bool flight_column, const std::string& bad_cell = "") {
+  const FeatureLayout layout = small_layout();
+  std::ofstream out(path);
+  for (int i = 0; i < layout.dim(); ++i) out << layout.feature_name(i) << ",";
+  out << (flight_column ? "flight," : "") << "label\n";
+  for (std::size_t f = 0; f < flights.size(); ++f)
+    for (const auto& r : flights[f]) {
+      for (int i = 0; i < layout.dim(); ++i)
+        out << (i == 2 && !bad_cell.empty() ? bad_cell : std::to_string(r.x[i])) << ",";
+      if (flight_column) out << "run" << f << ",";
+      out << r.y << "\n";
+    }
+}
+
+TEST(Datasets, TrainsFromCsvWithFlights) {
+  const auto flights = make_flights(6, 30, 4);
+  const std::string path = fresh_path("train.csv");
+  write_csv(path, flights, true);
+  const CsvDataset csv(path);
+  EXPECT_TRUE(csv.has_flight_column());
+  const TrainingResult r = csv.train(small_layout(), {});
+  EXPECT_EQ(r.summary.samples, 180);
+  EXPECT_EQ(r.summary.flights, 6);
+  EXPECT_EQ(r.summary.heldout_flights, 1);
+  EXPECT_NEAR(r.model.weights[0] / r.model.normalization.scale[0], 0.3, 0.02);
+}
+
+TEST(Datasets, CsvWithoutFlightsIsOneFlight) {
+  const std::string path = fresh_path("one.csv");
+  write_csv(path, make_flights(2, 50, 5), false);
+  const TrainingResult r = CsvDataset(path).train(small_layout(), {});
+  EXPECT_EQ(r.summary.flights, 1);
+  EXPECT_NE(r.summary.split_rule.find("one flight"), std::string::npos);
+}
+
+TEST(Datasets, BadCsvIsAClearError) {
+  const std::string nan_path = fresh_path("nan.csv");
+  write_csv(nan_path, make_flights(2, 5, 6), true, "nan");
+  try {
+    CsvDataset(nan_path).train(small_layout(), {});
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("a[2]"), std::string::npos) << e.what();
+  }
+  const std::string text_path = fresh_path("text.csv");
+  write_csv(text_path, make_flights(2, 5, 6), true, "abc");
+  EXPECT_THROW(CsvDataset(text_path).train(small_layout(), {}), Error);
+  // a layout other than the header's
+  const std::string ok = fresh_path("ok.csv");
+  write_csv(ok, make_flights(2, 5, 6), true);
+  EXPECT_THROW(CsvDataset(ok).train(FeatureLayout::paper(), {}), Error);
+  EXPECT_THROW(CsvDataset(fresh_path("missing.csv")), Error);
+  const std::string empty = fresh_path("empty.csv");
+  { std::ofstream(empty) << "a[0],label\n"; }
+  EXPECT_THROW(CsvDataset(empty).train(FeatureLayout(1, 1, {{"a", 1, true}}), {}), Error);
+}
+
+TEST(Datasets, PaperLayoutFromTheHeaderGroups) {
+  const std::string path = fresh_path("paper.csv");
+  const FeatureLayout want = FeatureLayout::paper(3, 2, {.flow = false, .drift = false});
+  {
+    std::ofstream out(path);
+    for (int i = 0; i < want.dim(); ++i) out << want.feature_name(i) << ",";
+    out << "label\n";
+  }
+  EXPECT_EQ(CsvDataset(path).paper_layout(3, 2), want);
+}
+
+}  // namespace
+}  // namespace forestpilot
