@@ -2,10 +2,12 @@
 add_executable(forestpilot
   main.cpp
   features_command.cpp
+  sim_command.cpp
 )
 target_include_directories(forestpilot PRIVATE ${PROJECT_SOURCE_DIR})
 target_link_libraries(forestpilot PRIVATE
   forestpilot::control
+  forestpilot::sim
   forestpilot::vision
   opencv_imgcodecs
   CLI11::CLI11

@@ -9,5 +9,6 @@
 namespace forestpilot::app {
 
 void add_features_command(CLI::App& app);
+void add_sim_command(CLI::App& app);
 
 }  // namespace forestpilot::app

@@ -1,0 +1,15 @@
+forestpilot_layer(sim
+  SOURCES
+    obstacle.cpp
+    dynamics.cpp
+    world.cpp
+    renderer.cpp
+    sim_vehicle.cpp
+    map.cpp
+  PUBLIC_DEPS
+    forestpilot::control
+    opencv_imgproc
+  PRIVATE_DEPS
+    yaml-cpp
+    opencv_imgcodecs
+)

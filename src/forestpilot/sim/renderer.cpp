@@ -1,0 +1,885 @@
+#include "forestpilot/sim/renderer.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <opencv2/imgcodecs.hpp>
+
+#include "forestpilot/core/rng.hpp"
+
+namespace forestpilot::sim {
+
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+constexpr int kTexU = 64;     // texels around a column texture
+constexpr int kTexV = 512;    // texels along z
+constexpr int kGround = 512;  // fine ground texture side (texels of 1/16 m)
+constexpr int kPatch = 256;   // ground patch texture side (texels of 0.5 m)
+constexpr int kCanopy = 256;  // canopy texture side (texels of 0.25 m)
+constexpr int kNoise = 1 << 16;
+constexpr float kNear_m = 0.05f;
+
+// Periodic fractal value noise in [0, 1], row-major w x h, lattice cx x cy cells at the first
+// octave, doubling per octave. `partial` receives the sum after `partial_octaves` (a blurred copy).
+std::vector<float> fbm(int w, int h, int cx, int cy, int octaves, double persistence, Rng& rng,
+                       std::vector<float>* partial = nullptr, int partial_octaves = 1) {
+  std::vector<float> out(static_cast<std::size_t>(w) * h, 0.f);
+  double amp = 1.0, total = 0.0;
+  for (int o = 0; o < octaves; ++o) {
+    const int gx = cx << o, gy = cy << o;
+    std::vector<float> lat(static_cast<std::size_t>(gx) * gy);
+    for (auto& v : lat) v = static_cast<float>(rng.uniform());
+    for (int y = 0; y < h; ++y) {
+      const double fy = static_cast<double>(y) * gy / h;
+      const int iy = static_cast<int>(fy);
+      double ty = fy - iy;
+      ty = ty * ty * (3 - 2 * ty);
+      const int y0 = iy % gy, y1 = (iy + 1) % gy;
+      for (int x = 0; x < w; ++x) {
+        const double fx = static_cast<double>(x) * gx / w;
+        const int ix = static_cast<int>(fx);
+        double tx = fx - ix;
+        tx = tx * tx * (3 - 2 * tx);
+        const int x0 = ix % gx, x1 = (ix + 1) % gx;
+        const auto at = [&](int a, int b) {
+          return static_cast<double>(lat[static_cast<std::size_t>(b) * gx + a]);
+        };
+        const double v = (at(x0, y0) * (1 - tx) + at(x1, y0) * tx) * (1 - ty) +
+                         (at(x0, y1) * (1 - tx) + at(x1, y1) * tx) * ty;
+        out[static_cast<std::size_t>(y) * w + x] += static_cast<float>(amp * v);
+      }
+    }
+    total += amp;
+    amp *= persistence;
+    if (partial && o + 1 == partial_octaves) {
+      *partial = out;
+      for (auto& v : *partial) v = static_cast<float>(v / total);
+    }
+  }
+  for (auto& v : out) v = static_cast<float>(v / total);
+  return out;
+}
+
+// Maps values to [lo, hi]: mean - 2 std to lo, mean + 2 std to hi (clamped), so that the
+// averaging of octaves does not wash out the contrast.
+std::vector<std::uint8_t> to_u8(const std::vector<float>& v, double lo, double hi) {
+  double mean = 0.0, sq = 0.0;
+  for (const float x : v) mean += x;
+  mean /= static_cast<double>(v.size());
+  for (const float x : v) sq += (x - mean) * (x - mean);
+  const double sd = std::max(1e-6, std::sqrt(sq / static_cast<double>(v.size())));
+  std::vector<std::uint8_t> out(v.size());
+  for (std::size_t i = 0; i < v.size(); ++i) {
+    const double t = std::clamp((v[i] - mean) / (4.0 * sd) + 0.5, 0.0, 1.0);
+    out[i] = static_cast<std::uint8_t>(std::clamp(lo + (hi - lo) * t, 0.0, 255.0));
+  }
+  return out;
+}
+
+// Maps values in [0, 1] linearly to [lo, hi].
+std::vector<std::uint8_t> unit_to_u8(const std::vector<float>& v, double lo, double hi) {
+  std::vector<std::uint8_t> out(v.size());
+  for (std::size_t i = 0; i < v.size(); ++i)
+    out[i] = static_cast<std::uint8_t>(std::clamp(lo + (hi - lo) * v[i], 0.0, 255.0));
+  return out;
+}
+
+// Box blur along v of a u-major column texture (mip level for distant surfaces).
+std::vector<std::uint8_t> blur_v(const std::vector<std::uint8_t>& t, int radius) {
+  std::vector<std::uint8_t> out(t.size());
+  for (int u = 0; u < kTexU; ++u) {
+    for (int v = 0; v < kTexV; ++v) {
+      int sum = 0;
+      for (int k = -radius; k <= radius; ++k)
+        sum += t[static_cast<std::size_t>(u) * kTexV + ((v + k) & (kTexV - 1))];
+      out[static_cast<std::size_t>(u) * kTexV + v] =
+          static_cast<std::uint8_t>(sum / (2 * radius + 1));
+    }
+  }
+  return out;
+}
+
+float smoothstep(float e0, float e1, float x) {
+  const float t = std::clamp((x - e0) / (e1 - e0), 0.f, 1.f);
+  return t * t * (3.f - 2.f * t);
+}
+
+inline std::uint8_t sat(float v) {
+  return static_cast<std::uint8_t>(v <= 0.f ? 0.f : (v >= 255.f ? 255.f : v + 0.5f));
+}
+
+}  // namespace
+
+// Textures: 8-bit, 128 = the surface's own colour. Column textures are u-major (kTexU x kTexV).
+struct Renderer::Textures {
+  enum Column { bark, leaves, metal, board, rock, camo, kColumns };
+  std::vector<std::uint8_t> column[kColumns][2];  // [kind][mip level]
+  float texels_per_m[kColumns] = {40, 24, 40, 40, 40, 12};
+  std::vector<std::uint8_t> ground_fine, ground_blur, ground_patch, canopy, clouds;
+  std::uint8_t canopy_threshold = 0;
+  std::vector<std::int8_t> noise;
+};
+
+Renderer::Renderer(const World& world) : world_(&world) {
+  auto t = std::make_shared<Textures>();
+  Rng rng(world.seed(), "render/textures");
+  // bark: vertical fissures (ridged noise stretched along z) over fine grain
+  {
+    auto fiss = fbm(kTexV, kTexU, 24, 10, 3, 0.5, rng);
+    auto grain = fbm(kTexV, kTexU, 128, 32, 2, 0.6, rng);
+    std::vector<float> v(fiss.size());
+    for (std::size_t i = 0; i < v.size(); ++i)
+      v[i] = 0.65f * (1.f - std::abs(2.f * fiss[i] - 1.f)) + 0.35f * grain[i];
+    t->column[Textures::bark][0] = to_u8(v, 45, 200);
+  }
+  {
+    auto a = fbm(kTexV, kTexU, 48, 8, 4, 0.6, rng);
+    t->column[Textures::leaves][0] = to_u8(a, 40, 215);
+  }
+  {
+    auto a = fbm(kTexV, kTexU, 16, 4, 2, 0.5, rng);
+    t->column[Textures::metal][0] = to_u8(a, 110, 145);
+  }
+  {
+    auto a = fbm(kTexV, kTexU, 64, 8, 2, 0.5, rng);
+    auto b = to_u8(a, 115, 140);
+    // dark rows like lettering
+    for (int u = 0; u < kTexU; ++u)
+      for (int v = 0; v < kTexV; ++v)
+        if ((v % 12) < 3 && u > 8 && u < 56) b[static_cast<std::size_t>(u) * kTexV + v] = 60;
+    t->column[Textures::board][0] = b;
+  }
+  {
+    auto a = fbm(kTexV, kTexU, 64, 16, 4, 0.65, rng);
+    t->column[Textures::rock][0] = to_u8(a, 60, 190);
+  }
+  {
+    auto a = fbm(kTexV, kTexU, 24, 6, 3, 0.5, rng);
+    std::vector<float> q(a.size());
+    for (std::size_t i = 0; i < a.size(); ++i)
+      q[i] = a[i] < 0.4f ? 0.f : (a[i] < 0.5f ? 0.45f : (a[i] < 0.6f ? 0.75f : 1.f));
+    t->column[Textures::camo][0] = unit_to_u8(q, 55, 190);
+  }
+  for (int k = 0; k < Textures::kColumns; ++k) t->column[k][1] = blur_v(t->column[k][0], 6);
+  // ground: leaf litter / soil grain, and large patches of grass or moss
+  {
+    std::vector<float> partial;
+    auto g = fbm(kGround, kGround, 16, 16, 5, 0.6, rng, &partial, 2);
+    t->ground_fine = to_u8(g, 50, 200);
+    t->ground_blur = to_u8(partial, 95, 160);
+    auto p = fbm(kPatch, kPatch, 8, 8, 3, 0.5, rng);
+    std::vector<float> q(p.size());
+    for (std::size_t i = 0; i < p.size(); ++i) q[i] = smoothstep(0.4f, 0.6f, p[i]);
+    t->ground_patch = unit_to_u8(q, 0, 255);
+  }
+  // canopy: leaf clumps with sky holes; threshold so that `canopy_coverage` of it is leaves
+  {
+    auto c = fbm(kCanopy, kCanopy, 16, 16, 4, 0.55, rng);
+    t->canopy = to_u8(c, 0, 255);
+    std::vector<std::uint8_t> sorted = t->canopy;
+    std::sort(sorted.begin(), sorted.end());
+    const double cov = world.params().appearance.canopy_coverage;
+    const auto k = static_cast<std::size_t>(std::clamp(cov, 0.0, 1.0) * (sorted.size() - 1));
+    t->canopy_threshold = cov <= 0.0 ? 0 : (cov >= 1.0 ? 255 : sorted[k]);
+  }
+  {
+    auto c = fbm(512, 128, 16, 4, 4, 0.55, rng);
+    const float cover = static_cast<float>(world.params().appearance.cloud_cover);
+    std::vector<float> q(c.size());
+    for (std::size_t i = 0; i < c.size(); ++i)
+      q[i] = smoothstep(1.f - cover, 1.15f - 0.6f * cover, c[i]);
+    t->clouds = unit_to_u8(q, 0, 255);
+  }
+  t->noise.resize(kNoise);
+  const double sd = world.params().camera.noise_stddev;
+  for (auto& n : t->noise)
+    n = static_cast<std::int8_t>(std::clamp(std::lround(rng.normal() * sd), -100L, 100L));
+  tex_ = std::move(t);
+}
+
+// ---- tile cache ----
+
+const std::vector<Obstacle>& TileCache::tile(const World& world, std::int64_t tx, std::int64_t ty) {
+  if (world_ != &world) {
+    tiles_.clear();
+    world_ = &world;
+  }
+  const std::uint64_t key =
+      (static_cast<std::uint64_t>(tx) << 32) ^ (static_cast<std::uint64_t>(ty) & 0xffffffffULL);
+  auto it = tiles_.find(key);
+  if (it != tiles_.end()) return it->second;
+  if (tiles_.size() >= capacity_) tiles_.clear();
+  auto& v = tiles_[key];
+  world.tile_obstacles(tx, ty, v);
+  return v;
+}
+
+void TileCache::obstacles_in(const World& world, const Rect& rect, std::vector<Obstacle>& out,
+                             int scenario, bool visual) {
+  out.clear();
+  const auto touches = [&](const Obstacle& o) {
+    return (visual ? o.visual_footprint() : o.footprint()).intersects(rect);
+  };
+  for (const auto& o : world.explicit_obstacles())
+    if (touches(o)) out.push_back(o);
+  if (scenario >= 0)
+    for (const auto& o : world.scenario(scenario).obstacles)
+      if (touches(o)) out.push_back(o);
+  const WorldParams& p = world.params();
+  if (p.populations.empty()) return;
+  const double t = p.tile_size_m, m = world.max_reach_m();
+  const auto tx0 = static_cast<std::int64_t>(std::floor((rect.xmin - m) / t));
+  const auto tx1 = static_cast<std::int64_t>(std::floor((rect.xmax + m) / t));
+  const auto ty0 = static_cast<std::int64_t>(std::floor((rect.ymin - m) / t));
+  const auto ty1 = static_cast<std::int64_t>(std::floor((rect.ymax + m) / t));
+  for (std::int64_t tx = tx0; tx <= tx1; ++tx)
+    for (std::int64_t ty = ty0; ty <= ty1; ++ty)
+      for (const auto& o : tile(world, tx, ty))
+        if (touches(o)) out.push_back(o);
+}
+
+// ---- one frame ----
+
+namespace {
+
+using Span = RenderScratch::Span;
+
+struct FrameSetup {
+  const Renderer::Textures* tex;
+  const Appearance* ap;
+  RenderScratch* s;
+  double f, cam_x, cam_y, cam_z;
+  double fwd_x, fwd_y, left_x, left_y;
+  double range_m;
+  double bmax;
+  int A0, NC;
+  float light_x, light_y, light_z;  // unit vector towards the sun
+  float haze_inv;                   // 1 / haze distance
+};
+
+float haze_of(const FrameSetup& fs, double euclid_m) {
+  return 1.f - std::exp(-static_cast<float>(euclid_m) * fs.haze_inv);
+}
+
+// Adds span `sp` to column c if it is not hidden; `grounded` when it reaches down to the ground.
+void add_span(const FrameSetup& fs, int c, Span sp, bool grounded) {
+  RenderScratch& s = *fs.s;
+  if (sp.bot <= sp.top) return;
+  float& occ_top = s.occ_top[static_cast<std::size_t>(c)];
+  float& occ_depth = s.occ_depth[static_cast<std::size_t>(c)];
+  if (sp.top >= occ_top && sp.depth_m >= occ_depth) return;
+  const auto lim = static_cast<float>(fs.bmax + 1.0);
+  sp.top = std::max(sp.top, -lim);
+  sp.bot = std::min(sp.bot, lim);
+  Span* col = &s.spans[static_cast<std::size_t>(c) * RenderScratch::kMaxSpans];
+  int& n = s.count[static_cast<std::size_t>(c)];
+  if (n == RenderScratch::kMaxSpans) {
+    if (sp.depth_m >= col[n - 1].depth_m) return;
+    --n;
+  }
+  int k = n;
+  while (k > 0 && col[k - 1].depth_m > sp.depth_m) {
+    col[k] = col[k - 1];
+    --k;
+  }
+  col[k] = sp;
+  ++n;
+  if (grounded || sp.bot >= occ_top) {
+    occ_top = std::min(occ_top, sp.top);
+    occ_depth = std::max(occ_depth, sp.depth_m);
+  }
+}
+
+// Shading of a span: base colour (BGR 0..255) lit by `light`, hazed at euclidean distance.
+void shade(const FrameSetup& fs, Span& sp, const float* base, float light, double euclid_m,
+           int tex_kind, int u, const Renderer::Textures& tex) {
+  const float h = haze_of(fs, euclid_m);
+  for (int k = 0; k < 3; ++k) {
+    sp.a[k] = base[k] * light * (1.f - h) / 128.f;
+    sp.b[k] = fs.ap->haze[k] * h;
+  }
+  const float kt = tex.texels_per_m[tex_kind];
+  const double texels_per_row = sp.depth_m * kt / fs.f;
+  const int mip = texels_per_row > 1.5 ? 1 : 0;
+  sp.tex = tex.column[tex_kind][mip].data() + static_cast<std::size_t>(u & (kTexU - 1)) * kTexV;
+  sp.v0 = static_cast<float>(fs.cam_z * kt) + 4096.f;
+  sp.dv = static_cast<float>(-sp.depth_m * kt / fs.f);
+}
+
+struct Look {
+  float base[3];
+  int tex;
+};
+
+Look look_of(const Obstacle& o, const Appearance& ap, bool crown) {
+  Look l{};
+  const std::uint32_t h = o.look;
+  const float bright = 0.75f + 0.5f * static_cast<float>(h & 255) / 255.f;
+  const float shift = (static_cast<float>((h >> 8) & 255) / 255.f - 0.5f) * 0.25f;
+  const auto tint = [&](const float* c) {
+    l.base[0] = c[0] * bright * (1.f - shift);
+    l.base[1] = c[1] * bright;
+    l.base[2] = c[2] * bright * (1.f + shift);
+  };
+  switch (o.kind) {
+    case ObstacleKind::tree:
+      if (crown) {
+        tint(ap.leaves);
+        l.tex = Renderer::Textures::leaves;
+      } else if (((h >> 16) & 15) == 0) {  // a birch now and then
+        const float birch[3] = {185, 195, 200};
+        tint(birch);
+        l.tex = Renderer::Textures::bark;
+      } else {
+        tint(ap.bark);
+        l.tex = Renderer::Textures::bark;
+      }
+      break;
+    case ObstacleKind::branch: {
+      const float c[3] = {ap.bark[0] * 0.85f, ap.bark[1] * 0.85f, ap.bark[2] * 0.85f};
+      tint(c);
+      l.tex = Renderer::Textures::bark;
+      break;
+    }
+    case ObstacleKind::foliage:
+      tint(ap.leaves);
+      l.tex = Renderer::Textures::leaves;
+      break;
+    case ObstacleKind::bush: {
+      const float c[3] = {ap.leaves[0] * 0.8f, ap.leaves[1] * 0.85f, ap.leaves[2] * 0.8f};
+      tint(c);
+      l.tex = Renderer::Textures::leaves;
+      break;
+    }
+    case ObstacleKind::rock: {
+      const float c[3] = {118, 122, 125};
+      tint(c);
+      l.tex = Renderer::Textures::rock;
+      break;
+    }
+    case ObstacleKind::pole: {
+      const float metal[3] = {150, 150, 155}, wood[3] = {60, 85, 105};
+      tint(((h >> 16) & 1) ? metal : wood);
+      l.tex = Renderer::Textures::metal;
+      break;
+    }
+    case ObstacleKind::sign: {
+      static const float colours[5][3] = {
+          {40, 200, 230}, {225, 225, 225}, {45, 45, 200}, {160, 90, 30}, {40, 80, 120}};
+      const float* c = colours[((h >> 16) & 0xffff) % 5];
+      for (int k = 0; k < 3; ++k) l.base[k] = c[k];
+      l.tex = Renderer::Textures::board;
+      break;
+    }
+  }
+  return l;
+}
+
+// Column range [c0, c1] that a circle of radius `rad` around (px, py) can touch; false if none.
+bool column_range(const FrameSetup& fs, double px, double py, double rad, int& c0, int& c1) {
+  const double rx = px - fs.cam_x, ry = py - fs.cam_y;
+  const double df = rx * fs.fwd_x + ry * fs.fwd_y;
+  const double dl = rx * fs.left_x + ry * fs.left_y;
+  if (df + rad < kNear_m || df - rad > fs.range_m) return false;
+  const double dist = std::hypot(df, dl);
+  if (dist <= rad + kNear_m) {
+    c0 = 0;
+    c1 = fs.NC - 1;
+    return true;
+  }
+  const double theta = std::atan2(dl, df);  // to the left positive
+  const double alpha = std::asin(std::min(1.0, rad / dist));
+  const double lim = 0.5 * kPi - 1e-3;
+  const double th_left = std::min(theta + alpha, lim), th_right = std::max(theta - alpha, -lim);
+  if (th_right >= lim || th_left <= -lim) return false;
+  // a' = -f tan(angle): left edge gives the smallest a'
+  const double a_lo = -fs.f * std::tan(th_left), a_hi = -fs.f * std::tan(th_right);
+  const double c_lo = a_lo + fs.A0, c_hi = a_hi + fs.A0;
+  if (c_hi < 0.0 || c_lo > fs.NC - 1) return false;
+  c0 = std::max(0, static_cast<int>(std::floor(c_lo)));
+  c1 = std::min(fs.NC - 1, static_cast<int>(std::floor(c_hi)));
+  return c0 <= c1;
+}
+
+bool closed(const FrameSetup& fs, int c) {
+  return fs.s->occ_top[static_cast<std::size_t>(c)] <= -fs.bmax;
+}
+
+void splat_cylinder(const FrameSetup& fs, const Obstacle& o, double cx, double cy, double r,
+                    double z0, double z1, const Look& look) {
+  int c0 = 0, c1 = 0;
+  if (!column_range(fs, cx, cy, r, c0, c1)) return;
+  const RenderScratch& s = *fs.s;
+  const double ox = fs.cam_x - cx, oy = fs.cam_y - cy;
+  const double cc = ox * ox + oy * oy - r * r;
+  if (cc <= 0.0) return;  // camera inside
+  const float amb = static_cast<float>(fs.ap->ambient);
+  for (int c = c0; c <= c1; ++c) {
+    if (closed(fs, c)) continue;
+    const double dx = s.dir_x[static_cast<std::size_t>(c)],
+                 dy = s.dir_y[static_cast<std::size_t>(c)];
+    const double a = dx * dx + dy * dy, b = dx * ox + dy * oy;
+    const double disc = b * b - a * cc;
+    if (disc < 0.0) continue;
+    const double t = (-b - std::sqrt(disc)) / a;
+    if (t < kNear_m) continue;
+    const double nx = (ox + t * dx) / r, ny = (oy + t * dy) / r;
+    Span sp;
+    sp.depth_m = static_cast<float>(t);
+    sp.top = static_cast<float>((fs.cam_z - z1) * fs.f / t);
+    sp.bot = static_cast<float>((fs.cam_z - z0) * fs.f / t);
+    sp.id = o.id;
+    const float diff =
+        std::max(0.f, static_cast<float>(nx) * fs.light_x + static_cast<float>(ny) * fs.light_y);
+    const float light = amb + (1.f - amb) * 1.3f * diff;
+    const double ang = std::atan2(ny, nx);
+    const int u = static_cast<int>((ang / (2.0 * kPi) + 0.5) * kTexU * std::max(1.0, r * 8.0)) +
+                  static_cast<int>(o.look >> 20);
+    shade(fs, sp, look.base, light, t * std::sqrt(a), look.tex, u, *fs.tex);
+    add_span(fs, c, sp, z0 <= 0.0);
+  }
+}
+
+void splat_ellipsoid(const FrameSetup& fs, const Obstacle& o, double cx, double cy, double zc,
+                     double rh, double rv, const Look& look) {
+  int c0 = 0, c1 = 0;
+  if (!column_range(fs, cx, cy, rh, c0, c1)) return;
+  const RenderScratch& s = *fs.s;
+  const double px = cx - fs.cam_x, py = cy - fs.cam_y;
+  const float amb = static_cast<float>(fs.ap->ambient);
+  for (int c = c0; c <= c1; ++c) {
+    if (closed(fs, c)) continue;
+    const double dx = s.dir_x[static_cast<std::size_t>(c)],
+                 dy = s.dir_y[static_cast<std::size_t>(c)];
+    const double len = std::sqrt(dx * dx + dy * dy);
+    const double ux = dx / len, uy = dy / len;
+    const double e = ux * py - uy * px;  // signed offset of the centre from the ray (left +)
+    if (std::abs(e) >= rh) continue;
+    const double q = std::sqrt(1.0 - (e * e) / (rh * rh));
+    const double sc = ux * px + uy * py;
+    const double t_c = sc / len;
+    double t_f = (sc - rh * q) / len;
+    if (t_c < kNear_m) continue;
+    if (t_f < kNear_m) t_f = kNear_m;
+    const double v = rv * q;
+    Span sp;
+    sp.depth_m = static_cast<float>(t_f);
+    sp.top = static_cast<float>((fs.cam_z - (zc + v)) * fs.f / t_c);
+    const double zb = std::max(0.0, zc - v);
+    sp.bot = static_cast<float>((fs.cam_z - zb) * fs.f / t_c);
+    sp.id = o.id;
+    // normal of the front point, in the plane
+    const double nx = (-ux * q * rh + (-uy) * (-e)) / rh, ny = (-uy * q * rh + ux * (-e)) / rh;
+    const float diff =
+        std::max(0.f, static_cast<float>(nx) * fs.light_x + static_cast<float>(ny) * fs.light_y);
+    const float light = amb + (1.f - amb) * (0.9f * diff + 0.4f * fs.light_z);
+    const int u = static_cast<int>((e / rh + 1.0) * 0.5 * kTexU * std::max(1.0, rh * 3.0)) +
+                  static_cast<int>(o.look >> 20);
+    shade(fs, sp, look.base, light, t_f * len, look.tex, u, *fs.tex);
+    add_span(fs, c, sp, zb <= 0.0);
+  }
+}
+
+void splat_branch(const FrameSetup& fs, const Obstacle& o, const Look& look) {
+  int c0 = 0, c1 = 0;
+  const double mx = 0.5 * (o.x0_m + o.x1_m), my = 0.5 * (o.y0_m + o.y1_m);
+  const double half = 0.5 * std::hypot(o.x1_m - o.x0_m, o.y1_m - o.y0_m) + o.radius_m;
+  if (!column_range(fs, mx, my, half, c0, c1)) return;
+  const RenderScratch& s = *fs.s;
+  const double r = o.radius_m;
+  const double ax = o.x0_m - fs.cam_x, ay = o.y0_m - fs.cam_y;
+  const double bx = o.x1_m - fs.cam_x, by = o.y1_m - fs.cam_y;
+  const float amb = static_cast<float>(fs.ap->ambient);
+  for (int c = c0; c <= c1; ++c) {
+    if (closed(fs, c)) continue;
+    const double dx = s.dir_x[static_cast<std::size_t>(c)],
+                 dy = s.dir_y[static_cast<std::size_t>(c)];
+    const double len = std::sqrt(dx * dx + dy * dy);
+    const double ux = dx / len, uy = dy / len;
+    const double ea = ux * ay - uy * ax, eb = ux * by - uy * bx;
+    double s1 = 0.0, s2 = 1.0;
+    if (std::abs(eb - ea) < 1e-12) {
+      if (std::abs(ea) > r) continue;
+    } else {
+      s1 = (-r - ea) / (eb - ea);
+      s2 = (r - ea) / (eb - ea);
+      if (s1 > s2) std::swap(s1, s2);
+      s1 = std::max(0.0, s1);
+      s2 = std::min(1.0, s2);
+      if (s1 > s2) continue;
+    }
+    float top = 1e30f, bot = -1e30f, depth = 1e30f;
+    bool ok = true;
+    for (const double sv : {s1, s2}) {
+      const double qx = ax + sv * (bx - ax), qy = ay + sv * (by - ay);
+      const double t = (ux * qx + uy * qy) / len;
+      if (t < kNear_m) {
+        ok = false;
+        break;
+      }
+      const double z = o.z0_m + sv * (o.z1_m - o.z0_m);
+      top = std::min(top, static_cast<float>((fs.cam_z - (z + r)) * fs.f / t));
+      bot = std::max(bot, static_cast<float>((fs.cam_z - (z - r)) * fs.f / t));
+      depth = std::min(depth, static_cast<float>(t));
+    }
+    if (!ok) continue;
+    Span sp;
+    sp.depth_m = depth;
+    sp.top = top;
+    sp.bot = std::max(bot, top + 0.6f);  // thin branches stay at least a fraction of a pixel
+    sp.id = o.id;
+    const float light = amb + (1.f - amb) * 0.6f;
+    const int u = static_cast<int>(s1 * 200.0) + static_cast<int>(o.look >> 20);
+    shade(fs, sp, look.base, light, depth * len, look.tex, u, *fs.tex);
+    add_span(fs, c, sp, false);
+  }
+}
+
+void splat_board(const FrameSetup& fs, const Obstacle& o, const Look& look) {
+  int c0 = 0, c1 = 0;
+  const double half = 0.5 * std::hypot(o.x1_m - o.x0_m, o.y1_m - o.y0_m) + 0.05;
+  if (!column_range(fs, o.x_m, o.y_m, half, c0, c1)) return;
+  const RenderScratch& s = *fs.s;
+  const double ax = o.x0_m - fs.cam_x, ay = o.y0_m - fs.cam_y;
+  const double ex = o.x1_m - o.x0_m, ey = o.y1_m - o.y0_m;
+  // board normal for lighting
+  const double nl = std::hypot(ex, ey);
+  const double nx = -ey / nl, ny = ex / nl;
+  const float amb = static_cast<float>(fs.ap->ambient);
+  const float diff =
+      std::abs(static_cast<float>(nx) * fs.light_x + static_cast<float>(ny) * fs.light_y);
+  for (int c = c0; c <= c1; ++c) {
+    if (closed(fs, c)) continue;
+    const double dx = s.dir_x[static_cast<std::size_t>(c)],
+                 dy = s.dir_y[static_cast<std::size_t>(c)];
+    // solve t d = a + s e
+    const double den = dx * ey - dy * ex;
+    if (std::abs(den) < 1e-12) continue;
+    const double t = (ax * ey - ay * ex) / den;
+    const double sv = (ax * dy - ay * dx) / den;
+    if (sv < 0.0 || sv > 1.0 || t < kNear_m) continue;
+    Span sp;
+    sp.depth_m = static_cast<float>(t);
+    sp.top = static_cast<float>((fs.cam_z - o.z_max_m) * fs.f / t);
+    sp.bot = static_cast<float>((fs.cam_z - o.z_min_m) * fs.f / t);
+    sp.id = o.id;
+    shade(fs, sp, look.base, amb + (1.f - amb) * diff, t * std::hypot(dx, dy), look.tex,
+          static_cast<int>(sv * 63.0), *fs.tex);
+    add_span(fs, c, sp, false);
+  }
+}
+
+void splat(const FrameSetup& fs, const Obstacle& o) {
+  const Appearance& ap = *fs.ap;
+  switch (o.kind) {
+    case ObstacleKind::tree: {
+      const Look trunk = look_of(o, ap, false);
+      splat_cylinder(fs, o, o.x_m, o.y_m, o.radius_m, 0.0, o.z_max_m, trunk);
+      if (o.crown_radius_m > 0.0) {
+        const Look crown = look_of(o, ap, true);
+        splat_ellipsoid(fs, o, o.x_m, o.y_m, 0.5 * (o.crown_base_m + o.crown_top_m),
+                        o.crown_radius_m, 0.5 * (o.crown_top_m - o.crown_base_m), crown);
+      }
+      break;
+    }
+    case ObstacleKind::pole:
+      splat_cylinder(fs, o, o.x_m, o.y_m, o.radius_m, 0.0, o.z_max_m, look_of(o, ap, false));
+      break;
+    case ObstacleKind::sign: {
+      const Look board = look_of(o, ap, false);
+      splat_board(fs, o, board);
+      Look post = board;
+      post.base[0] = post.base[1] = post.base[2] = 110.f;
+      post.tex = Renderer::Textures::metal;
+      splat_cylinder(fs, o, o.x_m, o.y_m, kSignPostRadius_m, 0.0, o.z_min_m, post);
+      break;
+    }
+    case ObstacleKind::branch:
+      splat_branch(fs, o, look_of(o, ap, false));
+      break;
+    default:
+      splat_ellipsoid(fs, o, o.x_m, o.y_m, 0.5 * (o.z_min_m + o.z_max_m), o.radius_m,
+                      0.5 * (o.z_max_m - o.z_min_m), look_of(o, ap, false));
+  }
+}
+
+}  // namespace
+
+void Renderer::render(const CameraPose& pose, int scenario, std::uint64_t noise_index,
+                      RenderScratch& s, cv::Mat& frame, const RenderBuffers& buffers) const {
+  const World& world = *world_;
+  const WorldParams& wp = world.params();
+  const CameraParams& cam = wp.camera;
+  const Appearance& ap = wp.appearance;
+  const Textures& tex = *tex_;
+  const int W = cam.width, H = cam.height;
+  frame.create(H, W, CV_8UC3);
+  if (buffers.depth_m) buffers.depth_m->create(H, W, CV_32FC1);
+  if (buffers.ids) buffers.ids->create(H, W, CV_32SC1);
+
+  // ---- setup: level columns wide enough for the rolled image ----
+  FrameSetup fs{};
+  fs.tex = &tex;
+  fs.ap = &ap;
+  fs.s = &s;
+  fs.f = cam.focal_px();
+  fs.cam_x = pose.x_m;
+  fs.cam_y = pose.y_m;
+  fs.cam_z = pose.z_m;
+  fs.fwd_x = std::cos(pose.yaw_rad);
+  fs.fwd_y = std::sin(pose.yaw_rad);
+  fs.left_x = -fs.fwd_y;
+  fs.left_y = fs.fwd_x;
+  fs.range_m = cam.max_range_m > 0.0 ? cam.max_range_m : 3.0 * ap.haze_distance_m;
+  const double cr = std::cos(pose.roll_rad), sr = std::sin(pose.roll_rad);
+  const double amax = 0.5 * W * std::abs(cr) + 0.5 * H * std::abs(sr) + 2.0;
+  fs.bmax = 0.5 * W * std::abs(sr) + 0.5 * H * std::abs(cr) + 2.0;
+  fs.A0 = static_cast<int>(std::ceil(amax));
+  fs.NC = 2 * fs.A0 + 1;
+  fs.light_x = static_cast<float>(std::cos(ap.sun_azimuth_rad) * std::cos(ap.sun_elevation_rad));
+  fs.light_y = static_cast<float>(std::sin(ap.sun_azimuth_rad) * std::cos(ap.sun_elevation_rad));
+  fs.light_z = static_cast<float>(std::sin(ap.sun_elevation_rad));
+  fs.haze_inv = static_cast<float>(1.0 / ap.haze_distance_m);
+  const auto NC = static_cast<std::size_t>(fs.NC);
+  s.spans.resize(NC * RenderScratch::kMaxSpans);
+  s.count.assign(NC, 0);
+  s.occ_top.assign(NC, 1e30f);
+  s.occ_depth.assign(NC, 0.f);
+  s.dir_x.resize(NC);
+  s.dir_y.resize(NC);
+  s.sky_u.resize(NC);
+  for (int c = 0; c < fs.NC; ++c) {
+    const double ac = c - fs.A0 + 0.5;
+    const double k = -ac / fs.f;
+    s.dir_x[static_cast<std::size_t>(c)] = fs.fwd_x + k * fs.left_x;
+    s.dir_y[static_cast<std::size_t>(c)] = fs.fwd_y + k * fs.left_y;
+    const double az = pose.yaw_rad + std::atan(k);
+    s.sky_u[static_cast<std::size_t>(c)] =
+        static_cast<int>(std::floor(az / (2.0 * kPi) * 512.0 * 2.0)) & 511;
+  }
+
+  // ---- columns: obstacles front to back ----
+  const double half_tan = amax / fs.f;
+  const double far_l = fs.range_m * half_tan;
+  const double px[3] = {fs.cam_x, fs.cam_x + fs.range_m * fs.fwd_x + far_l * fs.left_x,
+                        fs.cam_x + fs.range_m * fs.fwd_x - far_l * fs.left_x};
+  const double py[3] = {fs.cam_y, fs.cam_y + fs.range_m * fs.fwd_y + far_l * fs.left_y,
+                        fs.cam_y + fs.range_m * fs.fwd_y - far_l * fs.left_y};
+  const Rect view{*std::min_element(px, px + 3) - 1.0, *std::max_element(px, px + 3) + 1.0,
+                  *std::min_element(py, py + 3) - 1.0, *std::max_element(py, py + 3) + 1.0};
+  for (const auto& o : world.explicit_obstacles()) splat(fs, o);
+  if (scenario >= 0)
+    for (const auto& o : world.scenario(scenario).obstacles) splat(fs, o);
+  if (!wp.populations.empty()) {
+    const double t = wp.tile_size_m, m = world.max_reach_m();
+    const auto tx0 = static_cast<std::int64_t>(std::floor((view.xmin - m) / t));
+    const auto tx1 = static_cast<std::int64_t>(std::floor((view.xmax + m) / t));
+    const auto ty0 = static_cast<std::int64_t>(std::floor((view.ymin - m) / t));
+    const auto ty1 = static_cast<std::int64_t>(std::floor((view.ymax + m) / t));
+    struct TileRef {
+      double d2;
+      std::int64_t tx, ty;
+    };
+    thread_local std::vector<TileRef> order;
+    order.clear();
+    for (std::int64_t tx = tx0; tx <= tx1; ++tx) {
+      for (std::int64_t ty = ty0; ty <= ty1; ++ty) {
+        const double mx = (static_cast<double>(tx) + 0.5) * t - fs.cam_x;
+        const double my = (static_cast<double>(ty) + 0.5) * t - fs.cam_y;
+        // skip tiles entirely behind the camera
+        const double df = mx * fs.fwd_x + my * fs.fwd_y;
+        if (df < -(0.75 * t + m)) continue;
+        order.push_back({mx * mx + my * my, tx, ty});
+      }
+    }
+    std::sort(order.begin(), order.end(), [](const TileRef& a, const TileRef& b) {
+      return a.d2 < b.d2 || (a.d2 == b.d2 && (a.tx < b.tx || (a.tx == b.tx && a.ty < b.ty)));
+    });
+    for (const auto& tr : order)
+      for (const auto& o : s.tiles.tile(world, tr.tx, tr.ty)) splat(fs, o);
+  }
+  // indoor: the camouflage wall behind everything
+  if (ap.indoor && ap.backdrop_radius_m > 0.0) {
+    const double ox = fs.cam_x - ap.backdrop_x_m, oy = fs.cam_y - ap.backdrop_y_m;
+    const double rr = ap.backdrop_radius_m;
+    const float camo[3] = {ap.leaves[0] * 0.9f, ap.leaves[1] * 0.9f, ap.leaves[2] * 0.9f};
+    for (int c = 0; c < fs.NC; ++c) {
+      if (closed(fs, c)) continue;
+      const double dx = s.dir_x[static_cast<std::size_t>(c)],
+                   dy = s.dir_y[static_cast<std::size_t>(c)];
+      const double a = dx * dx + dy * dy, b = dx * ox + dy * oy, cc = ox * ox + oy * oy - rr * rr;
+      const double disc = b * b - a * cc;
+      if (disc < 0.0) continue;
+      const double t = (-b + std::sqrt(disc)) / a;
+      if (t < kNear_m) continue;
+      Span sp;
+      sp.depth_m = static_cast<float>(t);
+      sp.top = static_cast<float>((fs.cam_z - ap.backdrop_height_m) * fs.f / t);
+      sp.bot = static_cast<float>(fs.cam_z * fs.f / t);
+      sp.id = 0;
+      const double ang = std::atan2(oy + t * dy, ox + t * dx);
+      const int u = static_cast<int>((ang / (2.0 * kPi) + 0.5) * kTexU * 8);
+      shade(fs, sp, camo, static_cast<float>(ap.ambient + 0.3), t * std::sqrt(a), Textures::camo, u,
+            tex);
+      add_span(fs, c, sp, true);
+    }
+  }
+
+  // ---- pixels ----
+  const float f = static_cast<float>(fs.f);
+  const float zf = static_cast<float>(fs.cam_z * fs.f);
+  const float ground_range = static_cast<float>(fs.range_m);
+  const float ground_light =
+      static_cast<float>(ap.ambient + (1.0 - ap.ambient) * 0.8 * std::sin(ap.sun_elevation_rad));
+  // ground colour by patch value, sky colour by elevation, haze by distance
+  float ground_lut[256][3];
+  for (int v = 0; v < 256; ++v)
+    for (int k = 0; k < 3; ++k)
+      ground_lut[v][k] =
+          (ap.ground_a[k] + (ap.ground_b[k] - ap.ground_a[k]) * v / 255.f) * ground_light / 128.f;
+  constexpr int kHazeLut = 1024;
+  const float haze_step = ground_range / (kHazeLut - 1);
+  thread_local std::vector<float> haze_lut;
+  haze_lut.resize(kHazeLut);
+  for (int i = 0; i < kHazeLut; ++i)
+    haze_lut[static_cast<std::size_t>(i)] = haze_of(fs, i * haze_step);
+  const float inv_haze_step = 1.f / haze_step;
+  float sky_lut[256][3];
+  for (int e = 0; e < 256; ++e) {
+    const float t = std::sqrt(e / 255.f);
+    for (int k = 0; k < 3; ++k)
+      sky_lut[e][k] = ap.sky_horizon[k] + (ap.sky_zenith[k] - ap.sky_horizon[k]) * t;
+  }
+  const float elev_scale = 255.f / (0.5f * static_cast<float>(kPi));
+  thread_local std::vector<int> elev_idx;
+  elev_idx.resize(static_cast<std::size_t>(fs.bmax) + 2);
+  for (std::size_t k = 0; k < elev_idx.size(); ++k)
+    elev_idx[k] =
+        std::min(255, static_cast<int>(std::atan(static_cast<double>(k) / fs.f) * elev_scale));
+  const float cloud_col[3] = {245.f, 245.f, 245.f};
+  const bool canopy_on = tex.canopy_threshold > 0;
+  const float canopy_dz = static_cast<float>(ap.canopy_height_m - fs.cam_z);
+  const float canopy_light = static_cast<float>(ap.ambient * 0.9);
+  // world position of the camera in ground texels, split into integer and fraction
+  const double gxs = fs.cam_x * 16.0, gys = fs.cam_y * 16.0;
+  const auto gxi = static_cast<std::int64_t>(std::floor(gxs));
+  const auto gyi = static_cast<std::int64_t>(std::floor(gys));
+  const float gxf = static_cast<float>(gxs - static_cast<double>(gxi));
+  const float gyf = static_cast<float>(gys - static_cast<double>(gyi));
+  const int gxo = static_cast<int>(gxi & 0xffff), gyo = static_cast<int>(gyi & 0xffff);
+  const auto* ground_fine = tex.ground_fine.data();
+  const auto* ground_blur = tex.ground_blur.data();
+  const auto* patch = tex.ground_patch.data();
+  const auto* canopy = tex.canopy.data();
+  const auto* clouds = tex.clouds.data();
+  const auto* noise = tex.noise.data();
+  std::uint32_t nbase =
+      static_cast<std::uint32_t>(derive_seed(world.seed(), "render/noise", noise_index));
+  const float A0f = static_cast<float>(fs.A0);
+  const float crf = static_cast<float>(cr), srf = static_cast<float>(sr);
+  const Span* spans = s.spans.data();
+  const int* counts = s.count.data();
+  const double* dir_x = s.dir_x.data();
+  const double* dir_y = s.dir_y.data();
+  const int* sky_u = s.sky_u.data();
+  constexpr float kInfDepth = std::numeric_limits<float>::infinity();
+
+  for (int j = 0; j < H; ++j) {
+    const float b = static_cast<float>(j) + 0.5f - 0.5f * static_cast<float>(H);
+    const float a_start = 0.5f - 0.5f * static_cast<float>(W);
+    float ap_ = a_start * crf - b * srf + A0f;
+    float bp = a_start * srf + b * crf;
+    std::uint8_t* out = frame.ptr<std::uint8_t>(j);
+    float* dout = buffers.depth_m ? buffers.depth_m->ptr<float>(j) : nullptr;
+    std::int32_t* iout = buffers.ids ? buffers.ids->ptr<std::int32_t>(j) : nullptr;
+    for (int i = 0; i < W; ++i, ap_ += crf, bp += srf, out += 3) {
+      const int c = static_cast<int>(ap_);
+      const Span* col = spans + static_cast<std::size_t>(c) * RenderScratch::kMaxSpans;
+      const int n = counts[c];
+      float r0, r1, r2, depth;
+      std::int32_t id = 0;
+      int k = 0;
+      for (; k < n; ++k)
+        if (bp >= col[k].top && bp < col[k].bot) break;
+      if (k < n) {
+        const Span& sp = col[k];
+        const float tv = sp.tex[static_cast<int>(sp.v0 + bp * sp.dv) & (kTexV - 1)];
+        r0 = sp.a[0] * tv + sp.b[0];
+        r1 = sp.a[1] * tv + sp.b[1];
+        r2 = sp.a[2] * tv + sp.b[2];
+        depth = sp.depth_m;
+        id = sp.id;
+      } else if (bp > 0.f) {
+        // ground plane
+        const float d = zf / bp;
+        if (d >= ground_range) {
+          r0 = ap.haze[0];
+          r1 = ap.haze[1];
+          r2 = ap.haze[2];
+        } else {
+          const float gx = gxf + d * static_cast<float>(dir_x[c]) * 16.f;
+          const float gy = gyf + d * static_cast<float>(dir_y[c]) * 16.f;
+          const int ix = gxo + static_cast<int>(gx + 65536.f) - 65536;
+          const int iy = gyo + static_cast<int>(gy + 65536.f) - 65536;
+          const float tv =
+              (d < 9.f ? ground_fine
+                       : ground_blur)[(ix & (kGround - 1)) + (iy & (kGround - 1)) * kGround];
+          const std::uint8_t pv =
+              patch[((ix >> 3) & (kPatch - 1)) + ((iy >> 3) & (kPatch - 1)) * kPatch];
+          const float h = haze_lut[static_cast<std::size_t>(d * inv_haze_step)];
+          const float g = tv * (1.f - h);
+          r0 = ground_lut[pv][0] * g + ap.haze[0] * h;
+          r1 = ground_lut[pv][1] * g + ap.haze[1] * h;
+          r2 = ground_lut[pv][2] * g + ap.haze[2] * h;
+        }
+        depth = d;
+      } else {
+        // sky, under the canopy when there is one
+        depth = kInfDepth;
+        bool leaf = false;
+        if (canopy_on) {
+          const float d = canopy_dz * f / std::max(-bp, 1e-3f);
+          if (d < ground_range) {
+            const float cxp = gxf + d * static_cast<float>(dir_x[c]) * 16.f;
+            const float cyp = gyf + d * static_cast<float>(dir_y[c]) * 16.f;
+            const int ix = (gxo + static_cast<int>(cxp + 65536.f) - 65536) >> 2;
+            const int iy = (gyo + static_cast<int>(cyp + 65536.f) - 65536) >> 2;
+            const std::uint8_t v = canopy[(ix & (kCanopy - 1)) + (iy & (kCanopy - 1)) * kCanopy];
+            if (v < tex.canopy_threshold) {
+              leaf = true;
+              const float h = haze_lut[static_cast<std::size_t>(d * inv_haze_step)];
+              const float l =
+                  canopy_light * (0.55f + 1.2f * v / static_cast<float>(tex.canopy_threshold));
+              r0 = ap.canopy[0] * l * (1.f - h) + ap.haze[0] * h;
+              r1 = ap.canopy[1] * l * (1.f - h) + ap.haze[1] * h;
+              r2 = ap.canopy[2] * l * (1.f - h) + ap.haze[2] * h;
+              depth = d;
+            }
+          }
+        }
+        if (!leaf) {
+          const int e = elev_idx[static_cast<std::size_t>(-bp)];
+          const float cl = clouds[sky_u[c] + ((e >> 1) & 127) * 512] * (1.f / 255.f);
+          r0 = sky_lut[e][0] + (cloud_col[0] - sky_lut[e][0]) * cl;
+          r1 = sky_lut[e][1] + (cloud_col[1] - sky_lut[e][1]) * cl;
+          r2 = sky_lut[e][2] + (cloud_col[2] - sky_lut[e][2]) * cl;
+        }
+      }
+      const float nz = noise[nbase >> 16];
+      nbase = nbase * 1664525u + 1013904223u;
+      out[0] = sat(r0 + nz);
+      out[1] = sat(r1 + nz);
+      out[2] = sat(r2 + nz);
+      if (dout) dout[i] = depth;
+      if (iout) iout[i] = id;
+    }
+  }
+  if (cam.jpeg_quality > 0) {
+    std::vector<std::uint8_t> buf;
+    cv::imencode(".jpg", frame, buf, {cv::IMWRITE_JPEG_QUALITY, cam.jpeg_quality});
+    cv::imdecode(buf, cv::IMREAD_COLOR, &frame);
+  }
+}
+
+}  // namespace forestpilot::sim
