@@ -2,11 +2,13 @@
 add_executable(forestpilot
   main.cpp
   features_command.cpp
+  train_command.cpp
   sim_command.cpp
 )
 target_include_directories(forestpilot PRIVATE ${PROJECT_SOURCE_DIR})
 target_link_libraries(forestpilot PRIVATE
   forestpilot::control
+  forestpilot::data
   forestpilot::sim
   forestpilot::vision
   opencv_imgcodecs

@@ -9,6 +9,7 @@
 namespace forestpilot::app {
 
 void add_features_command(CLI::App& app);
+void add_train_command(CLI::App& app);
 void add_sim_command(CLI::App& app);
 
 }  // namespace forestpilot::app

@@ -13,6 +13,7 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", "forestpilot 0.1.0");
   app.require_subcommand(1);
   forestpilot::app::add_features_command(app);
+  forestpilot::app::add_train_command(app);
   forestpilot::app::add_sim_command(app);
   try {
     app.parse(argc, argv);

@@ -32,7 +32,8 @@ TEST(RidgeTrainer, ChoosesLambdaOnHeldOutFlightsAndRefitsOnAll) {
   EXPECT_EQ(r.summary.heldout_flights, 2);  // flights 4 and 9
   EXPECT_EQ(r.summary.heldout_samples, 120);
   EXPECT_TRUE(r.summary.lambda_chosen);
-  ASSERT_EQ(r.summary.trials.size(), 11u);
+  ASSERT_GE(r.summary.trials.size(), 5u);  // >= 3 decades and 2 refinements
+  ASSERT_LE(r.summary.trials.size(), 11u);
   double best = std::numeric_limits<double>::infinity();
   for (const auto& t : r.summary.trials) best = std::min(best, t.heldout_mse);
   EXPECT_EQ(r.summary.heldout_mse, best);

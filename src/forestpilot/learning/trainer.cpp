@@ -163,9 +163,17 @@ TrainingResult RidgeTrainer::finish(const std::function<void(std::string_view)>&
     } else {
       const double nt = static_cast<double>(n_train);
       double best_e = 0, best = std::numeric_limits<double>::infinity();
-      for (int e = -7; e <= 1; ++e) {
+      // ascending decades; stop once two in a row are worse than the best (the held-out error
+      // is in practice unimodal in lambda, and each trial costs one Cholesky factorization)
+      int worse = 0;
+      for (int e = -7; e <= 1 && worse < 2; ++e) {
         const double mse = trial(nt * std::pow(10.0, e));
-        if (mse < best) best = mse, best_e = e;
+        if (mse < best) {
+          best = mse, best_e = e;
+          worse = 0;
+        } else {
+          ++worse;
+        }
       }
       for (double e : {best_e - 0.5, best_e + 0.5}) {
         const double mse = trial(nt * std::pow(10.0, e));

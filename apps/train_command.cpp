@@ -1,0 +1,134 @@
+// forestpilot train --data a.db [b.db ...] --out model.json [--lambda auto|VALUE]
+// forestpilot train --csv features.csv --out model.json [--grid 15x7]
+//
+// Grouped ridge regression (spec/learning.md) on recorded or CSV feature vectors, streamed through
+// sufficient statistics: memory depends on the feature dimension, not on the number of frames.
+#include <spdlog/sinks/stdout_color_sinks.h>
+#include <spdlog/spdlog.h>
+
+#include <cmath>
+#include <cstdio>
+#include <iostream>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "apps/commands.hpp"
+#include "forestpilot/core/error.hpp"
+#include "forestpilot/core/stopwatch.hpp"
+#include "forestpilot/data/datasets.hpp"
+
+namespace forestpilot::app {
+namespace {
+
+struct TrainArgs {
+  std::vector<std::string> data;
+  std::string csv;
+  std::string out;
+  std::string lambda = "auto";
+  std::string grid;  // "NXxNY"; empty = the data's own (recordings) or 15x7 (CSV)
+  std::vector<int> iterations;
+  double heldout_fraction = 0.2;
+  std::string precision = "float32";
+  bool quiet = false;
+};
+
+std::pair<int, int> parse_grid(const std::string& grid) {
+  int nx = 0, ny = 0;
+  char x = 0, extra = 0;
+  if (std::sscanf(grid.c_str(), "%d%c%d%c", &nx, &x, &ny, &extra) != 3 || x != 'x' || nx < 1 ||
+      ny < 1)
+    throw Error("--grid '" + grid + "': expected NXxNY, e.g. 15x7");
+  return {nx, ny};
+}
+
+void run_train(const TrainArgs& a) {
+  if (a.data.empty() == a.csv.empty())
+    throw Error("train: pass either --data FILE.db [FILE.db ...] or --csv FILE.csv");
+  TrainerOptions options;
+  if (a.lambda != "auto") {
+    std::size_t used = 0;
+    double v = -1;
+    try {
+      v = std::stod(a.lambda, &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    if (used != a.lambda.size() || !(v >= 0) || !std::isfinite(v))
+      throw Error("--lambda '" + a.lambda + "': expected 'auto' or a number >= 0");
+    options.lambda = v;
+  }
+  options.heldout_fraction = a.heldout_fraction;
+  if (a.precision == "float64")
+    options.statistics.precision = BatchPrecision::kFloat64;
+  else if (a.precision != "float32")
+    throw Error("--precision '" + a.precision + "': expected float32 or float64");
+  std::string why;
+  if (!options.is_valid(&why)) throw Error("train: " + why);
+
+  // progress on stderr, the summary on stdout
+  const auto log = std::make_shared<spdlog::logger>(
+      "train", std::make_shared<spdlog::sinks::stderr_color_sink_mt>());
+  const auto progress = [&](std::string_view line) {
+    if (!a.quiet) log->info("{}", line);
+  };
+  Stopwatch watch;
+  TrainingResult result = [&] {
+    if (!a.csv.empty()) {
+      const CsvDataset csv(a.csv);
+      const auto [nx, ny] = parse_grid(a.grid.empty() ? "15x7" : a.grid);
+      return csv.train(csv.paper_layout(nx, ny), options, progress);
+    }
+    if (!a.grid.empty()) {
+      const auto [nx, ny] = parse_grid(a.grid);
+      for (const auto& p : a.data) {
+        const RecordingReader reader(p);
+        if (reader.layout().grid_x() != nx || reader.layout().grid_y() != ny)
+          throw Error(p + ": holds features of layout '" + reader.layout().describe() +
+                      "', not of a " + a.grid + " grid; drop --grid or record with that grid");
+      }
+    }
+    SampleFilter filter;
+    filter.iterations = a.iterations;
+    return train_on_recordings(a.data, filter, options, progress);
+  }();
+  result.model.save(a.out);
+
+  const TrainingSummary& s = result.summary;
+  std::cout << "trained " << a.out << " (" << result.model.layout.describe() << ")\n"
+            << s.brief() << "\n"
+            << "total " << watch.elapsed() << " s\n";
+}
+
+}  // namespace
+
+void add_train_command(CLI::App& app) {
+  auto args = std::make_shared<TrainArgs>();
+  auto* cmd = app.add_subcommand(
+      "train", "Train the linear controller by grouped ridge regression on recorded flights");
+  cmd->add_option("--data", args->data, "Recordings (SQLite) to train on, all of one layout")
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--csv", args->csv,
+                  "CSV of feature vectors instead: header 'radon[0],...,[flight,]label'")
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--out", args->out, "Model file to write (JSON)")->required();
+  cmd->add_option("--lambda", args->lambda,
+                  "Ridge strength: 'auto' (chosen on held-out flights) or a number >= 0")
+      ->capture_default_str();
+  cmd->add_option("--grid", args->grid,
+                  "Window grid NXxNY: the CSV's (default 15x7), or a check of the recordings'");
+  cmd->add_option("--iterations", args->iterations,
+                  "Train only on frames of these DAgger iterations (default: all)")
+      ->delimiter(',');
+  cmd->add_option("--heldout-fraction", args->heldout_fraction,
+                  "Share of flights held out to choose lambda (every round(1/f)-th flight)")
+      ->capture_default_str();
+  cmd->add_option("--precision", args->precision,
+                  "Precision of each batch's rank-k product: float32 (fast) or float64")
+      ->capture_default_str();
+  cmd->add_flag("--quiet,-q", args->quiet, "No progress lines on stderr");
+  cmd->callback([args] { run_train(*args); });
+}
+
+}  // namespace forestpilot::app
