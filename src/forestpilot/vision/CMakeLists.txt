@@ -2,6 +2,12 @@ forestpilot_layer(vision
   SOURCES
     layout.cpp
     windows.cpp
+    cells.cpp
+    radon.cpp
+    structure_tensor.cpp
+    laws.cpp
+    flow.cpp
+    feature_extractor.cpp
   PUBLIC_DEPS
     forestpilot::core
     opencv_core
@@ -11,3 +17,6 @@ forestpilot_layer(vision
     opencv_video
     opencv_optflow
 )
+# no errno from sqrt and no floating-point traps let the per-pixel loops vectorize; results are
+# unchanged (this is not fast-math: no reassociation, NaN and Inf keep their meaning)
+target_compile_options(forestpilot_vision PRIVATE -fno-math-errno -fno-trapping-math)
