@@ -1,11 +1,137 @@
 // forestpilot features FRAME.png [--prev PREV.png] [--grid 15x7] [--format text|json|csv]
+//
+// Prints the feature vector of one camera frame in layout order (visual part first, then the flight
+// features, which are zero for a lone frame: no command history, drift or yaw).
+#include <cstdio>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <sstream>
+#include <string>
+#include <vector>
+
 #include "apps/commands.hpp"
+#include "forestpilot/core/error.hpp"
+#include "forestpilot/vision/feature_extractor.hpp"
+#include "forestpilot/vision/windows.hpp"
 
 namespace forestpilot::app {
+namespace {
+
+struct FeaturesArgs {
+  std::string frame;
+  std::string prev;
+  std::string grid = "15x7";
+  std::string format = "text";
+  std::string flow = "dis";
+  std::vector<std::string> without;
+};
+
+// Reads an 8-bit BGR image; a missing or unreadable file is an error naming `option` and the path.
+cv::Mat read_frame(const std::string& path, const std::string& option) {
+  if (!std::filesystem::exists(path))
+    throw Error(option + " " + path + ": no such file; give the path of a PNG or JPEG camera frame");
+  cv::Mat img = cv::imread(path, cv::IMREAD_COLOR);
+  if (img.empty())
+    throw Error(option + " " + path +
+                ": not an image OpenCV can read (corrupt or not PNG/JPEG/BMP); re-export the frame");
+  return img;
+}
+
+std::string value_text(float v) {
+  char buf[32];
+  std::snprintf(buf, sizeof(buf), "%.9g", static_cast<double>(v));
+  return buf;
+}
+
+void run(const FeaturesArgs& args) {
+  FeatureOptions options;
+  parse_grid(args.grid, options.grid_x, options.grid_y, "--grid");
+  options.flow_method = parse_flow_method(args.flow, "--flow");
+  for (const auto& g : args.without) {
+    auto& s = options.groups;
+    if (g == "radon") s.radon = false;
+    else if (g == "structure_tensor") s.structure_tensor = false;
+    else if (g == "laws") s.laws = false;
+    else if (g == "flow") s.flow = false;
+    else if (g == "command_history") s.command_history = false;
+    else if (g == "drift") s.drift = false;
+    else if (g == "yaw_deviation") s.yaw_deviation = false;
+    else
+      throw Error("--without '" + g +
+                  "': unknown group; use radon, structure_tensor, laws, flow, command_history, "
+                  "drift or yaw_deviation");
+  }
+
+  const cv::Mat frame = read_frame(args.frame, "FRAME");
+  cv::Mat prev;
+  if (!args.prev.empty()) {
+    prev = read_frame(args.prev, "--prev");
+    if (prev.size() != frame.size())
+      throw Error("--prev " + args.prev + " is " + std::to_string(prev.cols) + "x" +
+                  std::to_string(prev.rows) + " but FRAME " + args.frame + " is " +
+                  std::to_string(frame.cols) + "x" + std::to_string(frame.rows) +
+                  "; flow needs two frames of the same size");
+  }
+  try {
+    make_window_grid(frame.cols, frame.rows, options.grid_x, options.grid_y);
+  } catch (const Error& e) {
+    throw Error(std::string("--grid ") + args.grid + ": " + e.what());
+  }
+
+  FeatureExtractor extractor(options);
+  std::vector<float> values(extractor.layout().dim(), 0.0f);
+  if (!prev.empty()) extractor.compute(prev, values);
+  extractor.compute(frame, values);
+  const FeatureLayout& layout = extractor.layout();
+
+  std::ostringstream out;
+  if (args.format == "text") {
+    for (float v : values) out << value_text(v) << "\n";
+  } else if (args.format == "csv") {
+    for (int i = 0; i < layout.dim(); ++i) out << (i ? "," : "") << layout.feature_name(i);
+    out << "\n";
+    for (int i = 0; i < layout.dim(); ++i) out << (i ? "," : "") << value_text(values[i]);
+    out << "\n";
+  } else if (args.format == "json") {
+    const auto& t = extractor.last_timings();
+    nlohmann::json j = {{"frame", args.frame},
+                        {"prev", args.prev.empty() ? nlohmann::json() : nlohmann::json(args.prev)},
+                        {"width", frame.cols},
+                        {"height", frame.rows},
+                        {"flow_method", to_string(options.flow_method)},
+                        {"layout", layout.to_json()},
+                        {"values", values},
+                        {"timings_s",
+                         {{"color", t.color_s},
+                          {"radon", t.radon_s},
+                          {"structure_tensor", t.structure_tensor_s},
+                          {"laws", t.laws_s},
+                          {"flow", t.flow_s},
+                          {"total", t.total_s}}}};
+    out << j.dump() << "\n";
+  } else {
+    throw Error("--format '" + args.format + "': use text, json or csv");
+  }
+  std::fputs(out.str().c_str(), stdout);
+}
+
+}  // namespace
 
 void add_features_command(CLI::App& app) {
-  auto* cmd = app.add_subcommand("features", "Print the feature vector of one camera frame");
-  cmd->callback([] {});
+  auto args = std::make_shared<FeaturesArgs>();
+  auto* cmd = app.add_subcommand(
+      "features", "Print the feature vector of one camera frame (spec/features.md layout)");
+  cmd->add_option("FRAME", args->frame, "Camera frame (PNG, JPEG, ...)")->required();
+  cmd->add_option("--prev", args->prev, "Previous frame, for optical flow (same size)");
+  cmd->add_option("--grid", args->grid, "Window grid NXxNY")->capture_default_str();
+  cmd->add_option("--format", args->format, "text (one value per line), json or csv")
+      ->capture_default_str();
+  cmd->add_option("--flow", args->flow, "Optical flow: dis, farneback or tvl1")
+      ->capture_default_str();
+  cmd->add_option("--without", args->without, "Groups to leave out (ablation), e.g. flow")
+      ->delimiter(',');
+  cmd->callback([args] { run(*args); });
 }
 
 }  // namespace forestpilot::app

@@ -1,1 +1,12 @@
-
+# Command-line tests: they run the built forestpilot binary.
+forestpilot_test(apps_tests
+  SOURCES
+    features_command_test.cpp
+  DEPS
+    opencv_imgcodecs
+    opencv_imgproc
+    nlohmann_json::nlohmann_json
+  LABELS apps
+)
+target_compile_definitions(apps_tests PRIVATE FORESTPILOT_BINARY="$<TARGET_FILE:forestpilot>")
+add_dependencies(apps_tests forestpilot)
