@@ -1,3 +1,4 @@
+# sim implements the header-only Vehicle interface of control/vehicle.hpp; it links core only.
 forestpilot_layer(sim
   SOURCES
     obstacle.cpp
@@ -7,7 +8,7 @@ forestpilot_layer(sim
     sim_vehicle.cpp
     map.cpp
   PUBLIC_DEPS
-    forestpilot::control
+    forestpilot::core
     opencv_imgproc
   PRIVATE_DEPS
     yaml-cpp

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <opencv2/imgcodecs.hpp>
 
@@ -117,7 +118,7 @@ struct Renderer::Textures {
   std::vector<std::uint8_t> column[kColumns][2];  // [kind][mip level]
   float texels_per_m[kColumns] = {40, 24, 40, 40, 40, 12};
   std::vector<std::uint8_t> ground_fine, ground_blur, ground_patch, canopy, clouds;
-  std::uint8_t canopy_threshold = 0;
+  int canopy_threshold = 0;  // texels below it are leaves; 256 = closed ceiling
   std::vector<std::int8_t> noise;
 };
 
@@ -181,7 +182,7 @@ Renderer::Renderer(const World& world) : world_(&world) {
     std::sort(sorted.begin(), sorted.end());
     const double cov = world.params().appearance.canopy_coverage;
     const auto k = static_cast<std::size_t>(std::clamp(cov, 0.0, 1.0) * (sorted.size() - 1));
-    t->canopy_threshold = cov <= 0.0 ? 0 : (cov >= 1.0 ? 255 : sorted[k]);
+    t->canopy_threshold = cov <= 0.0 ? 0 : (cov >= 1.0 ? 256 : static_cast<int>(sorted[k]));
   }
   {
     auto c = fbm(512, 128, 16, 4, 4, 0.55, rng);
@@ -196,6 +197,12 @@ Renderer::Renderer(const World& world) : world_(&world) {
   for (auto& n : t->noise)
     n = static_cast<std::int8_t>(std::clamp(std::lround(rng.normal() * sd), -100L, 100L));
   tex_ = std::move(t);
+  // tallest thing a procedural tile can hold (trees with their crowns)
+  for (const auto& p : world.params().populations)
+    max_top_m_ =
+        std::max(max_top_m_, p.kind == ObstacleKind::tree
+                                 ? p.height_max_m + 0.5 * (9.0 * p.radius_max_m + 1.5) + 1.0
+                                 : p.height_max_m + p.length_max_m + 1.0);
 }
 
 // ---- tile cache ----
@@ -254,12 +261,20 @@ struct FrameSetup {
   double range_m;
   double bmax;
   int A0, NC;
-  float light_x, light_y, light_z;  // unit vector towards the sun
-  float haze_inv;                   // 1 / haze distance
+  float light_x, light_y, light_z;       // unit vector towards the sun
+  float haze_inv;                        // 1 / haze distance
+  const float* haze_lut = nullptr;       // haze share by distance, kHazeLut steps up to 2 x range
+  float haze_lut_scale = 0.f;            // entries per metre
+  float obj_top = 0.f, obj_depth = 0.f;  // bounds of the obstacle being splatted
 };
 
+// Haze share at a distance: 1 - exp(-d / haze distance), faded to 1 over the last 30% of the
+// draw distance so that nothing pops in at the far end.
 float haze_of(const FrameSetup& fs, double euclid_m) {
-  return 1.f - std::exp(-static_cast<float>(euclid_m) * fs.haze_inv);
+  const float d = static_cast<float>(euclid_m);
+  const float h = 1.f - std::exp(-d * fs.haze_inv);
+  const auto far = static_cast<float>(fs.range_m);
+  return std::max(h, smoothstep(0.7f * far, far, d));
 }
 
 // Adds span `sp` to column c if it is not hidden; `grounded` when it reaches down to the ground.
@@ -291,10 +306,17 @@ void add_span(const FrameSetup& fs, int c, Span sp, bool grounded) {
   }
 }
 
+constexpr int kHazeLut = 2048;
+
+float haze_fast(const FrameSetup& fs, double euclid_m) {
+  const double i = euclid_m * fs.haze_lut_scale;
+  return i >= kHazeLut - 1 ? 1.f : fs.haze_lut[static_cast<int>(i)];
+}
+
 // Shading of a span: base colour (BGR 0..255) lit by `light`, hazed at euclidean distance.
 void shade(const FrameSetup& fs, Span& sp, const float* base, float light, double euclid_m,
            int tex_kind, int u, const Renderer::Textures& tex) {
-  const float h = haze_of(fs, euclid_m);
+  const float h = haze_fast(fs, euclid_m);
   for (int k = 0; k < 3; ++k) {
     sp.a[k] = base[k] * light * (1.f - h) / 128.f;
     sp.b[k] = fs.ap->haze[k] * h;
@@ -377,33 +399,52 @@ Look look_of(const Obstacle& o, const Appearance& ap, bool crown) {
 }
 
 // Column range [c0, c1] that a circle of radius `rad` around (px, py) can touch; false if none.
+// The tangents from the camera bound it (no trigonometry).
 bool column_range(const FrameSetup& fs, double px, double py, double rad, int& c0, int& c1) {
   const double rx = px - fs.cam_x, ry = py - fs.cam_y;
   const double df = rx * fs.fwd_x + ry * fs.fwd_y;
   const double dl = rx * fs.left_x + ry * fs.left_y;
   if (df + rad < kNear_m || df - rad > fs.range_m) return false;
-  const double dist = std::hypot(df, dl);
-  if (dist <= rad + kNear_m) {
+  const double d2 = df * df + dl * dl;
+  if (d2 <= (rad + kNear_m) * (rad + kNear_m)) {
     c0 = 0;
     c1 = fs.NC - 1;
     return true;
   }
-  const double theta = std::atan2(dl, df);  // to the left positive
-  const double alpha = std::asin(std::min(1.0, rad / dist));
-  const double lim = 0.5 * kPi - 1e-3;
-  const double th_left = std::min(theta + alpha, lim), th_right = std::max(theta - alpha, -lim);
-  if (th_right >= lim || th_left <= -lim) return false;
-  // a' = -f tan(angle): left edge gives the smallest a'
-  const double a_lo = -fs.f * std::tan(th_left), a_hi = -fs.f * std::tan(th_right);
+  const double d = std::sqrt(d2);
+  const double ux = df / d, uy = dl / d;
+  const double sa = rad / d, ca = std::sqrt(1.0 - sa * sa);
+  // left tangent (rotated +alpha) gives the smallest a' = -f dl / df, the right one the largest
+  const double lx = ux * ca - uy * sa, ly = ux * sa + uy * ca;
+  const double qx = ux * ca + uy * sa, qy = -ux * sa + uy * ca;
+  const double big = 1e9;
+  const double a_lo = lx > 1e-9 ? -fs.f * ly / lx : -big;
+  const double a_hi = qx > 1e-9 ? -fs.f * qy / qx : big;
+  if (lx <= 1e-9 && qx <= 1e-9 && df <= 0.0) return false;
   const double c_lo = a_lo + fs.A0, c_hi = a_hi + fs.A0;
-  if (c_hi < 0.0 || c_lo > fs.NC - 1) return false;
-  c0 = std::max(0, static_cast<int>(std::floor(c_lo)));
-  c1 = std::min(fs.NC - 1, static_cast<int>(std::floor(c_hi)));
+  if (c_hi < 0.0 || c_lo > fs.NC - 1 || c_lo > c_hi) return false;
+  c0 = std::max(0, static_cast<int>(std::floor(std::max(c_lo, -1.0))));
+  c1 = std::min(fs.NC - 1, static_cast<int>(std::floor(std::min(c_hi, fs.NC + 1.0))));
   return c0 <= c1;
 }
 
+// Fast atan2 (error < 0.005 rad), for texture coordinates only.
+inline double fast_atan2(double y, double x) {
+  const double ax = std::abs(x), ay = std::abs(y);
+  const double mx = std::max(ax, ay), mn = std::min(ax, ay);
+  if (mx == 0.0) return 0.0;
+  const double a = mn / mx, s2 = a * a;
+  double r = ((-0.0464964749 * s2 + 0.15931422) * s2 - 0.327622764) * s2 * a + a;
+  if (ay > ax) r = 1.57079637 - r;
+  if (x < 0.0) r = 3.14159274 - r;
+  return y < 0.0 ? -r : r;
+}
+
+// True when column c already hides everything of the obstacle being splatted (whose highest
+// image row is at least fs.obj_top and nearest depth at least fs.obj_depth).
 bool closed(const FrameSetup& fs, int c) {
-  return fs.s->occ_top[static_cast<std::size_t>(c)] <= -fs.bmax;
+  const auto cs = static_cast<std::size_t>(c);
+  return fs.s->occ_top[cs] <= fs.obj_top && fs.s->occ_depth[cs] <= fs.obj_depth;
 }
 
 void splat_cylinder(const FrameSetup& fs, const Obstacle& o, double cx, double cy, double r,
@@ -433,7 +474,7 @@ void splat_cylinder(const FrameSetup& fs, const Obstacle& o, double cx, double c
     const float diff =
         std::max(0.f, static_cast<float>(nx) * fs.light_x + static_cast<float>(ny) * fs.light_y);
     const float light = amb + (1.f - amb) * 1.3f * diff;
-    const double ang = std::atan2(ny, nx);
+    const double ang = fast_atan2(ny, nx);
     const int u = static_cast<int>((ang / (2.0 * kPi) + 0.5) * kTexU * std::max(1.0, r * 8.0)) +
                   static_cast<int>(o.look >> 20);
     shade(fs, sp, look.base, light, t * std::sqrt(a), look.tex, u, *fs.tex);
@@ -452,7 +493,7 @@ void splat_ellipsoid(const FrameSetup& fs, const Obstacle& o, double cx, double 
     if (closed(fs, c)) continue;
     const double dx = s.dir_x[static_cast<std::size_t>(c)],
                  dy = s.dir_y[static_cast<std::size_t>(c)];
-    const double len = std::sqrt(dx * dx + dy * dy);
+    const double len = s.dir_len[static_cast<std::size_t>(c)];
     const double ux = dx / len, uy = dy / len;
     const double e = ux * py - uy * px;  // signed offset of the centre from the ray (left +)
     if (std::abs(e) >= rh) continue;
@@ -495,7 +536,7 @@ void splat_branch(const FrameSetup& fs, const Obstacle& o, const Look& look) {
     if (closed(fs, c)) continue;
     const double dx = s.dir_x[static_cast<std::size_t>(c)],
                  dy = s.dir_y[static_cast<std::size_t>(c)];
-    const double len = std::sqrt(dx * dx + dy * dy);
+    const double len = s.dir_len[static_cast<std::size_t>(c)];
     const double ux = dx / len, uy = dy / len;
     const double ea = ux * ay - uy * ax, eb = ux * by - uy * bx;
     double s1 = 0.0, s2 = 1.0;
@@ -570,8 +611,30 @@ void splat_board(const FrameSetup& fs, const Obstacle& o, const Look& look) {
   }
 }
 
-void splat(const FrameSetup& fs, const Obstacle& o) {
+void splat(FrameSetup& fs, const Obstacle& o) {
   const Appearance& ap = *fs.ap;
+  // bounding circle and top of everything drawn for the obstacle
+  double bx = o.x_m, by = o.y_m, rad = o.radius_m, zt = o.z_max_m;
+  if (o.kind == ObstacleKind::tree) {
+    rad = std::max(rad, o.crown_radius_m);
+    if (o.crown_radius_m > 0.0) zt = std::max(zt, o.crown_top_m);
+  } else if (o.kind == ObstacleKind::branch) {
+    bx = 0.5 * (o.x0_m + o.x1_m);
+    by = 0.5 * (o.y0_m + o.y1_m);
+    rad = 0.5 * std::hypot(o.x1_m - o.x0_m, o.y1_m - o.y0_m) + o.radius_m;
+  } else if (o.kind == ObstacleKind::sign) {
+    rad = 0.5 * std::hypot(o.x1_m - o.x0_m, o.y1_m - o.y0_m) + 0.05;
+  }
+  int c0 = 0, c1 = 0;
+  if (!column_range(fs, bx, by, rad, c0, c1)) return;
+  const double df = (bx - fs.cam_x) * fs.fwd_x + (by - fs.cam_y) * fs.fwd_y;
+  const double dmin = std::max(df - rad, static_cast<double>(kNear_m));
+  fs.obj_depth = static_cast<float>(dmin);
+  fs.obj_top = static_cast<float>(zt > fs.cam_z ? (fs.cam_z - zt) * fs.f / dmin
+                                                : (fs.cam_z - zt) * fs.f / (df + rad));
+  bool any = false;
+  for (int c = c0; c <= c1 && !any; ++c) any = !closed(fs, c);
+  if (!any) return;
   switch (o.kind) {
     case ObstacleKind::tree: {
       const Look trunk = look_of(o, ap, false);
@@ -631,7 +694,7 @@ void Renderer::render(const CameraPose& pose, int scenario, std::uint64_t noise_
   fs.fwd_y = std::sin(pose.yaw_rad);
   fs.left_x = -fs.fwd_y;
   fs.left_y = fs.fwd_x;
-  fs.range_m = cam.max_range_m > 0.0 ? cam.max_range_m : 3.0 * ap.haze_distance_m;
+  fs.range_m = cam.max_range_m > 0.0 ? cam.max_range_m : 2.0 * ap.haze_distance_m;
   const double cr = std::cos(pose.roll_rad), sr = std::sin(pose.roll_rad);
   const double amax = 0.5 * W * std::abs(cr) + 0.5 * H * std::abs(sr) + 2.0;
   fs.bmax = 0.5 * W * std::abs(sr) + 0.5 * H * std::abs(cr) + 2.0;
@@ -649,11 +712,19 @@ void Renderer::render(const CameraPose& pose, int scenario, std::uint64_t noise_
   s.dir_x.resize(NC);
   s.dir_y.resize(NC);
   s.sky_u.resize(NC);
+  s.dir_len.resize(NC);
+  s.haze_lut.resize(kHazeLut);
+  fs.haze_lut_scale = static_cast<float>((kHazeLut - 1) / (2.0 * fs.range_m));
+  for (int i = 0; i < kHazeLut; ++i)
+    s.haze_lut[static_cast<std::size_t>(i)] =
+        haze_of(fs, i / static_cast<double>(fs.haze_lut_scale));
+  fs.haze_lut = s.haze_lut.data();
   for (int c = 0; c < fs.NC; ++c) {
     const double ac = c - fs.A0 + 0.5;
     const double k = -ac / fs.f;
     s.dir_x[static_cast<std::size_t>(c)] = fs.fwd_x + k * fs.left_x;
     s.dir_y[static_cast<std::size_t>(c)] = fs.fwd_y + k * fs.left_y;
+    s.dir_len[static_cast<std::size_t>(c)] = std::sqrt(1.0 + k * k);
     const double az = pose.yaw_rad + std::atan(k);
     s.sky_u[static_cast<std::size_t>(c)] =
         static_cast<int>(std::floor(az / (2.0 * kPi) * 512.0 * 2.0)) & 511;
@@ -696,11 +767,28 @@ void Renderer::render(const CameraPose& pose, int scenario, std::uint64_t noise_
     std::sort(order.begin(), order.end(), [](const TileRef& a, const TileRef& b) {
       return a.d2 < b.d2 || (a.d2 == b.d2 && (a.tx < b.tx || (a.tx == b.tx && a.ty < b.ty)));
     });
-    for (const auto& tr : order)
+    // a tile whose every column is already closed for its nearest point and the tallest
+    // obstacle is skipped whole (most of the far forest in dense worlds)
+    const double tile_rad = 0.7072 * t + m;
+    for (const auto& tr : order) {
+      const double tcx = (static_cast<double>(tr.tx) + 0.5) * t;
+      const double tcy = (static_cast<double>(tr.ty) + 0.5) * t;
+      int c0 = 0, c1 = 0;
+      if (!column_range(fs, tcx, tcy, tile_rad, c0, c1)) continue;
+      const double df = (tcx - fs.cam_x) * fs.fwd_x + (tcy - fs.cam_y) * fs.fwd_y;
+      const double dmin = std::max(df - tile_rad, static_cast<double>(kNear_m));
+      fs.obj_depth = static_cast<float>(dmin);
+      fs.obj_top = static_cast<float>((fs.cam_z - max_top_m_) * fs.f / dmin);
+      bool any = false;
+      for (int c = c0; c <= c1 && !any; ++c) any = !closed(fs, c);
+      if (!any) continue;
       for (const auto& o : s.tiles.tile(world, tr.tx, tr.ty)) splat(fs, o);
+    }
   }
   // indoor: the camouflage wall behind everything
   if (ap.indoor && ap.backdrop_radius_m > 0.0) {
+    fs.obj_top = -1e30f;
+    fs.obj_depth = 1e30f;
     const double ox = fs.cam_x - ap.backdrop_x_m, oy = fs.cam_y - ap.backdrop_y_m;
     const double rr = ap.backdrop_radius_m;
     const float camo[3] = {ap.leaves[0] * 0.9f, ap.leaves[1] * 0.9f, ap.leaves[2] * 0.9f};
@@ -718,7 +806,7 @@ void Renderer::render(const CameraPose& pose, int scenario, std::uint64_t noise_
       sp.top = static_cast<float>((fs.cam_z - ap.backdrop_height_m) * fs.f / t);
       sp.bot = static_cast<float>(fs.cam_z * fs.f / t);
       sp.id = 0;
-      const double ang = std::atan2(oy + t * dy, ox + t * dx);
+      const double ang = fast_atan2(oy + t * dy, ox + t * dx);
       const int u = static_cast<int>((ang / (2.0 * kPi) + 0.5) * kTexU * 8);
       shade(fs, sp, camo, static_cast<float>(ap.ambient + 0.3), t * std::sqrt(a), Textures::camo, u,
             tex);
@@ -726,153 +814,212 @@ void Renderer::render(const CameraPose& pose, int scenario, std::uint64_t noise_
     }
   }
 
-  // ---- pixels ----
+  // ---- per-row tables of the level image (row r is at b' = r - R0 + 0.5) ----
   const float f = static_cast<float>(fs.f);
   const float zf = static_cast<float>(fs.cam_z * fs.f);
-  const float ground_range = static_cast<float>(fs.range_m);
+  const auto range = static_cast<float>(fs.range_m);
+  const int R0 = static_cast<int>(std::ceil(fs.bmax));
+  const int NR = 2 * R0;
+  const auto NRs = static_cast<std::size_t>(NR);
+  const bool want_depth = buffers.depth_m != nullptr, want_ids = buffers.ids != nullptr;
+  s.level_bgr.resize(NC * NRs * 3);
+  if (want_depth) s.level_depth.resize(NC * NRs);
+  if (want_ids) s.level_id.resize(NC * NRs);
+  s.owner.resize(NRs);
+  s.row_d.resize(NRs);
+  s.row_h.resize(NRs);
+  s.row_e.resize(NRs);
+  const bool canopy_on = tex.canopy_threshold > 0;
+  const float canopy_dz = static_cast<float>(ap.canopy_height_m - fs.cam_z);
+  const float elev_scale = 255.f / (0.5f * static_cast<float>(kPi));
+  for (int r = 0; r < NR; ++r) {
+    const float bpr = static_cast<float>(r - R0) + 0.5f;
+    const auto ri = static_cast<std::size_t>(r);
+    if (bpr > 0.f) {
+      const float d = zf / bpr;
+      s.row_d[ri] = d;
+      s.row_h[ri] = d < range ? haze_of(fs, d) : 1.f;
+      s.row_e[ri] = 0;
+    } else {
+      const float d = canopy_dz * f / std::max(-bpr, 1e-3f);
+      s.row_d[ri] = d;
+      s.row_h[ri] = d < range ? haze_of(fs, d) : 1.f;
+      s.row_e[ri] = std::min(255, static_cast<int>(std::atan(-bpr / f) * elev_scale));
+    }
+  }
   const float ground_light =
       static_cast<float>(ap.ambient + (1.0 - ap.ambient) * 0.8 * std::sin(ap.sun_elevation_rad));
-  // ground colour by patch value, sky colour by elevation, haze by distance
   float ground_lut[256][3];
   for (int v = 0; v < 256; ++v)
     for (int k = 0; k < 3; ++k)
       ground_lut[v][k] =
-          (ap.ground_a[k] + (ap.ground_b[k] - ap.ground_a[k]) * v / 255.f) * ground_light / 128.f;
-  constexpr int kHazeLut = 1024;
-  const float haze_step = ground_range / (kHazeLut - 1);
-  thread_local std::vector<float> haze_lut;
-  haze_lut.resize(kHazeLut);
-  for (int i = 0; i < kHazeLut; ++i)
-    haze_lut[static_cast<std::size_t>(i)] = haze_of(fs, i * haze_step);
-  const float inv_haze_step = 1.f / haze_step;
+          (ap.ground_a[k] + (ap.ground_b[k] - ap.ground_a[k]) * static_cast<float>(v) / 255.f) *
+          ground_light / 128.f;
   float sky_lut[256][3];
   for (int e = 0; e < 256; ++e) {
-    const float t = std::sqrt(e / 255.f);
+    const float t = std::sqrt(static_cast<float>(e) / 255.f);
     for (int k = 0; k < 3; ++k)
       sky_lut[e][k] = ap.sky_horizon[k] + (ap.sky_zenith[k] - ap.sky_horizon[k]) * t;
   }
-  const float elev_scale = 255.f / (0.5f * static_cast<float>(kPi));
-  thread_local std::vector<int> elev_idx;
-  elev_idx.resize(static_cast<std::size_t>(fs.bmax) + 2);
-  for (std::size_t k = 0; k < elev_idx.size(); ++k)
-    elev_idx[k] =
-        std::min(255, static_cast<int>(std::atan(static_cast<double>(k) / fs.f) * elev_scale));
   const float cloud_col[3] = {245.f, 245.f, 245.f};
-  const bool canopy_on = tex.canopy_threshold > 0;
-  const float canopy_dz = static_cast<float>(ap.canopy_height_m - fs.cam_z);
   const float canopy_light = static_cast<float>(ap.ambient * 0.9);
-  // world position of the camera in ground texels, split into integer and fraction
+  const float canopy_thr = static_cast<float>(tex.canopy_threshold);
+  // camera position in ground texels (1/16 m), split into integer and fraction
   const double gxs = fs.cam_x * 16.0, gys = fs.cam_y * 16.0;
   const auto gxi = static_cast<std::int64_t>(std::floor(gxs));
   const auto gyi = static_cast<std::int64_t>(std::floor(gys));
-  const float gxf = static_cast<float>(gxs - static_cast<double>(gxi));
-  const float gyf = static_cast<float>(gys - static_cast<double>(gyi));
+  const auto gxf = static_cast<float>(gxs - static_cast<double>(gxi));
+  const auto gyf = static_cast<float>(gys - static_cast<double>(gyi));
   const int gxo = static_cast<int>(gxi & 0xffff), gyo = static_cast<int>(gyi & 0xffff);
-  const auto* ground_fine = tex.ground_fine.data();
-  const auto* ground_blur = tex.ground_blur.data();
-  const auto* patch = tex.ground_patch.data();
-  const auto* canopy = tex.canopy.data();
-  const auto* clouds = tex.clouds.data();
-  const auto* noise = tex.noise.data();
-  std::uint32_t nbase =
-      static_cast<std::uint32_t>(derive_seed(world.seed(), "render/noise", noise_index));
-  const float A0f = static_cast<float>(fs.A0);
-  const float crf = static_cast<float>(cr), srf = static_cast<float>(sr);
-  const Span* spans = s.spans.data();
-  const int* counts = s.count.data();
-  const double* dir_x = s.dir_x.data();
-  const double* dir_y = s.dir_y.data();
-  const int* sky_u = s.sky_u.data();
+  const std::uint8_t* ground_fine = tex.ground_fine.data();
+  const std::uint8_t* ground_blur = tex.ground_blur.data();
+  const std::uint8_t* patch = tex.ground_patch.data();
+  const std::uint8_t* canopy = tex.canopy.data();
+  const std::uint8_t* clouds = tex.clouds.data();
+  const float* row_d = s.row_d.data();
+  const float* row_h = s.row_h.data();
+  const int* row_e = s.row_e.data();
+  std::uint8_t* owner = s.owner.data();
   constexpr float kInfDepth = std::numeric_limits<float>::infinity();
+  const double hw = 0.5 * W, hh = 0.5 * H;
 
-  for (int j = 0; j < H; ++j) {
-    const float b = static_cast<float>(j) + 0.5f - 0.5f * static_cast<float>(H);
-    const float a_start = 0.5f - 0.5f * static_cast<float>(W);
-    float ap_ = a_start * crf - b * srf + A0f;
-    float bp = a_start * srf + b * crf;
-    std::uint8_t* out = frame.ptr<std::uint8_t>(j);
-    float* dout = buffers.depth_m ? buffers.depth_m->ptr<float>(j) : nullptr;
-    std::int32_t* iout = buffers.ids ? buffers.ids->ptr<std::int32_t>(j) : nullptr;
-    for (int i = 0; i < W; ++i, ap_ += crf, bp += srf, out += 3) {
-      const int c = static_cast<int>(ap_);
-      const Span* col = spans + static_cast<std::size_t>(c) * RenderScratch::kMaxSpans;
-      const int n = counts[c];
+  // ---- level image, column by column: nearest span per row, else ground or sky ----
+  for (int c = 0; c < fs.NC; ++c) {
+    const auto cs = static_cast<std::size_t>(c);
+    // rows of this column that the rolled image samples
+    int lo = 0, hi = NR;
+    if (std::abs(sr) > 1e-9) {
+      const double ac = c - fs.A0 + 0.5;
+      double b0 = (-hw - ac * cr) / sr, b1 = (hw - ac * cr) / sr;
+      if (b0 > b1) std::swap(b0, b1);
+      const double b2 = (-hh + ac * sr) / cr, b3 = (hh + ac * sr) / cr;
+      const double blo = std::max(b0, std::min(b2, b3)), bhi = std::min(b1, std::max(b2, b3));
+      if (blo > bhi) continue;
+      lo = std::clamp(static_cast<int>(std::floor(blo)) + R0 - 2, 0, NR);
+      hi = std::clamp(static_cast<int>(std::ceil(bhi)) + R0 + 2, 0, NR);
+    }
+    if (lo >= hi) continue;
+    const Span* col = &s.spans[cs * RenderScratch::kMaxSpans];
+    const int n = s.count[cs];
+    std::memset(owner + lo, 0xFF, static_cast<std::size_t>(hi - lo));
+    for (int k = n - 1; k >= 0; --k) {
+      const Span& sp = col[k];
+      int r0 = static_cast<int>(std::ceil(sp.top + static_cast<float>(R0) - 0.5f));
+      int r1 = static_cast<int>(std::ceil(sp.bot + static_cast<float>(R0) - 0.5f));
+      if (r1 <= r0) {  // thinner than a row: keep it one row thick
+        r0 = static_cast<int>(std::floor(0.5f * (sp.top + sp.bot) + static_cast<float>(R0)));
+        r1 = r0 + 1;
+      }
+      r0 = std::max(r0, lo);
+      r1 = std::min(r1, hi);
+      if (r1 > r0) std::memset(owner + r0, k, static_cast<std::size_t>(r1 - r0));
+    }
+    const float dx16 = static_cast<float>(s.dir_x[cs]) * 16.f;
+    const float dy16 = static_cast<float>(s.dir_y[cs]) * 16.f;
+    const int su = s.sky_u[cs];
+    // the level image is row-major: a column's pixels are NC apart, but the ~NR cache lines a
+    // column touches stay in L1 for the next columns, and the rotation below reads rows
+    std::uint8_t* L = s.level_bgr.data() + cs * 3;
+    float* LD = want_depth ? s.level_depth.data() + cs : nullptr;
+    std::int32_t* LI = want_ids ? s.level_id.data() + cs : nullptr;
+    for (int r = lo; r < hi; ++r) {
+      const auto ri = static_cast<std::size_t>(r);
+      const float bpr = static_cast<float>(r - R0) + 0.5f;
+      const std::uint8_t o = owner[r];
       float r0, r1, r2, depth;
       std::int32_t id = 0;
-      int k = 0;
-      for (; k < n; ++k)
-        if (bp >= col[k].top && bp < col[k].bot) break;
-      if (k < n) {
-        const Span& sp = col[k];
-        const float tv = sp.tex[static_cast<int>(sp.v0 + bp * sp.dv) & (kTexV - 1)];
+      if (o != 0xFF) {
+        const Span& sp = col[o];
+        const float tv = sp.tex[static_cast<int>(sp.v0 + bpr * sp.dv) & (kTexV - 1)];
         r0 = sp.a[0] * tv + sp.b[0];
         r1 = sp.a[1] * tv + sp.b[1];
         r2 = sp.a[2] * tv + sp.b[2];
         depth = sp.depth_m;
         id = sp.id;
-      } else if (bp > 0.f) {
-        // ground plane
-        const float d = zf / bp;
-        if (d >= ground_range) {
+      } else if (bpr > 0.f) {
+        const float d = row_d[ri];
+        const float h = row_h[ri];
+        depth = d;
+        if (d >= range) {
           r0 = ap.haze[0];
           r1 = ap.haze[1];
           r2 = ap.haze[2];
         } else {
-          const float gx = gxf + d * static_cast<float>(dir_x[c]) * 16.f;
-          const float gy = gyf + d * static_cast<float>(dir_y[c]) * 16.f;
-          const int ix = gxo + static_cast<int>(gx + 65536.f) - 65536;
-          const int iy = gyo + static_cast<int>(gy + 65536.f) - 65536;
+          const int ix = gxo + static_cast<int>(gxf + d * dx16 + 65536.f) - 65536;
+          const int iy = gyo + static_cast<int>(gyf + d * dy16 + 65536.f) - 65536;
           const float tv =
               (d < 9.f ? ground_fine
                        : ground_blur)[(ix & (kGround - 1)) + (iy & (kGround - 1)) * kGround];
           const std::uint8_t pv =
               patch[((ix >> 3) & (kPatch - 1)) + ((iy >> 3) & (kPatch - 1)) * kPatch];
-          const float h = haze_lut[static_cast<std::size_t>(d * inv_haze_step)];
           const float g = tv * (1.f - h);
           r0 = ground_lut[pv][0] * g + ap.haze[0] * h;
           r1 = ground_lut[pv][1] * g + ap.haze[1] * h;
           r2 = ground_lut[pv][2] * g + ap.haze[2] * h;
         }
-        depth = d;
       } else {
-        // sky, under the canopy when there is one
         depth = kInfDepth;
         bool leaf = false;
-        if (canopy_on) {
-          const float d = canopy_dz * f / std::max(-bp, 1e-3f);
-          if (d < ground_range) {
-            const float cxp = gxf + d * static_cast<float>(dir_x[c]) * 16.f;
-            const float cyp = gyf + d * static_cast<float>(dir_y[c]) * 16.f;
-            const int ix = (gxo + static_cast<int>(cxp + 65536.f) - 65536) >> 2;
-            const int iy = (gyo + static_cast<int>(cyp + 65536.f) - 65536) >> 2;
-            const std::uint8_t v = canopy[(ix & (kCanopy - 1)) + (iy & (kCanopy - 1)) * kCanopy];
-            if (v < tex.canopy_threshold) {
-              leaf = true;
-              const float h = haze_lut[static_cast<std::size_t>(d * inv_haze_step)];
-              const float l =
-                  canopy_light * (0.55f + 1.2f * v / static_cast<float>(tex.canopy_threshold));
-              r0 = ap.canopy[0] * l * (1.f - h) + ap.haze[0] * h;
-              r1 = ap.canopy[1] * l * (1.f - h) + ap.haze[1] * h;
-              r2 = ap.canopy[2] * l * (1.f - h) + ap.haze[2] * h;
-              depth = d;
-            }
+        const float d = row_d[ri];
+        if (canopy_on && d < range) {
+          const int ix = (gxo + static_cast<int>(gxf + d * dx16 + 65536.f) - 65536) >> 2;
+          const int iy = (gyo + static_cast<int>(gyf + d * dy16 + 65536.f) - 65536) >> 2;
+          const std::uint8_t v = canopy[(ix & (kCanopy - 1)) + (iy & (kCanopy - 1)) * kCanopy];
+          if (v < tex.canopy_threshold) {
+            leaf = true;
+            const float h = row_h[ri];
+            const float l = canopy_light * (0.55f + 1.2f * static_cast<float>(v) / canopy_thr);
+            r0 = ap.canopy[0] * l * (1.f - h) + ap.haze[0] * h;
+            r1 = ap.canopy[1] * l * (1.f - h) + ap.haze[1] * h;
+            r2 = ap.canopy[2] * l * (1.f - h) + ap.haze[2] * h;
+            depth = d;
           }
         }
         if (!leaf) {
-          const int e = elev_idx[static_cast<std::size_t>(-bp)];
-          const float cl = clouds[sky_u[c] + ((e >> 1) & 127) * 512] * (1.f / 255.f);
+          const int e = row_e[ri];
+          const float cl = clouds[su + ((e >> 1) & 127) * 512] * (1.f / 255.f);
           r0 = sky_lut[e][0] + (cloud_col[0] - sky_lut[e][0]) * cl;
           r1 = sky_lut[e][1] + (cloud_col[1] - sky_lut[e][1]) * cl;
           r2 = sky_lut[e][2] + (cloud_col[2] - sky_lut[e][2]) * cl;
         }
       }
-      const float nz = noise[nbase >> 16];
-      nbase = nbase * 1664525u + 1013904223u;
-      out[0] = sat(r0 + nz);
-      out[1] = sat(r1 + nz);
-      out[2] = sat(r2 + nz);
-      if (dout) dout[i] = depth;
-      if (iout) iout[i] = id;
+      const std::size_t li = ri * NC;
+      L[li * 3 + 0] = sat(r0);
+      L[li * 3 + 1] = sat(r1);
+      L[li * 3 + 2] = sat(r2);
+      if (LD) LD[li] = depth;
+      if (LI) LI[li] = id;
+    }
+  }
+
+  // ---- rotate into the camera image (nearest level pixel) and add sensor noise ----
+  const std::int8_t* noise = tex.noise.data();
+  const std::uint64_t noise_seed = derive_seed(world.seed(), "render/noise", noise_index);
+  const auto A0f = static_cast<float>(fs.A0);
+  const auto R0f = static_cast<float>(R0);
+  const auto crf = static_cast<float>(cr), srf = static_cast<float>(sr);
+  const std::uint8_t* level = s.level_bgr.data();
+  for (int j = 0; j < H; ++j) {
+    const float b = static_cast<float>(j) + 0.5f - 0.5f * static_cast<float>(H);
+    const float a0 = 0.5f - 0.5f * static_cast<float>(W);
+    float ax = a0 * crf - b * srf + A0f;
+    float bx = a0 * srf + b * crf + R0f;
+    std::uint8_t* out = frame.ptr<std::uint8_t>(j);
+    float* dout = want_depth ? buffers.depth_m->ptr<float>(j) : nullptr;
+    std::int32_t* iout = want_ids ? buffers.ids->ptr<std::int32_t>(j) : nullptr;
+    const auto nrow = static_cast<std::uint32_t>((noise_seed >> 16) +
+                                                 40503u * static_cast<std::uint32_t>(j) * 7919u);
+    for (int i = 0; i < W; ++i, ax += crf, bx += srf) {
+      const int c = static_cast<int>(ax);
+      const int r = std::clamp(static_cast<int>(bx), 0, NR - 1);
+      const std::size_t li = static_cast<std::size_t>(r) * NC + static_cast<std::size_t>(c);
+      const std::uint8_t* src = level + li * 3;
+      const int nz = noise[(nrow + static_cast<std::uint32_t>(i) * 3u) & (kNoise - 1)];
+      out[3 * i + 0] = static_cast<std::uint8_t>(std::clamp(src[0] + nz, 0, 255));
+      out[3 * i + 1] = static_cast<std::uint8_t>(std::clamp(src[1] + nz, 0, 255));
+      out[3 * i + 2] = static_cast<std::uint8_t>(std::clamp(src[2] + nz, 0, 255));
+      if (dout) dout[i] = s.level_depth[li];
+      if (iout) iout[i] = s.level_id[li];
     }
   }
   if (cam.jpeg_quality > 0) {

@@ -69,6 +69,14 @@ struct RenderScratch {
   std::vector<float> occ_top, occ_depth;
   std::vector<double> dir_x, dir_y;  // column ray direction, forward component 1
   std::vector<int> sky_u;
+  std::vector<double> dir_len;  // |direction| per column
+  std::vector<float> haze_lut;
+  std::vector<std::uint8_t> owner;      // span index per level row (0xFF = none)
+  std::vector<float> row_d, row_h;      // per level row: ground or canopy depth, haze
+  std::vector<int> row_e;               // per level row: sky elevation index
+  std::vector<std::uint8_t> level_bgr;  // level image, column-major
+  std::vector<float> level_depth;
+  std::vector<std::int32_t> level_id;
   TileCache tiles;
   std::vector<Obstacle> list;
 };
@@ -97,6 +105,7 @@ class Renderer {
  private:
   const World* world_;
   std::shared_ptr<const Textures> tex_;
+  double max_top_m_ = 0.0;  // height of the tallest procedural obstacle (m)
 };
 
 }  // namespace forestpilot::sim

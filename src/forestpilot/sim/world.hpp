@@ -28,7 +28,7 @@ struct CameraParams {
   double rate_hz = 15.0;      // frame rate (Hz)
   double noise_stddev = 2.5;  // sensor noise std per channel (8-bit levels)
   int jpeg_quality = 0;       // 1..100 re-encodes every frame as JPEG (stream artifacts); 0 off
-  double max_range_m = 0.0;   // draw distance (m); 0 = 3 x haze distance
+  double max_range_m = 0.0;   // draw distance (m); 0 = 2 x haze distance
 
   // Focal length (px) of the pinhole: f = (width / 2) / tan(hfov / 2).
   double focal_px() const;
