@@ -2,4 +2,3 @@
 forestpilot_bench(features_bench SOURCES features_bench.cpp DEPS forestpilot::vision opencv_imgproc)
 forestpilot_bench(sim_bench SOURCES sim_bench.cpp DEPS forestpilot::sim)
 forestpilot_bench(learning_bench SOURCES learning_bench.cpp DEPS forestpilot::data)
-forestpilot_bench(sim_bench SOURCES sim_bench.cpp DEPS forestpilot::sim)
