@@ -33,6 +33,9 @@ struct Observation {
   cv::Mat frame;                  // 8-bit BGR camera frame (may be reused by the vehicle next step)
   ImuReading imu;
   double reference_yaw_rad = 0.0;  // heading the flight should keep (initial heading, or to goal)
+  // Increments whenever the vehicle was put somewhere else (a respawn after a collision, a new
+  // flight): frames of an earlier segment are not this frame's past (no flow, no command history).
+  std::int64_t segment = 0;
 };
 
 }  // namespace forestpilot

@@ -1,0 +1,94 @@
+// The spine, run once per control step:
+//
+//     vehicle --frame, imu--> feature extractor --feature vector--> pilot --lateral command-->
+//     vehicle
+//
+// fly() is the one control loop of forestpilot: the same code flies the simulator, a real drone or
+// a replayed recording (anything behind control/vehicle.hpp). Per step it
+//   1. takes the vehicle's observation (frame and navdata),
+//   2. computes the feature vector: visual groups (vision/feature_extractor.hpp) and the flight
+//      features (flight_features.hpp),
+//   3. asks the pilot in control for its command, and a labelling pilot (the expert, in DAgger)
+//      for what it would have done,
+//   4. lets a safety monitor take over when it judges a collision imminent (an intervention),
+//   5. sends the executed command and updates the command history,
+//   6. reports the step to an observer (recording, metrics) and stops when it says so.
+// After the first step the loop allocates nothing of its own.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <span>
+#include <vector>
+
+#include "forestpilot/control/flight_features.hpp"
+#include "forestpilot/control/pilot.hpp"
+#include "forestpilot/control/vehicle.hpp"
+#include "forestpilot/core/rng.hpp"
+#include "forestpilot/vision/feature_extractor.hpp"
+
+namespace forestpilot {
+
+// Decides whether a safer pilot should take over from the proposed command (DAgger's safety).
+class SafetyMonitor {
+ public:
+  virtual ~SafetyMonitor() = default;
+  // True when executing `proposed` now would lead to an imminent collision.
+  virtual bool should_take_over(const PilotInput& input, double proposed) = 0;
+  // The command to execute instead.
+  virtual double takeover_command(const PilotInput& input) = 0;
+};
+
+// One control step, as the observer sees it.
+struct FlightStep {
+  std::int64_t step = 0;
+  const Observation& observation;
+  std::span<const float> features;  // the full vector of this frame
+  double command = 0.0;             // executed lateral command
+  double pilot_command = 0.0;       // what the pilot in control proposed
+  std::optional<double> label;      // the labelling pilot's command, if there is one
+  bool intervention = false;        // the safety monitor executed its own command
+  bool mixed = false;               // the label was executed by the beta mixing rule
+};
+
+class FlightObserver {
+ public:
+  virtual ~FlightObserver() = default;
+  virtual void on_step(const FlightStep& step) = 0;
+  // Asked after every step: true ends the flight.
+  virtual bool done() { return false; }
+};
+
+struct FlightOptions {
+  double max_time_s = 60.0;  // flight time limit (s)
+  // Probability that the labelling pilot's command is executed instead of the controlling pilot's
+  // (DAgger's beta_n; 0 = the pilot in control always flies). Drawn from Rng(mix_seed).
+  double beta = 0.0;
+  std::uint64_t mix_seed = 0;
+  bool is_valid(std::string* error) const;
+};
+
+struct StageTimes {
+  double features_s = 0.0;  // feature extraction (visual and flight)
+  double pilot_s = 0.0;     // pilot, labeller and safety monitor
+  double vehicle_s = 0.0;   // next_observation and send_command (for the simulator: physics and
+                            // rendering; for a drone: waiting for the next frame)
+};
+
+struct FlightSummary {
+  std::int64_t steps = 0;
+  double flight_time_s = 0.0;
+  std::int64_t interventions = 0;
+  std::int64_t segments = 1;   // 1 + the vehicle's segment changes (respawns)
+  StageTimes total;            // summed over the steps
+  bool vehicle_ended = false;  // the vehicle reported the end (goal reached, recording over)
+};
+
+// Runs the spine until the vehicle ends, the time limit, or the observer says done. `labeller`,
+// `monitor` and `observer` may be null. The extractor's layout fixes the vector (its flight groups
+// are written by this loop). Throws forestpilot::Error on invalid options, or what the vehicle or
+// extractor throw (a NaN frame, an unreachable drone).
+FlightSummary fly(Vehicle& vehicle, FeatureExtractor& extractor, Pilot& pilot, Pilot* labeller,
+                  SafetyMonitor* monitor, FlightObserver* observer, const FlightOptions& options);
+
+}  // namespace forestpilot

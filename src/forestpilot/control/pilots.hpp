@@ -1,0 +1,50 @@
+// Pilots that need nothing but the feature vector or the camera: the learned linear policy, and
+// the baselines of spec/evaluation.md (straight flight, an optical-flow balance controller).
+#pragma once
+
+#include <memory>
+#include <string>
+
+#include "forestpilot/control/pilot.hpp"
+#include "forestpilot/learning/linear_model.hpp"
+
+namespace forestpilot {
+
+// The learned controller: u = clamp(w'^T x + b', -1, 1), one dot product per frame.
+class PolicyPilot : public Pilot {
+ public:
+  // Throws forestpilot::Error when the model's layout differs from `layout` (the run's extractor).
+  PolicyPilot(const LinearModel& model, const FeatureLayout& layout, std::string name = "policy");
+  double decide(const PilotInput& input) override { return policy_.predict(input.features); }
+  std::string name() const override { return name_; }
+  const LinearPolicy& policy() const { return policy_; }
+
+ private:
+  LinearPolicy policy_;
+  std::string name_;
+};
+
+// Straight flight: always 0 (the lower bound).
+class StraightPilot : public Pilot {
+ public:
+  double decide(const PilotInput&) override { return 0.0; }
+  std::string name() const override { return "straight"; }
+};
+
+// The classic insect-inspired reactive controller: steer away from the side with more optical
+// flow, u = clamp(gain * (flow_right - flow_left) / (flow_right + flow_left + eps), -1, 1), from
+// the feature vector's per-window mean flow magnitudes (windows in the lower two thirds of the
+// image). Needs the flow group in the layout.
+class FlowBalancePilot : public Pilot {
+ public:
+  explicit FlowBalancePilot(const FeatureLayout& layout, double gain = 2.0);
+  double decide(const PilotInput& input) override;
+  std::string name() const override { return "flow-balance"; }
+
+ private:
+  FeatureLayout layout_;
+  int flow_group_ = -1;
+  double gain_;
+};
+
+}  // namespace forestpilot
