@@ -4,7 +4,8 @@
 //     build/bench/learning_bench --benchmark_filter=Accumulate
 //     build/bench/learning_bench --benchmark_filter=TrainRecording/100000   # 2.4 GB of /tmp
 //
-// Peak memory (resident set, MB) is reported as the counter peak_rss_mb of the process so far.
+// Times are wall-clock (OpenBLAS runs on 2 threads). Peak memory (resident set, MB) is reported as
+// the counter peak_rss_mb of the process so far.
 #include <benchmark/benchmark.h>
 #include <sys/resource.h>
 #include <unistd.h>
@@ -62,7 +63,12 @@ void BM_Accumulate(benchmark::State& state) {
   state.SetItemsProcessed(i);
   state.counters["peak_rss_mb"] = peak_rss_mb();
 }
-BENCHMARK(BM_Accumulate)->Arg(32)->Arg(64)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+BENCHMARK(BM_Accumulate)
+    ->Arg(32)
+    ->Arg(64)
+    ->Unit(benchmark::kMillisecond)
+    ->MinTime(2.0)
+    ->UseRealTime();
 
 void BM_RidgeSolve(benchmark::State& state) {
   const Pool& p = pool();
@@ -75,7 +81,7 @@ void BM_RidgeSolve(benchmark::State& state) {
   for (auto _ : state) benchmark::DoNotOptimize(system.solve(100.0).bias);
   state.counters["peak_rss_mb"] = peak_rss_mb();
 }
-BENCHMARK(BM_RidgeSolve)->Unit(benchmark::kMillisecond)->Iterations(3);
+BENCHMARK(BM_RidgeSolve)->Unit(benchmark::kMillisecond)->Iterations(3)->UseRealTime();
 
 // Training end to end on a recording of range(0) frames in 50 flights: reading, statistics,
 // 11 lambda solves on held-out flights, refit. The recording is written once (not timed).
@@ -104,7 +110,12 @@ void BM_TrainRecording(benchmark::State& state) {
   state.counters["solve_s"] = summary.solve_seconds;
   state.counters["peak_rss_mb"] = peak_rss_mb();
 }
-BENCHMARK(BM_TrainRecording)->Arg(20000)->Arg(100000)->Unit(benchmark::kSecond)->Iterations(1);
+BENCHMARK(BM_TrainRecording)
+    ->Arg(20000)
+    ->Arg(100000)
+    ->Unit(benchmark::kSecond)
+    ->Iterations(1)
+    ->UseRealTime();
 
 }  // namespace
 }  // namespace forestpilot

@@ -10,6 +10,9 @@
 #include "forestpilot/core/error.hpp"
 #include "test_data.hpp"
 
+// OpenBLAS's own setting, which a caller (or another library) may change at any time
+extern "C" void openblas_set_num_threads(int threads);
+
 namespace forestpilot {
 namespace {
 
@@ -61,6 +64,24 @@ TEST(RidgeTrainer, FixedLambdaIsKeptAndStillReportsHeldOutError) {
 
 TEST(RidgeTrainer, SameDataGivesTheSameModelFile) {
   EXPECT_EQ(train(6, 30).model.to_json().dump(), train(6, 30).model.to_json().dump());
+}
+
+TEST(RidgeTrainer, ResultsDoNotDependOnTheBlasThreadCountTheCallerSet) {
+  // large enough for OpenBLAS to split its products over threads
+  const FeatureLayout layout(4, 3, {{"a", 20, true}, {"b", 5, true}, {"c", 3, false}});
+  const auto data = testing::make_samples(3000, layout.dim(), 31, 0.3);
+  auto model_json = [&](int threads) {
+    openblas_set_num_threads(threads);
+    std::vector<FlightInfo> info;
+    for (int f = 0; f < 6; ++f) info.push_back({"f" + std::to_string(f), 500});
+    RidgeTrainer trainer(layout, info);
+    for (int i = 0; i < 3000; ++i) {
+      const Eigen::VectorXf row = data.x.row(i).transpose();
+      trainer.add(i / 500, {row.data(), static_cast<std::size_t>(layout.dim())}, data.y[i]);
+    }
+    return trainer.finish().model.to_json().dump();
+  };
+  EXPECT_EQ(model_json(1), model_json(2));
 }
 
 TEST(RidgeTrainer, BadInputIsAClearError) {
