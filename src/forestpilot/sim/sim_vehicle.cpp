@@ -95,9 +95,11 @@ void SimVehicle::check_collision() {
   ev.y_m = state_.y_m;
   ev.obstacle_x_m = hit->x_m;
   ev.obstacle_y_m = hit->y_m;
-  last_collisions_.push_back(ev);
   ++collision_count_;
   respawn(state_.x_m, state_.y_m);
+  ev.respawn_x_m = state_.x_m;
+  ev.respawn_y_m = state_.y_m;
+  last_collisions_.push_back(ev);
 }
 
 void SimVehicle::respawn(double x, double y) {

@@ -52,6 +52,7 @@ struct CollisionEvent {
   double time_s = 0.0;
   double x_m = 0.0, y_m = 0.0;                    // vehicle position at impact
   double obstacle_x_m = 0.0, obstacle_y_m = 0.0;  // obstacle anchor
+  double respawn_x_m = 0.0, respawn_y_m = 0.0;    // where the vehicle was put back
 };
 
 class SimVehicle : public Vehicle {

@@ -1,0 +1,220 @@
+// Tests src/forestpilot/sim/renderer.cpp.
+#include "forestpilot/sim/renderer.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <opencv2/core.hpp>
+#include <vector>
+
+namespace forestpilot::sim {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+WorldParams test_params(int w, int h, double hfov_deg) {
+  WorldParams p;
+  p.name = "test";
+  p.camera.width = w;
+  p.camera.height = h;
+  p.camera.hfov_deg = hfov_deg;
+  p.appearance = make_appearance("park", 1);
+  return p;
+}
+
+Obstacle tree(double x, double y, double r, double h = 12.0) {
+  Obstacle o;
+  o.kind = ObstacleKind::tree;
+  o.x_m = x;
+  o.y_m = y;
+  o.radius_m = r;
+  o.z_max_m = h;
+  return o;
+}
+
+struct Shot {
+  cv::Mat frame, depth, ids;
+};
+
+Shot shoot(const World& w, const CameraPose& pose, std::uint64_t noise = 0) {
+  const Renderer r(w);
+  RenderScratch s;
+  Shot out;
+  r.render(pose, -1, noise, s, out.frame, {&out.depth, &out.ids});
+  return out;
+}
+
+// Columns of `row` whose id is `id`: first, last, count.
+struct IdRun {
+  int first = -1, last = -1, count = 0;
+  double centre() const { return 0.5 * (first + last); }
+};
+IdRun run_of(const cv::Mat& ids, int row, std::int32_t id) {
+  IdRun r;
+  for (int c = 0; c < ids.cols; ++c) {
+    if (ids.at<std::int32_t>(row, c) != id) continue;
+    if (r.first < 0) r.first = c;
+    r.last = c;
+    ++r.count;
+  }
+  return r;
+}
+
+// Image column (pixel index, centres at i + 0.5) where a ray at `slope` = left / forward lands.
+double column_of_slope(double slope, int width, double f) {
+  return 0.5 * width - f * slope - 0.5;
+}
+
+TEST(Renderer, SingleTreeAtPredictedColumnAndWidth) {
+  const WorldParams p = test_params(320, 240, 93.0);
+  const World w(p, {tree(5.0, 1.0, 0.3)}, {}, 1);
+  const Shot s = shoot(w, {0.0, 0.0, 1.5, 0.0, 0.0});
+  const std::int32_t id = w.explicit_obstacles()[0].id;
+  const double f = p.camera.focal_px();
+  const double d = std::hypot(5.0, 1.0), theta = std::atan2(1.0, 5.0), alpha = std::asin(0.3 / d);
+  const double left = column_of_slope(std::tan(theta + alpha), 320, f);
+  const double right = column_of_slope(std::tan(theta - alpha), 320, f);
+  const IdRun r = run_of(s.ids, 120, id);
+  ASSERT_GT(r.count, 0);
+  EXPECT_NEAR(r.centre(), 0.5 * (left + right), 0.75);
+  EXPECT_NEAR(r.count, right - left, 1.01);
+  EXPECT_EQ(r.count, r.last - r.first + 1);  // one solid run
+  // the tree stands on the ground: its base row is where the ground at its depth is
+  int base = -1;
+  const int c = static_cast<int>(std::lround(r.centre()));
+  for (int row = 0; row < 240; ++row)
+    if (s.ids.at<std::int32_t>(row, c) == id) base = row;
+  const double depth = s.depth.at<float>(120, c);
+  EXPECT_NEAR(base, 120 + 1.5 * f / depth - 0.5, 1.0);
+}
+
+TEST(Renderer, DepthBufferIsTheForwardDepthOfTheSurface) {
+  const WorldParams p = test_params(320, 240, 93.0);
+  const World w(p, {tree(6.0, 0.0, 0.25)}, {}, 1);
+  const Shot s = shoot(w, {0.0, 0.0, 1.5, 0.0, 0.0});
+  // centre column 160 looks along slope k = -(160.5 - 160)/f
+  const double f = p.camera.focal_px();
+  const double k = -0.5 / f;
+  // (t - 6)^2 + (k t)^2 = 0.25^2, nearer root
+  const double a = 1 + k * k, b = -12.0, cc = 36.0 - 0.0625;
+  const double t = (-b - std::sqrt(b * b - 4 * a * cc)) / (2 * a);
+  EXPECT_NEAR(s.depth.at<float>(100, 160), t, 1e-3);
+  // ground below: forward depth = altitude * f / row offset
+  const int row = 230;
+  const double g = 1.5 * f / (row + 0.5 - 120.0);
+  EXPECT_NEAR(s.depth.at<float>(row, 10), g, 1e-3 * g);
+  EXPECT_EQ(s.ids.at<std::int32_t>(row, 10), 0);
+  EXPECT_TRUE(std::isinf(s.depth.at<float>(0, 10)));  // sky
+}
+
+class Fov : public ::testing::TestWithParam<double> {};
+
+TEST_P(Fov, HorizontalFieldOfViewIsWhatWasAskedFor) {
+  const double hfov = GetParam();
+  const WorldParams p = test_params(320, 240, hfov);
+  const double half = 0.5 * hfov * kPi / 180.0, margin = 3.0 * kPi / 180.0;
+  std::vector<Obstacle> poles;
+  for (const double az : {half - margin, -(half - margin), half + margin, -(half + margin)})
+    poles.push_back(tree(10.0 * std::cos(az), 10.0 * std::sin(az), 0.05));
+  const World w(p, poles, {}, 1);
+  const Shot s = shoot(w, {0.0, 0.0, 1.5, 0.0, 0.0});
+  const double f = p.camera.focal_px();
+  const auto& o = w.explicit_obstacles();
+  const IdRun in_left = run_of(s.ids, 120, o[0].id), in_right = run_of(s.ids, 120, o[1].id);
+  ASSERT_GT(in_left.count, 0);
+  ASSERT_GT(in_right.count, 0);
+  EXPECT_NEAR(in_left.centre(), column_of_slope(std::tan(half - margin), 320, f), 1.0);
+  EXPECT_NEAR(in_right.centre(), column_of_slope(-std::tan(half - margin), 320, f), 1.0);
+  EXPECT_LT(in_left.centre(), 30.0);
+  EXPECT_GT(in_right.centre(), 290.0);
+  EXPECT_EQ(run_of(s.ids, 120, o[2].id).count, 0);  // just outside the field of view
+  EXPECT_EQ(run_of(s.ids, 120, o[3].id).count, 0);
+}
+
+INSTANTIATE_TEST_SUITE_P(Angles, Fov, ::testing::Values(93.0, 60.0, 120.0));
+
+TEST(Renderer, IdBufferAgreesWithTheFrame) {
+  const WorldParams p = test_params(320, 240, 93.0);
+  const World with(p, {tree(4.0, -0.5, 0.2), tree(9.0, 2.0, 0.4)}, {}, 1);
+  const World without(p, {}, {}, 1);
+  const CameraPose pose{0.0, 0.0, 1.5, 0.0, 0.05};
+  const Shot a = shoot(with, pose, 7), b = shoot(without, pose, 7);
+  // same seed, same noise: the frames differ exactly where an obstacle is drawn
+  int mismatch = 0, obstacle_px = 0;
+  for (int r = 0; r < 240; ++r)
+    for (int c = 0; c < 320; ++c) {
+      const bool has = a.ids.at<std::int32_t>(r, c) != 0;
+      const bool differs = a.frame.at<cv::Vec3b>(r, c) != b.frame.at<cv::Vec3b>(r, c);
+      obstacle_px += has;
+      mismatch += has != differs;
+      EXPECT_EQ(b.ids.at<std::int32_t>(r, c), 0);
+    }
+  EXPECT_GT(obstacle_px, 3000);
+  // a drawn pixel may by chance equal the background; allow a few
+  EXPECT_LT(mismatch, obstacle_px / 100 + 5);
+}
+
+TEST(Renderer, RollTiltsVerticalTrunksByTheRollAngle) {
+  const WorldParams p = test_params(320, 240, 93.0);
+  const World w(p, {tree(6.0, 0.0, 0.2, 15.0)}, {}, 1);
+  const double roll = 0.1;
+  const Shot s = shoot(w, {0.0, 0.0, 1.5, 0.0, roll});
+  const std::int32_t id = w.explicit_obstacles()[0].id;
+  for (const int row : {20, 70, 140}) {
+    const IdRun r = run_of(s.ids, row, id);
+    ASSERT_GT(r.count, 0) << row;
+    // level column 0 is a = b tan(roll) in the rolled image (right side down: top to the left)
+    const double expect = 159.5 + (row + 0.5 - 120.0) * std::tan(roll);
+    EXPECT_NEAR(r.centre(), expect, 1.0) << row;
+  }
+}
+
+TEST(Renderer, NearerTreesAreBiggerWithLowerBase) {
+  const WorldParams p = test_params(320, 240, 93.0);
+  const World w(p, {tree(3.0, 0.8, 0.2), tree(12.0, -2.0, 0.2)}, {}, 1);
+  const Shot s = shoot(w, {0.0, 0.0, 1.5, 0.0, 0.0});
+  const auto& o = w.explicit_obstacles();
+  const IdRun near = run_of(s.ids, 120, o[0].id), far = run_of(s.ids, 120, o[1].id);
+  EXPECT_GT(near.count, 3 * far.count);
+  const auto base = [&](const IdRun& r, std::int32_t id) {
+    int b = -1;
+    for (int row = 0; row < 240; ++row)
+      if (s.ids.at<std::int32_t>(row, static_cast<int>(r.centre())) == id) b = row;
+    return b;
+  };
+  EXPECT_GT(base(near, o[0].id), base(far, o[1].id) + 20);
+}
+
+TEST(Renderer, FramesAreDeterministicAndNoiseFollowsTheIndex) {
+  const World w = World::from_preset("park", 5);
+  const CameraPose pose{10.0, 2.0, 1.5, 0.3, -0.04};
+  const Shot a = shoot(w, pose, 1), b = shoot(w, pose, 1), c = shoot(w, pose, 2);
+  EXPECT_EQ(cv::norm(a.frame, b.frame, cv::NORM_INF), 0.0);
+  EXPECT_GT(cv::norm(a.frame, c.frame, cv::NORM_L1), 0.0);
+  EXPECT_EQ(cv::norm(a.ids, c.ids, cv::NORM_INF), 0.0);
+}
+
+TEST(Renderer, ForestFramesHaveTextureAndSky) {
+  // the paper's features need structure: trunks with edges, textured ground, bright sky
+  const World w = World::from_preset("dense", 3);
+  const Shot s = shoot(w, {0.0, 0.0, 1.5, 0.0, 0.0});
+  ASSERT_EQ(s.frame.cols, 640);
+  ASSERT_EQ(s.frame.rows, 360);
+  cv::Mat grey;
+  cv::Mat channels[3];
+  cv::split(s.frame, channels);
+  cv::Scalar mean, sd;
+  cv::meanStdDev(channels[1], mean, sd);
+  EXPECT_GT(sd[0], 15.0);
+  int trees = 0;
+  std::vector<std::int32_t> seen;
+  for (int c = 0; c < 640; ++c) {
+    const std::int32_t id = s.ids.at<std::int32_t>(180, c);
+    if (id != 0 && (seen.empty() || seen.back() != id)) seen.push_back(id);
+  }
+  trees = static_cast<int>(seen.size());
+  EXPECT_GT(trees, 10);
+}
+
+}  // namespace
+}  // namespace forestpilot::sim
