@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -92,6 +93,45 @@ TEST(Datasets, TrainingOnRecordingsEqualsFeedingTheTrainerDirectly) {
                 std::to_string(r.model.lambda),
             train_directly(a, b));
   EXPECT_NEAR(r.model.weights[0] / r.model.normalization.scale[0], 0.3, 0.02);
+}
+
+TEST(Datasets, EvaluatesAPolicyOnRecordedFramesByPilot) {
+  const std::string path = fresh_path("eval.db");
+  const auto flights = make_flights(3, 20, 7);
+  {
+    Recorder rec(path, small_layout(), {});
+    for (std::size_t f = 0; f < flights.size(); ++f) {
+      rec.begin_segment({.flight_id = static_cast<std::int64_t>(f + 1),
+                         .iteration = static_cast<int>(f + 1),
+                         .pilot = f == 0 ? "expert" : "policy"});
+      for (std::size_t i = 0; i < flights[f].size(); ++i)
+        rec.add_frame({.frame_index = static_cast<std::int64_t>(i),
+                       .features = flights[f][i].x,
+                       .expert_label = flights[f][i].y});
+      rec.commit_segment();
+    }
+  }
+  // a policy predicting u = x[0] (clipped to [-1, 1])
+  LinearModel model{small_layout(), {}, Eigen::VectorXd::Zero(8), 0.0, 1.0, {}};
+  model.normalization.mean = Eigen::VectorXd::Zero(8);
+  model.normalization.scale = Eigen::VectorXd::Ones(8);
+  model.weights[0] = 1.0;
+  const LinearPolicy policy(model);
+  double sse = 0.0, sse_raw = 0.0;
+  for (std::size_t f = 1; f < 3; ++f)
+    for (const auto& r : flights[f]) {
+      const double u = std::clamp(static_cast<double>(r.x[0]), -1.0, 1.0);
+      sse += (u - r.y) * (u - r.y);
+      sse_raw += (r.x[0] - r.y) * (r.x[0] - r.y);
+    }
+  const PolicyEvaluation e = evaluate_policy(policy, {path}, {.pilots = {"policy"}});
+  EXPECT_EQ(e.samples, 40);
+  EXPECT_EQ(e.flights, 2);
+  EXPECT_NEAR(e.mse, sse / 40, 1e-12);
+  EXPECT_NEAR(e.mse_unclipped, sse_raw / 40, 1e-9);
+  EXPECT_GT(e.mse_unclipped, e.mse);  // clipping moved predictions towards the labels
+  EXPECT_EQ(evaluate_policy(policy, {path}, {.iterations = {1}}).samples, 20);
+  EXPECT_EQ(evaluate_policy(policy, {path}, {.pilots = {"o'brien"}}).samples, 0);
 }
 
 TEST(Datasets, BadRecordingsAreClearErrors) {

@@ -2,6 +2,7 @@
 
 #include <charconv>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <memory>
 #include <set>
@@ -79,6 +80,32 @@ TrainingResult train_on_recordings(const std::vector<std::string>& paths,
   result.model.training.sources = paths;
   result.model.training.iterations.assign(iterations.begin(), iterations.end());
   return result;
+}
+
+PolicyEvaluation evaluate_policy(const LinearPolicy& policy, const std::vector<std::string>& paths,
+                                 const SampleFilter& filter) {
+  SampleFilter labelled = filter;
+  labelled.require_label = true;
+  PolicyEvaluation out;
+  double sse = 0.0, sse_unclipped = 0.0;
+  for (const auto& p : paths) {
+    const RecordingReader reader(p);
+    if (!(reader.layout() == policy.layout()))
+      throw Error(p + ": its features have the layout '" + reader.layout().describe() +
+                  "' but the policy was trained for '" + policy.layout().describe() +
+                  "'; evaluate on recordings of the policy's layout");
+    out.flights += static_cast<int>(reader.flights(labelled).size());
+    out.samples += reader.for_each_sample(labelled, [&](const Sample& s) {
+      const double raw = policy.predict_raw(s.features);
+      const double clipped = policy.predict(s.features);
+      sse += (clipped - s.label) * (clipped - s.label);
+      sse_unclipped += (raw - s.label) * (raw - s.label);
+    });
+  }
+  const double n = static_cast<double>(out.samples);
+  out.mse = out.samples ? sse / n : std::numeric_limits<double>::quiet_NaN();
+  out.mse_unclipped = out.samples ? sse_unclipped / n : std::numeric_limits<double>::quiet_NaN();
+  return out;
 }
 
 CsvDataset::CsvDataset(std::string path) : path_(std::move(path)) {

@@ -25,6 +25,20 @@ TrainingResult train_on_recordings(const std::vector<std::string>& paths,
                                    const SampleFilter& filter, const TrainerOptions& options,
                                    const ProgressFn& progress = {});
 
+// How well a policy imitates the expert on recorded frames (labelled frames passing the filter).
+struct PolicyEvaluation {
+  std::int64_t samples = 0;
+  int flights = 0;
+  double mse = 0.0;            // mean (clamp(w'^T x + b') - label)^2: the imitation loss
+  double mse_unclipped = 0.0;  // mean (w'^T x + b' - label)^2, what lambda selection minimizes
+};
+
+// Evaluates `policy` on every labelled frame (passing `filter`) of `paths`, streaming. Errors as
+// train_on_recordings(), and a recording of another layout than the policy's. With no frame,
+// samples = 0 and both errors are NaN.
+PolicyEvaluation evaluate_policy(const LinearPolicy& policy, const std::vector<std::string>& paths,
+                                 const SampleFilter& filter = {});
+
 // A CSV of feature vectors and labels: a header row names each feature column as
 // FeatureLayout::feature_name() does ("radon[0]", ...) in layout order, the last column is
 // "label", and an optional column "flight" (anywhere before "label") groups rows into flights for

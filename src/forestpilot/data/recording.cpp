@@ -404,6 +404,16 @@ std::string filter_sql(const SampleFilter& filter) {
     }
     where += ")";
   }
+  if (!filter.pilots.empty()) {
+    where += " AND s.pilot IN (";
+    for (std::size_t i = 0; i < filter.pilots.size(); ++i) {
+      if (i > 0) where += ",";
+      where += "'";
+      for (char c : filter.pilots[i]) where += c == '\'' ? std::string("''") : std::string(1, c);
+      where += "'";
+    }
+    where += ")";
+  }
   return where;
 }
 

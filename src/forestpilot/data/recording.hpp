@@ -150,8 +150,9 @@ struct FlightRecord {
 };
 
 struct SampleFilter {
-  std::vector<int> iterations{};  // empty = every iteration
-  bool require_label = true;      // only frames with an expert label
+  std::vector<int> iterations{};      // empty = every iteration
+  std::vector<std::string> pilots{};  // segments flown by these pilots only; empty = any pilot
+  bool require_label = true;          // only frames with an expert label
 };
 
 // One frame as the learner sees it.
