@@ -37,9 +37,14 @@ TEST(RidgeTrainer, ChoosesLambdaOnHeldOutFlightsAndRefitsOnAll) {
   EXPECT_TRUE(r.summary.lambda_chosen);
   ASSERT_GE(r.summary.trials.size(), 5u);  // >= 3 decades and 2 refinements
   ASSERT_LE(r.summary.trials.size(), 11u);
-  double best = std::numeric_limits<double>::infinity();
-  for (const auto& t : r.summary.trials) best = std::min(best, t.heldout_mse);
-  EXPECT_EQ(r.summary.heldout_mse, best);
+  // the chosen lambda's error is the reported one, within 0.01% of the best tried
+  double best = std::numeric_limits<double>::infinity(), chosen = -1;
+  for (const auto& t : r.summary.trials) {
+    best = std::min(best, t.heldout_mse);
+    if (t.lambda == r.summary.lambda) chosen = t.heldout_mse;
+  }
+  EXPECT_EQ(r.summary.heldout_mse, chosen);
+  EXPECT_LE(chosen, best * (1 + 1e-4));
   // the held-out error is near the label noise (0.3^2), far below the label variance
   EXPECT_LT(r.summary.heldout_mse, 0.15);
   EXPECT_EQ(r.model.training.samples, 600);

@@ -13,6 +13,13 @@
 namespace forestpilot {
 namespace {
 
+// the lambda grid: lambda = n_train * 10^e
+constexpr int kStartDecade = -3;
+constexpr int kMinDecade = -12;
+constexpr int kMaxDecade = 2;
+// relative held-out improvement below which a smaller lambda does not win
+constexpr double kTieTolerance = 1e-4;
+
 std::string format_double(double v, const char* fmt = "%.4g") {
   char buf[64];
   std::snprintf(buf, sizeof buf, fmt, v);
@@ -163,22 +170,27 @@ TrainingResult RidgeTrainer::finish(const std::function<void(std::string_view)>&
     } else {
       const double nt = static_cast<double>(n_train);
       double best_e = 0, best = std::numeric_limits<double>::infinity();
-      // ascending decades; stop once two in a row are worse than the best (the held-out error
-      // is in practice unimodal in lambda, and each trial costs one Cholesky factorization)
-      int worse = 0;
-      for (int e = -7; e <= 1 && worse < 2; ++e) {
+      // decades from e = -3 down until two in a row are worse than the best, then (when no
+      // smaller lambda won) up the same way: the held-out error is in practice unimodal in
+      // lambda, and each trial costs one Cholesky factorization
+      // an improvement smaller than kTieTolerance does not count: the larger lambda keeps a tie
+      auto try_exponent = [&](double e) {
         const double mse = trial(nt * std::pow(10.0, e));
-        if (mse < best) {
-          best = mse, best_e = e;
-          worse = 0;
-        } else {
-          ++worse;
-        }
+        if (!(mse < best * (1.0 - kTieTolerance))) return false;
+        best = mse, best_e = e;
+        return true;
+      };
+      auto decade = [&](int e) { return try_exponent(e); };
+      decade(kStartDecade);
+      for (int step : {-1, 1}) {
+        if (step > 0 && best_e < kStartDecade) break;  // smaller lambda won: larger ones lose
+        int worse = 0;
+        for (int e = kStartDecade + step; e >= kMinDecade && e <= kMaxDecade && worse < 2;
+             e += step)
+          worse = decade(e) ? 0 : worse + 1;
       }
-      for (double e : {best_e - 0.5, best_e + 0.5}) {
-        const double mse = trial(nt * std::pow(10.0, e));
-        if (mse < best) best = mse, best_e = e;
-      }
+      const double centre = best_e;
+      for (double e : {centre + 0.5, centre - 0.5}) try_exponent(e);
       lambda = nt * std::pow(10.0, best_e);
       summary.heldout_mse = best;
       summary.lambda_chosen = true;

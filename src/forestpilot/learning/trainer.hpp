@@ -12,8 +12,10 @@
 // summary says so.
 //
 // Training and held-out statistics share one d x d matrix (SufficientStatistics::make_pair).
-// lambda: a log grid lambda = n_train * 10^e, e = -7, -6, ..., 1 (stopping once two decades in a
-// row are worse than the best so far), then e +- 0.5 around the best;
+// lambda: a log grid lambda = n_train * 10^e, from e = -3 down (to -12 at most) until two decades
+// in a row are worse than the best, then, if none below -3 won, up (to 2 at most) the same way;
+// then e +- 0.5 around the best; an improvement of less than 0.01% does not count (the larger
+// lambda keeps a tie);
 // the one with the smallest held-out mean squared error wins (unclipped predictions). The model is
 // then refit on all data (training + held-out) with that lambda; a fixed lambda skips the grid but
 // still reports the held-out error of the training-only fit.
