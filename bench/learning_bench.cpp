@@ -10,6 +10,7 @@
 #include <sys/resource.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <vector>
 
@@ -28,37 +29,37 @@ double peak_rss_mb() {
   return static_cast<double>(usage.ru_maxrss) / 1024.0;
 }
 
-// A pool of random feature vectors of the paper's layout, cycled through (drawing fresh normals
-// for every sample would cost more than the statistics).
-struct Pool {
+// Synthetic frames of the paper's layout: fresh uniform features for every sample (so that the
+// statistics have full rank, as real data does) and a label that depends on a few of them.
+struct Frames {
   FeatureLayout layout = FeatureLayout::paper();
-  int size = 2048;
-  std::vector<float> x;
-  std::vector<double> y;
-  Pool() : x(static_cast<std::size_t>(size) * layout.dim()), y(size) {
-    Rng rng(1, "learning-bench");
-    for (auto& v : x) v = static_cast<float>(rng.normal());
-    for (int i = 0; i < size; ++i) y[i] = 0.1 * x[static_cast<std::size_t>(i) * layout.dim()];
-  }
-  std::span<const float> row(std::int64_t i) const {
-    const std::size_t d = layout.dim();
-    return {x.data() + static_cast<std::size_t>(i % size) * d, d};
+  std::vector<float> x = std::vector<float>(layout.dim());
+  // Fills x with frame i and returns its label.
+  double make(std::int64_t i) {
+    Rng rng(1, "learning-bench", static_cast<std::uint64_t>(i));
+    for (auto& v : x) v = static_cast<float>(rng.uniform(-1.0, 1.0));
+    return std::clamp(0.5 * x[0] - 0.3 * x[6097] + 0.05 * rng.normal(), -1.0, 1.0);
   }
 };
 
-const Pool& pool() {
-  static const Pool p;
-  return p;
-}
-
 void BM_Accumulate(benchmark::State& state) {
-  const Pool& p = pool();
+  Frames f;
   const auto precision = state.range(0) == 32 ? BatchPrecision::kFloat32 : BatchPrecision::kFloat64;
-  SufficientStatistics stats(p.layout.dim(), {.batch_size = 1024, .precision = precision});
+  SufficientStatistics stats(f.layout.dim(), {.batch_size = 1024, .precision = precision});
+  // the frames are made outside the timed region, a batch at a time
+  std::vector<float> batch(static_cast<std::size_t>(1024) * f.layout.dim());
+  std::vector<double> labels(1024);
+  const std::size_t d = f.layout.dim();
   std::int64_t i = 0;
   for (auto _ : state) {
+    state.PauseTiming();
+    for (int k = 0; k < 1024; ++k) {
+      labels[k] = f.make(i + k);
+      std::copy(f.x.begin(), f.x.end(), batch.begin() + static_cast<std::ptrdiff_t>(k * d));
+    }
+    state.ResumeTiming();
     // one full batch per iteration
-    for (int k = 0; k < 1024; ++k, ++i) stats.add(p.row(i), p.y[i % p.size]);
+    for (int k = 0; k < 1024; ++k, ++i) stats.add({batch.data() + k * d, d}, labels[k]);
   }
   state.SetItemsProcessed(i);
   state.counters["peak_rss_mb"] = peak_rss_mb();
@@ -71,13 +72,13 @@ BENCHMARK(BM_Accumulate)
     ->UseRealTime();
 
 void BM_RidgeSolve(benchmark::State& state) {
-  const Pool& p = pool();
-  SufficientStatistics stats(p.layout.dim());
-  for (std::int64_t i = 0; i < 8192; ++i) stats.add(p.row(i), p.y[i % p.size]);
-  stats.flush();
+  Frames f;
+  SufficientStatistics stats(f.layout.dim());
+  for (std::int64_t i = 0; i < 8192; ++i) stats.add(f.x, f.make(i));
+  stats.release_buffers();
   const SufficientStatistics* parts[] = {&stats};
   const Normalization norm = Normalization::from_statistics(parts);
-  RidgeSystem system(parts, norm, group_penalty(p.layout));
+  RidgeSystem system(parts, norm, group_penalty(f.layout));
   for (auto _ : state) benchmark::DoNotOptimize(system.solve(100.0).bias);
   state.counters["peak_rss_mb"] = peak_rss_mb();
 }
@@ -86,20 +87,21 @@ BENCHMARK(BM_RidgeSolve)->Unit(benchmark::kMillisecond)->Iterations(3)->UseRealT
 // Training end to end on a recording of range(0) frames in 50 flights: reading, statistics,
 // 11 lambda solves on held-out flights, refit. The recording is written once (not timed).
 void BM_TrainRecording(benchmark::State& state) {
-  const Pool& p = pool();
+  Frames f;
   const std::int64_t frames = state.range(0);
   const std::string path = (std::filesystem::temp_directory_path() /
                             ("forestpilot_learning_bench_" + std::to_string(frames) + ".db"))
                                .string();
   if (!std::filesystem::exists(path)) {
-    Recorder rec(path, p.layout, {.world = "bench", .seed = 1});
+    Recorder rec(path, f.layout, {.world = "bench", .seed = 1});
     const std::int64_t per_flight = frames / 50;
     for (std::int64_t i = 0; i < frames; ++i) {
       if (i % per_flight == 0) {
         if (rec.segment_open()) rec.commit_segment();
         rec.begin_segment({.flight_id = i / per_flight + 1, .iteration = 1, .pilot = "expert"});
       }
-      rec.add_frame({.frame_index = i, .features = p.row(i), .expert_label = p.y[i % p.size]});
+      const double label = f.make(i);
+      rec.add_frame({.frame_index = i, .features = f.x, .expert_label = label});
     }
     rec.commit_segment();
   }

@@ -58,6 +58,14 @@ TEST(RidgeTrainer, OneFlightFallsBackToContiguousBlocks) {
   EXPECT_TRUE(r.summary.lambda_chosen);
 }
 
+TEST(RidgeTrainer, FewerSamplesThanFeaturesStillTrains) {
+  // 8 flights of 2 samples: 14 training samples for 15 features
+  const TrainingResult r = train(8, 2);
+  EXPECT_TRUE(r.summary.lambda_chosen);
+  EXPECT_GT(r.model.lambda, 0.0);
+  EXPECT_TRUE(r.model.weights.allFinite());
+}
+
 TEST(RidgeTrainer, FixedLambdaIsKeptAndStillReportsHeldOutError) {
   TrainerOptions options;
   options.lambda = 12.5;

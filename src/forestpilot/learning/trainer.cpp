@@ -159,8 +159,16 @@ TrainingResult RidgeTrainer::finish(const std::function<void(std::string_view)>&
     say("building the training system (" + std::to_string(layout_.dim()) + " features)");
     RidgeSystem system(train_parts, norm, penalty);
     auto trial = [&](double lam) {
-      const RidgeSolution sol = system.solve(lam);
-      const double mse = mean_squared_error(held, norm, sol);
+      double mse = std::numeric_limits<double>::infinity();
+      try {
+        mse = mean_squared_error(held, norm, system.solve(lam));
+      } catch (const Error&) {
+        // singular at this lambda (too little data for so little regularization): the search
+        // treats it as a loss; a fixed lambda rethrows below when the final fit is singular too
+        say("lambda " + format_double(lam) + ": singular system, skipped");
+        summary.trials.push_back({lam, mse});
+        return mse;
+      }
       summary.trials.push_back({lam, mse});
       say("lambda " + format_double(lam) + ": held-out MSE " + format_double(mse, "%.6g"));
       return mse;
@@ -169,7 +177,7 @@ TrainingResult RidgeTrainer::finish(const std::function<void(std::string_view)>&
       summary.heldout_mse = trial(*options_.lambda);
     } else {
       const double nt = static_cast<double>(n_train);
-      double best_e = 0, best = std::numeric_limits<double>::infinity();
+      double best_e = kStartDecade, best = std::numeric_limits<double>::infinity();
       // decades from e = -3 down until two in a row are worse than the best, then (when no
       // smaller lambda won) up the same way: the held-out error is in practice unimodal in
       // lambda, and each trial costs one Cholesky factorization

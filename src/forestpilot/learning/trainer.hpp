@@ -54,7 +54,7 @@ struct TrainerOptions {
 
 struct LambdaTrial {
   double lambda = 0.0;
-  double heldout_mse = 0.0;
+  double heldout_mse = 0.0;  // +infinity: the system was singular at this lambda
 };
 
 struct TrainingSummary {
