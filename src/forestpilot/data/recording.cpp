@@ -155,9 +155,7 @@ FeatureLayout read_layout(sqlite3* db, const std::string& path) {
 
 sqlite3* open_database(const std::string& path, bool create) {
   if (!create && !std::filesystem::exists(path))
-    throw Error(path +
-                ": no such recording; check the path (recordings are written by "
-                "'forestpilot dagger' or 'forestpilot fly --record')");
+    throw Error(path + ": no such recording; check the path");
   sqlite3* db = nullptr;
   const int flags = create ? SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE : SQLITE_OPEN_READONLY;
   if (sqlite3_open_v2(path.c_str(), &db, flags, nullptr) != SQLITE_OK) {
