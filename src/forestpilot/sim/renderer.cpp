@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
 #include "forestpilot/core/rng.hpp"
@@ -18,7 +19,6 @@ constexpr int kTexV = 512;    // texels along z
 constexpr int kGround = 512;  // fine ground texture side (texels of 1/16 m)
 constexpr int kPatch = 256;   // ground patch texture side (texels of 0.5 m)
 constexpr int kCanopy = 256;  // canopy texture side (texels of 0.25 m)
-constexpr int kNoise = 1 << 16;
 constexpr float kNear_m = 0.05f;
 
 // Periodic fractal value noise in [0, 1], row-major w x h, lattice cx x cy cells at the first
@@ -119,7 +119,8 @@ struct Renderer::Textures {
   float texels_per_m[kColumns] = {40, 24, 40, 40, 40, 12};
   std::vector<std::uint8_t> ground_fine, ground_blur, ground_patch, canopy, clouds;
   int canopy_threshold = 0;  // texels below it are leaves; 256 = closed ceiling
-  std::vector<std::int8_t> noise;
+
+  cv::Mat noise_pos, noise_neg;  // 8-bit planes of (H + 64) x 3 (W + 64): |noise| split by sign
 };
 
 Renderer::Renderer(const World& world) : world_(&world) {
@@ -192,10 +193,18 @@ Renderer::Renderer(const World& world) : world_(&world) {
       q[i] = smoothstep(1.f - cover, 1.15f - 0.6f * cover, c[i]);
     t->clouds = unit_to_u8(q, 0, 255);
   }
-  t->noise.resize(kNoise);
   const double sd = world.params().camera.noise_stddev;
-  for (auto& n : t->noise)
-    n = static_cast<std::int8_t>(std::clamp(std::lround(rng.normal() * sd), -100L, 100L));
+  if (sd > 0.0) {
+    const int nh = world.params().camera.height + 64, nw = 3 * (world.params().camera.width + 64);
+    t->noise_pos = cv::Mat::zeros(nh, nw, CV_8UC1);
+    t->noise_neg = cv::Mat::zeros(nh, nw, CV_8UC1);
+    for (int r = 0; r < nh; ++r)
+      for (int c = 0; c < nw; ++c) {
+        const long v = std::clamp(std::lround(rng.normal() * sd), -100L, 100L);
+        (v >= 0 ? t->noise_pos : t->noise_neg).at<std::uint8_t>(r, c) =
+            static_cast<std::uint8_t>(std::abs(v));
+      }
+  }
   tex_ = std::move(t);
   // tallest thing a procedural tile can hold (trees with their crowns)
   for (const auto& p : world.params().populations)
@@ -266,6 +275,7 @@ struct FrameSetup {
   const float* haze_lut = nullptr;       // haze share by distance, kHazeLut steps up to 2 x range
   float haze_lut_scale = 0.f;            // entries per metre
   float obj_top = 0.f, obj_depth = 0.f;  // bounds of the obstacle being splatted
+  double wedge_tan = 0.0, wedge_sec = 0.0;  // half-angle of the level view wedge
 };
 
 // Haze share at a distance: 1 - exp(-d / haze distance), faded to 1 over the last 30% of the
@@ -280,15 +290,26 @@ float haze_of(const FrameSetup& fs, double euclid_m) {
 // Adds span `sp` to column c if it is not hidden; `grounded` when it reaches down to the ground.
 void add_span(const FrameSetup& fs, int c, Span sp, bool grounded) {
   RenderScratch& s = *fs.s;
+  const auto cs = static_cast<std::size_t>(c);
   if (sp.bot <= sp.top) return;
-  float& occ_top = s.occ_top[static_cast<std::size_t>(c)];
-  float& occ_depth = s.occ_depth[static_cast<std::size_t>(c)];
-  if (sp.top >= occ_top && sp.depth_m >= occ_depth) return;
+  // each column knows two occluded row intervals, each valid behind its depth: everything below
+  // occ_top (a trunk and what hangs on it, down to the nearer ground), and one interval in the air
+  // [sky_top, sky_bot] (crowns, foliage). Hidden parts of the new span are clipped away.
+  float& occ_top = s.occ_top[cs];
+  float& occ_depth = s.occ_depth[cs];
+  float& sky_top = s.sky_top[cs];
+  float& sky_bot = s.sky_bot[cs];
+  float& sky_depth = s.sky_depth[cs];
+  if (sp.depth_m >= occ_depth && sp.bot > occ_top) sp.bot = occ_top;
+  if (sp.depth_m >= sky_depth && sp.top >= sky_top && sp.top < sky_bot) sp.top = sky_bot;
+  if (sp.depth_m >= sky_depth && sp.bot <= sky_bot && sp.bot > sky_top) sp.bot = sky_top;
+  if (sp.bot <= sp.top) return;
   const auto lim = static_cast<float>(fs.bmax + 1.0);
   sp.top = std::max(sp.top, -lim);
   sp.bot = std::min(sp.bot, lim);
-  Span* col = &s.spans[static_cast<std::size_t>(c) * RenderScratch::kMaxSpans];
-  int& n = s.count[static_cast<std::size_t>(c)];
+  if (sp.bot <= sp.top) return;
+  Span* col = &s.spans[cs * RenderScratch::kMaxSpans];
+  int& n = s.count[cs];
   if (n == RenderScratch::kMaxSpans) {
     if (sp.depth_m >= col[n - 1].depth_m) return;
     --n;
@@ -303,6 +324,18 @@ void add_span(const FrameSetup& fs, int c, Span sp, bool grounded) {
   if (grounded || sp.bot >= occ_top) {
     occ_top = std::min(occ_top, sp.top);
     occ_depth = std::max(occ_depth, sp.depth_m);
+  } else if (sp.top <= sky_bot && sp.bot >= sky_top) {
+    sky_top = std::min(sky_top, sp.top);
+    sky_bot = std::max(sky_bot, sp.bot);
+    sky_depth = std::max(sky_depth, sp.depth_m);
+  } else if (sp.bot - sp.top > sky_bot - sky_top) {
+    sky_top = sp.top;
+    sky_bot = sp.bot;
+    sky_depth = sp.depth_m;
+  }
+  if (sky_bot >= occ_top && sky_top < occ_top) {
+    occ_top = sky_top;
+    occ_depth = std::max(occ_depth, sky_depth);
   }
 }
 
@@ -311,6 +344,12 @@ constexpr int kHazeLut = 2048;
 float haze_fast(const FrameSetup& fs, double euclid_m) {
   const double i = euclid_m * fs.haze_lut_scale;
   return i >= kHazeLut - 1 ? 1.f : fs.haze_lut[static_cast<int>(i)];
+}
+
+// True when a span with this top row and depth would be hidden in column c.
+inline bool hidden(const FrameSetup& fs, int c, float top, float depth) {
+  const auto cs = static_cast<std::size_t>(c);
+  return top >= fs.s->occ_top[cs] && depth >= fs.s->occ_depth[cs];
 }
 
 // Shading of a span: base colour (BGR 0..255) lit by `light`, hazed at euclidean distance.
@@ -469,6 +508,7 @@ void splat_cylinder(const FrameSetup& fs, const Obstacle& o, double cx, double c
     Span sp;
     sp.depth_m = static_cast<float>(t);
     sp.top = static_cast<float>((fs.cam_z - z1) * fs.f / t);
+    if (hidden(fs, c, sp.top, sp.depth_m)) continue;
     sp.bot = static_cast<float>((fs.cam_z - z0) * fs.f / t);
     sp.id = o.id;
     const float diff =
@@ -489,12 +529,17 @@ void splat_ellipsoid(const FrameSetup& fs, const Obstacle& o, double cx, double 
   const RenderScratch& s = *fs.s;
   const double px = cx - fs.cam_x, py = cy - fs.cam_y;
   const float amb = static_cast<float>(fs.ap->ambient);
-  for (int c = c0; c <= c1; ++c) {
+  // level of detail: far blobs are computed every 2nd or 3rd column and copied to the
+  // neighbours (they are a few hazy pixels wide per column anyway)
+  const double dist = std::hypot(px, py) - rh;
+  const int lod = dist < 15.0 ? 1 : (dist < 35.0 ? 2 : 3);
+  for (int c = c0; c <= c1; c += lod) {
     if (closed(fs, c)) continue;
     const double dx = s.dir_x[static_cast<std::size_t>(c)],
                  dy = s.dir_y[static_cast<std::size_t>(c)];
     const double len = s.dir_len[static_cast<std::size_t>(c)];
-    const double ux = dx / len, uy = dy / len;
+    const double ux = dx * s.inv_len[static_cast<std::size_t>(c)],
+                 uy = dy * s.inv_len[static_cast<std::size_t>(c)];
     const double e = ux * py - uy * px;  // signed offset of the centre from the ray (left +)
     if (std::abs(e) >= rh) continue;
     const double q = std::sqrt(1.0 - (e * e) / (rh * rh));
@@ -507,6 +552,7 @@ void splat_ellipsoid(const FrameSetup& fs, const Obstacle& o, double cx, double 
     Span sp;
     sp.depth_m = static_cast<float>(t_f);
     sp.top = static_cast<float>((fs.cam_z - (zc + v)) * fs.f / t_c);
+    if (hidden(fs, c, sp.top, sp.depth_m)) continue;
     const double zb = std::max(0.0, zc - v);
     sp.bot = static_cast<float>((fs.cam_z - zb) * fs.f / t_c);
     sp.id = o.id;
@@ -518,7 +564,7 @@ void splat_ellipsoid(const FrameSetup& fs, const Obstacle& o, double cx, double 
     const int u = static_cast<int>((e / rh + 1.0) * 0.5 * kTexU * std::max(1.0, rh * 3.0)) +
                   static_cast<int>(o.look >> 20);
     shade(fs, sp, look.base, light, t_f * len, look.tex, u, *fs.tex);
-    add_span(fs, c, sp, zb <= 0.0);
+    for (int k = 0; k < lod && c + k <= c1; ++k) add_span(fs, c + k, sp, zb <= 0.0);
   }
 }
 
@@ -621,13 +667,16 @@ void splat(FrameSetup& fs, const Obstacle& o) {
   } else if (o.kind == ObstacleKind::branch) {
     bx = 0.5 * (o.x0_m + o.x1_m);
     by = 0.5 * (o.y0_m + o.y1_m);
-    rad = 0.5 * std::hypot(o.x1_m - o.x0_m, o.y1_m - o.y0_m) + o.radius_m;
+    rad = 0.5 * (std::abs(o.x1_m - o.x0_m) + std::abs(o.y1_m - o.y0_m)) + o.radius_m;
   } else if (o.kind == ObstacleKind::sign) {
-    rad = 0.5 * std::hypot(o.x1_m - o.x0_m, o.y1_m - o.y0_m) + 0.05;
+    rad = 0.5 * (std::abs(o.x1_m - o.x0_m) + std::abs(o.y1_m - o.y0_m)) + 0.05;
   }
+  const double df = (bx - fs.cam_x) * fs.fwd_x + (by - fs.cam_y) * fs.fwd_y;
+  if (df + rad < kNear_m || df - rad > fs.range_m) return;
+  const double dl = (bx - fs.cam_x) * fs.left_x + (by - fs.cam_y) * fs.left_y;
+  if (std::abs(dl) - rad * fs.wedge_sec > std::max(df, 0.0) * fs.wedge_tan) return;
   int c0 = 0, c1 = 0;
   if (!column_range(fs, bx, by, rad, c0, c1)) return;
-  const double df = (bx - fs.cam_x) * fs.fwd_x + (by - fs.cam_y) * fs.fwd_y;
   const double dmin = std::max(df - rad, static_cast<double>(kNear_m));
   fs.obj_depth = static_cast<float>(dmin);
   fs.obj_top = static_cast<float>(zt > fs.cam_z ? (fs.cam_z - zt) * fs.f / dmin
@@ -709,15 +758,23 @@ void Renderer::render(const CameraPose& pose, int scenario, std::uint64_t noise_
   s.count.assign(NC, 0);
   s.occ_top.assign(NC, 1e30f);
   s.occ_depth.assign(NC, 0.f);
+  s.sky_top.assign(NC, 1e30f);
+  s.sky_bot.assign(NC, -1e30f);
+  s.sky_depth.assign(NC, 0.f);
   s.dir_x.resize(NC);
   s.dir_y.resize(NC);
   s.sky_u.resize(NC);
   s.dir_len.resize(NC);
-  s.haze_lut.resize(kHazeLut);
+  s.inv_len.resize(NC);
   fs.haze_lut_scale = static_cast<float>((kHazeLut - 1) / (2.0 * fs.range_m));
-  for (int i = 0; i < kHazeLut; ++i)
-    s.haze_lut[static_cast<std::size_t>(i)] =
-        haze_of(fs, i / static_cast<double>(fs.haze_lut_scale));
+  if (s.haze_key[0] != fs.range_m || s.haze_key[1] != ap.haze_distance_m) {
+    s.haze_lut.resize(kHazeLut);
+    for (int i = 0; i < kHazeLut; ++i)
+      s.haze_lut[static_cast<std::size_t>(i)] =
+          haze_of(fs, i / static_cast<double>(fs.haze_lut_scale));
+    s.haze_key[0] = fs.range_m;
+    s.haze_key[1] = ap.haze_distance_m;
+  }
   fs.haze_lut = s.haze_lut.data();
   for (int c = 0; c < fs.NC; ++c) {
     const double ac = c - fs.A0 + 0.5;
@@ -725,6 +782,7 @@ void Renderer::render(const CameraPose& pose, int scenario, std::uint64_t noise_
     s.dir_x[static_cast<std::size_t>(c)] = fs.fwd_x + k * fs.left_x;
     s.dir_y[static_cast<std::size_t>(c)] = fs.fwd_y + k * fs.left_y;
     s.dir_len[static_cast<std::size_t>(c)] = std::sqrt(1.0 + k * k);
+    s.inv_len[static_cast<std::size_t>(c)] = 1.0 / std::sqrt(1.0 + k * k);
     const double az = pose.yaw_rad + std::atan(k);
     s.sky_u[static_cast<std::size_t>(c)] =
         static_cast<int>(std::floor(az / (2.0 * kPi) * 512.0 * 2.0)) & 511;
@@ -732,6 +790,8 @@ void Renderer::render(const CameraPose& pose, int scenario, std::uint64_t noise_
 
   // ---- columns: obstacles front to back ----
   const double half_tan = amax / fs.f;
+  fs.wedge_tan = half_tan;
+  fs.wedge_sec = std::sqrt(1.0 + half_tan * half_tan);
   const double far_l = fs.range_m * half_tan;
   const double px[3] = {fs.cam_x, fs.cam_x + fs.range_m * fs.fwd_x + far_l * fs.left_x,
                         fs.cam_x + fs.range_m * fs.fwd_x - far_l * fs.left_x};
@@ -922,105 +982,117 @@ void Renderer::render(const CameraPose& pose, int scenario, std::uint64_t noise_
     std::uint8_t* L = s.level_bgr.data() + cs * 3;
     float* LD = want_depth ? s.level_depth.data() + cs : nullptr;
     std::int32_t* LI = want_ids ? s.level_id.data() + cs : nullptr;
-    for (int r = lo; r < hi; ++r) {
-      const auto ri = static_cast<std::size_t>(r);
-      const float bpr = static_cast<float>(r - R0) + 0.5f;
+    // runs of rows with the same owner, each shaded by a tight loop
+    const auto put = [&](int r, float c0v, float c1v, float c2v, float depth, std::int32_t id) {
+      const std::size_t li = static_cast<std::size_t>(r) * NC;
+      L[li * 3 + 0] = static_cast<std::uint8_t>(std::min(c0v, 255.f) + 0.5f);
+      L[li * 3 + 1] = static_cast<std::uint8_t>(std::min(c1v, 255.f) + 0.5f);
+      L[li * 3 + 2] = static_cast<std::uint8_t>(std::min(c2v, 255.f) + 0.5f);
+      if (LD) LD[li] = depth;
+      if (LI) LI[li] = id;
+    };
+    int r = lo;
+    while (r < hi) {
       const std::uint8_t o = owner[r];
-      float r0, r1, r2, depth;
-      std::int32_t id = 0;
+      int e = r + 1;
+      while (e < hi && owner[e] == o) ++e;
       if (o != 0xFF) {
         const Span& sp = col[o];
-        const float tv = sp.tex[static_cast<int>(sp.v0 + bpr * sp.dv) & (kTexV - 1)];
-        r0 = sp.a[0] * tv + sp.b[0];
-        r1 = sp.a[1] * tv + sp.b[1];
-        r2 = sp.a[2] * tv + sp.b[2];
-        depth = sp.depth_m;
-        id = sp.id;
-      } else if (bpr > 0.f) {
-        const float d = row_d[ri];
-        const float h = row_h[ri];
-        depth = d;
-        if (d >= range) {
-          r0 = ap.haze[0];
-          r1 = ap.haze[1];
-          r2 = ap.haze[2];
-        } else {
-          const int ix = gxo + static_cast<int>(gxf + d * dx16 + 65536.f) - 65536;
-          const int iy = gyo + static_cast<int>(gyf + d * dy16 + 65536.f) - 65536;
-          const float tv =
-              (d < 9.f ? ground_fine
-                       : ground_blur)[(ix & (kGround - 1)) + (iy & (kGround - 1)) * kGround];
-          const std::uint8_t pv =
-              patch[((ix >> 3) & (kPatch - 1)) + ((iy >> 3) & (kPatch - 1)) * kPatch];
-          const float g = tv * (1.f - h);
-          r0 = ground_lut[pv][0] * g + ap.haze[0] * h;
-          r1 = ground_lut[pv][1] * g + ap.haze[1] * h;
-          r2 = ground_lut[pv][2] * g + ap.haze[2] * h;
+        float v = sp.v0 + (static_cast<float>(r - R0) + 0.5f) * sp.dv;
+        for (; r < e; ++r, v += sp.dv) {
+          const float tv = sp.tex[static_cast<int>(v) & (kTexV - 1)];
+          put(r, sp.a[0] * tv + sp.b[0], sp.a[1] * tv + sp.b[1], sp.a[2] * tv + sp.b[2], sp.depth_m,
+              sp.id);
         }
-      } else {
-        depth = kInfDepth;
-        bool leaf = false;
+        continue;
+      }
+      // sky or canopy above the horizon (rows < R0)
+      for (; r < e && r < R0; ++r) {
+        const auto ri = static_cast<std::size_t>(r);
         const float d = row_d[ri];
         if (canopy_on && d < range) {
           const int ix = (gxo + static_cast<int>(gxf + d * dx16 + 65536.f) - 65536) >> 2;
           const int iy = (gyo + static_cast<int>(gyf + d * dy16 + 65536.f) - 65536) >> 2;
-          const std::uint8_t v = canopy[(ix & (kCanopy - 1)) + (iy & (kCanopy - 1)) * kCanopy];
-          if (v < tex.canopy_threshold) {
-            leaf = true;
+          const std::uint8_t cv = canopy[(ix & (kCanopy - 1)) + (iy & (kCanopy - 1)) * kCanopy];
+          if (cv < tex.canopy_threshold) {
             const float h = row_h[ri];
-            const float l = canopy_light * (0.55f + 1.2f * static_cast<float>(v) / canopy_thr);
-            r0 = ap.canopy[0] * l * (1.f - h) + ap.haze[0] * h;
-            r1 = ap.canopy[1] * l * (1.f - h) + ap.haze[1] * h;
-            r2 = ap.canopy[2] * l * (1.f - h) + ap.haze[2] * h;
-            depth = d;
+            const float l =
+                canopy_light * (0.55f + 1.2f * static_cast<float>(cv) / canopy_thr) * (1.f - h);
+            put(r, ap.canopy[0] * l + ap.haze[0] * h, ap.canopy[1] * l + ap.haze[1] * h,
+                ap.canopy[2] * l + ap.haze[2] * h, d, 0);
+            continue;
           }
         }
-        if (!leaf) {
-          const int e = row_e[ri];
-          const float cl = clouds[su + ((e >> 1) & 127) * 512] * (1.f / 255.f);
-          r0 = sky_lut[e][0] + (cloud_col[0] - sky_lut[e][0]) * cl;
-          r1 = sky_lut[e][1] + (cloud_col[1] - sky_lut[e][1]) * cl;
-          r2 = sky_lut[e][2] + (cloud_col[2] - sky_lut[e][2]) * cl;
-        }
+        const int el = row_e[ri];
+        const float cl = clouds[su + ((el >> 1) & 127) * 512] * (1.f / 255.f);
+        put(r, sky_lut[el][0] + (cloud_col[0] - sky_lut[el][0]) * cl,
+            sky_lut[el][1] + (cloud_col[1] - sky_lut[el][1]) * cl,
+            sky_lut[el][2] + (cloud_col[2] - sky_lut[el][2]) * cl, kInfDepth, 0);
       }
-      const std::size_t li = ri * NC;
-      L[li * 3 + 0] = sat(r0);
-      L[li * 3 + 1] = sat(r1);
-      L[li * 3 + 2] = sat(r2);
-      if (LD) LD[li] = depth;
-      if (LI) LI[li] = id;
+      // ground below it
+      for (; r < e; ++r) {
+        const auto ri = static_cast<std::size_t>(r);
+        const float d = row_d[ri];
+        const float h = row_h[ri];
+        if (d >= range) {
+          put(r, ap.haze[0], ap.haze[1], ap.haze[2], d, 0);
+          continue;
+        }
+        const int ix = gxo + static_cast<int>(gxf + d * dx16 + 65536.f) - 65536;
+        const int iy = gyo + static_cast<int>(gyf + d * dy16 + 65536.f) - 65536;
+        const float tv =
+            (d < 9.f ? ground_fine
+                     : ground_blur)[(ix & (kGround - 1)) + (iy & (kGround - 1)) * kGround];
+        const std::uint8_t pv =
+            patch[((ix >> 3) & (kPatch - 1)) + ((iy >> 3) & (kPatch - 1)) * kPatch];
+        const float g = tv * (1.f - h);
+        put(r, ground_lut[pv][0] * g + ap.haze[0] * h, ground_lut[pv][1] * g + ap.haze[1] * h,
+            ground_lut[pv][2] * g + ap.haze[2] * h, d, 0);
+      }
     }
   }
 
-  // ---- rotate into the camera image (nearest level pixel) and add sensor noise ----
-  const std::int8_t* noise = tex.noise.data();
-  const std::uint64_t noise_seed = derive_seed(world.seed(), "render/noise", noise_index);
-  const auto A0f = static_cast<float>(fs.A0);
-  const auto R0f = static_cast<float>(R0);
-  const auto crf = static_cast<float>(cr), srf = static_cast<float>(sr);
+  // ---- rotate into the camera image (nearest level pixel, 16.16 fixed point) ----
   const std::uint8_t* level = s.level_bgr.data();
+  constexpr double kOne = 65536.0;
+  const auto step_a = static_cast<std::int64_t>(std::llround(cr * kOne));
+  const auto step_b = static_cast<std::int64_t>(std::llround(sr * kOne));
   for (int j = 0; j < H; ++j) {
-    const float b = static_cast<float>(j) + 0.5f - 0.5f * static_cast<float>(H);
-    const float a0 = 0.5f - 0.5f * static_cast<float>(W);
-    float ax = a0 * crf - b * srf + A0f;
-    float bx = a0 * srf + b * crf + R0f;
+    const double b = j + 0.5 - 0.5 * H, a0 = 0.5 - 0.5 * W;
+    auto ax = static_cast<std::int64_t>(std::floor((a0 * cr - b * sr + fs.A0) * kOne));
+    auto bx = static_cast<std::int64_t>(std::floor((a0 * sr + b * cr + R0) * kOne));
     std::uint8_t* out = frame.ptr<std::uint8_t>(j);
     float* dout = want_depth ? buffers.depth_m->ptr<float>(j) : nullptr;
     std::int32_t* iout = want_ids ? buffers.ids->ptr<std::int32_t>(j) : nullptr;
-    const auto nrow = static_cast<std::uint32_t>((noise_seed >> 16) +
-                                                 40503u * static_cast<std::uint32_t>(j) * 7919u);
-    for (int i = 0; i < W; ++i, ax += crf, bx += srf) {
-      const int c = static_cast<int>(ax);
-      const int r = std::clamp(static_cast<int>(bx), 0, NR - 1);
-      const std::size_t li = static_cast<std::size_t>(r) * NC + static_cast<std::size_t>(c);
+    if (step_b == 0 && step_a == 65536) {
+      // no roll: a row of the level image, shifted
+      const auto r = static_cast<std::size_t>(std::clamp(static_cast<int>(bx >> 16), 0, NR - 1));
+      const std::size_t li = r * NC + static_cast<std::size_t>(ax >> 16);
+      std::memcpy(out, level + li * 3, static_cast<std::size_t>(W) * 3);
+      if (dout) std::memcpy(dout, s.level_depth.data() + li, static_cast<std::size_t>(W) * 4);
+      if (iout) std::memcpy(iout, s.level_id.data() + li, static_cast<std::size_t>(W) * 4);
+      continue;
+    }
+    for (int i = 0; i < W; ++i, ax += step_a, bx += step_b) {
+      const auto c = static_cast<std::size_t>(ax >> 16);
+      const auto r = static_cast<std::size_t>(std::clamp(static_cast<int>(bx >> 16), 0, NR - 1));
+      const std::size_t li = r * NC + c;
       const std::uint8_t* src = level + li * 3;
-      const int nz = noise[(nrow + static_cast<std::uint32_t>(i) * 3u) & (kNoise - 1)];
-      out[3 * i + 0] = static_cast<std::uint8_t>(std::clamp(src[0] + nz, 0, 255));
-      out[3 * i + 1] = static_cast<std::uint8_t>(std::clamp(src[1] + nz, 0, 255));
-      out[3 * i + 2] = static_cast<std::uint8_t>(std::clamp(src[2] + nz, 0, 255));
+      out[3 * i + 0] = src[0];
+      out[3 * i + 1] = src[1];
+      out[3 * i + 2] = src[2];
       if (dout) dout[i] = s.level_depth[li];
       if (iout) iout[i] = s.level_id[li];
     }
+  }
+  // ---- sensor noise: saturating add and subtract of shifted noise planes (SIMD in OpenCV) ----
+  if (!tex.noise_pos.empty()) {
+    const std::uint64_t ns = derive_seed(world.seed(), "render/noise", noise_index);
+    const int ox = static_cast<int>(ns % 61) * 3, oy = static_cast<int>((ns >> 8) % 61);
+    cv::Mat flat = frame.reshape(1);
+    const cv::Rect roi(ox, oy, flat.cols, flat.rows);
+    cv::add(flat, tex.noise_pos(roi), flat);
+    cv::subtract(flat, tex.noise_neg(roi), flat);
   }
   if (cam.jpeg_quality > 0) {
     std::vector<std::uint8_t> buf;

@@ -64,13 +64,15 @@ struct RenderScratch {
     float a[3] = {}, b[3] = {};         // colour = a * texel + b
   };
   static constexpr int kMaxSpans = 24;
-  std::vector<Span> spans;  // kMaxSpans per column
-  std::vector<int> count;   // spans per column
-  std::vector<float> occ_top, occ_depth;
-  std::vector<double> dir_x, dir_y;  // column ray direction, forward component 1
+  std::vector<Span> spans;                         // kMaxSpans per column
+  std::vector<int> count;                          // spans per column
+  std::vector<float> occ_top, occ_depth;           // per column: occluded below occ_top
+  std::vector<float> sky_top, sky_bot, sky_depth;  // per column: occluded interval in the air
+  std::vector<double> dir_x, dir_y;                // column ray direction, forward component 1
   std::vector<int> sky_u;
-  std::vector<double> dir_len;  // |direction| per column
+  std::vector<double> dir_len, inv_len;  // |direction| and its inverse per column
   std::vector<float> haze_lut;
+  double haze_key[2] = {-1.0, -1.0};    // (range, haze distance) the LUT was built for
   std::vector<std::uint8_t> owner;      // span index per level row (0xFF = none)
   std::vector<float> row_d, row_h;      // per level row: ground or canopy depth, haze
   std::vector<int> row_e;               // per level row: sky elevation index
