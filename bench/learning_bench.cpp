@@ -93,17 +93,23 @@ void BM_TrainRecording(benchmark::State& state) {
                             ("forestpilot_learning_bench_" + std::to_string(frames) + ".db"))
                                .string();
   if (!std::filesystem::exists(path)) {
-    Recorder rec(path, f.layout, {.world = "bench", .seed = 1});
-    const std::int64_t per_flight = frames / 50;
-    for (std::int64_t i = 0; i < frames; ++i) {
-      if (i % per_flight == 0) {
-        if (rec.segment_open()) rec.commit_segment();
-        rec.begin_segment({.flight_id = i / per_flight + 1, .iteration = 1, .pilot = "expert"});
+    // written under another name and renamed when complete, so an interrupted run is not reused
+    const std::string partial = path + ".partial";
+    for (const char* ext : {"", "-wal", "-shm"}) std::filesystem::remove(partial + ext);
+    {
+      Recorder rec(partial, f.layout, {.world = "bench", .seed = 1});
+      const std::int64_t per_flight = frames / 50;
+      for (std::int64_t i = 0; i < frames; ++i) {
+        if (i % per_flight == 0) {
+          if (rec.segment_open()) rec.commit_segment();
+          rec.begin_segment({.flight_id = i / per_flight + 1, .iteration = 1, .pilot = "expert"});
+        }
+        const double label = f.make(i);
+        rec.add_frame({.frame_index = i, .features = f.x, .expert_label = label});
       }
-      const double label = f.make(i);
-      rec.add_frame({.frame_index = i, .features = f.x, .expert_label = label});
+      rec.commit_segment();
     }
-    rec.commit_segment();
+    std::filesystem::rename(partial, path);
   }
   TrainingSummary summary;
   for (auto _ : state) summary = train_on_recordings({path}, {}, {}).summary;
