@@ -118,7 +118,7 @@ TEST_P(Fov, HorizontalFieldOfViewIsWhatWasAskedFor) {
     poles.push_back(tree(10.0 * std::cos(az), 10.0 * std::sin(az), 0.05));
   const World w(p, poles, {}, 1);
   const Shot s = shoot(w, {0.0, 0.0, 1.5, 0.0, 0.0});
-  const double f = p.camera.focal_px();
+  const double f = 160.0 / std::tan(half);  // the pinhole for this field of view
   const auto& o = w.explicit_obstacles();
   const IdRun in_left = run_of(s.ids, 120, o[0].id), in_right = run_of(s.ids, 120, o[1].id);
   ASSERT_GT(in_left.count, 0);
