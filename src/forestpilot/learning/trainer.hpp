@@ -14,15 +14,15 @@
 // Training and held-out statistics share one d x d matrix (SufficientStatistics::make_pair).
 // lambda: a log grid lambda = n_train * 10^e, from e = -3 down (to -12 at most) until two decades
 // in a row are worse than the best, then, if none below -3 won, up (to 2 at most) the same way;
-// then e +- 0.5 around the best; an improvement of less than 0.01% does not count (the larger
-// lambda keeps a tie);
-// the one with the smallest held-out mean squared error wins (unclipped predictions). The model is
+// then e +- 0.5 around the best. The smallest held-out mean squared error (of the unclipped
+// prediction) wins, but an improvement of less than 0.01% does not count, so on a plateau the
+// larger lambda stays. A lambda whose system is singular counts as an infinite error. The model is
 // then refit on all data (training + held-out) with that lambda; a fixed lambda skips the grid but
 // still reports the held-out error of the training-only fit.
 //
 // Memory: one d x d matrix of doubles for the statistics, one d x d float scratch while
-// accumulating (released before solving) and one d x d matrix of doubles for the solves: about
-// 750 MB at d = 6099, whatever the number of samples.
+// accumulating (released before solving) and one d x d matrix of doubles for the solves: a peak
+// of 650-700 MB resident at d = 6099, whatever the number of samples.
 #pragma once
 
 #include <cstdint>
