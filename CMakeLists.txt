@@ -31,6 +31,7 @@ add_subdirectory(src/forestpilot/vision)
 add_subdirectory(src/forestpilot/learning)
 add_subdirectory(src/forestpilot/control)
 add_subdirectory(src/forestpilot/sim)
+add_subdirectory(src/forestpilot/experts)
 add_subdirectory(src/forestpilot/data)
 
 add_subdirectory(apps)
