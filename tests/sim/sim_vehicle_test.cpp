@@ -187,6 +187,26 @@ TEST(SimVehicle, LatencyDelaysTheCommandedMotion) {
   EXPECT_LT(v.state().roll_rad, 0.0);  // rolling into the left turn
 }
 
+TEST(SimVehicle, PlannerPredictionWithStepDynamicsMatchesTheFlight) {
+  const World w(calm_params(), {}, {}, 1);
+  SimOptions o;
+  o.render = false;
+  SimVehicle v(w, o);
+  Observation obs;
+  v.next_observation(obs);
+  for (int i = 0; i < 20; ++i) {
+    const double u = std::sin(0.7 * i);
+    v.send_command(u);
+    VehicleState predicted = v.state();  // what an expert would copy and roll forward
+    step_dynamics(v.vehicle_params(), predicted, v.control_period_s());
+    v.next_observation(obs);
+    EXPECT_NEAR(predicted.x_m, v.state().x_m, 1e-9) << i;
+    EXPECT_NEAR(predicted.y_m, v.state().y_m, 1e-9) << i;
+    EXPECT_NEAR(predicted.lateral_velocity_mps, v.state().lateral_velocity_mps, 1e-9) << i;
+  }
+  EXPECT_GT(std::abs(v.state().y_m), 0.05);
+}
+
 TEST(SimVehicle, ObservationsCarryFramesAndNoisyNavdata) {
   const World w = World::from_preset("park", 3);
   SimOptions o;

@@ -27,28 +27,37 @@ std::vector<float> fbm(int w, int h, int cx, int cy, int octaves, double persist
                        std::vector<float>* partial = nullptr, int partial_octaves = 1) {
   std::vector<float> out(static_cast<std::size_t>(w) * h, 0.f);
   double amp = 1.0, total = 0.0;
+  std::vector<int> x0(static_cast<std::size_t>(w)), x1(static_cast<std::size_t>(w));
+  std::vector<float> tx(static_cast<std::size_t>(w));
   for (int o = 0; o < octaves; ++o) {
     const int gx = cx << o, gy = cy << o;
     std::vector<float> lat(static_cast<std::size_t>(gx) * gy);
     for (auto& v : lat) v = static_cast<float>(rng.uniform());
+    // interpolation indices and smoothstep weights are the same for every row
+    for (int x = 0; x < w; ++x) {
+      const double fx = static_cast<double>(x) * gx / w;
+      const int ix = static_cast<int>(fx);
+      const double t = fx - ix;
+      x0[static_cast<std::size_t>(x)] = ix % gx;
+      x1[static_cast<std::size_t>(x)] = (ix + 1) % gx;
+      tx[static_cast<std::size_t>(x)] = static_cast<float>(t * t * (3 - 2 * t));
+    }
+    const auto a = static_cast<float>(amp);
     for (int y = 0; y < h; ++y) {
       const double fy = static_cast<double>(y) * gy / h;
       const int iy = static_cast<int>(fy);
       double ty = fy - iy;
       ty = ty * ty * (3 - 2 * ty);
-      const int y0 = iy % gy, y1 = (iy + 1) % gy;
+      const float wy = static_cast<float>(ty);
+      const float* r0 = &lat[static_cast<std::size_t>(iy % gy) * gx];
+      const float* r1 = &lat[static_cast<std::size_t>((iy + 1) % gy) * gx];
+      float* row = &out[static_cast<std::size_t>(y) * w];
       for (int x = 0; x < w; ++x) {
-        const double fx = static_cast<double>(x) * gx / w;
-        const int ix = static_cast<int>(fx);
-        double tx = fx - ix;
-        tx = tx * tx * (3 - 2 * tx);
-        const int x0 = ix % gx, x1 = (ix + 1) % gx;
-        const auto at = [&](int a, int b) {
-          return static_cast<double>(lat[static_cast<std::size_t>(b) * gx + a]);
-        };
-        const double v = (at(x0, y0) * (1 - tx) + at(x1, y0) * tx) * (1 - ty) +
-                         (at(x0, y1) * (1 - tx) + at(x1, y1) * tx) * ty;
-        out[static_cast<std::size_t>(y) * w + x] += static_cast<float>(amp * v);
+        const auto xi = static_cast<std::size_t>(x);
+        const float t = tx[xi];
+        const float v0 = r0[x0[xi]] + (r0[x1[xi]] - r0[x0[xi]]) * t;
+        const float v1 = r1[x0[xi]] + (r1[x1[xi]] - r1[x0[xi]]) * t;
+        row[x] += a * (v0 + (v1 - v0) * wy);
       }
     }
     total += amp;
@@ -198,12 +207,24 @@ Renderer::Renderer(const World& world) : world_(&world) {
     const int nh = world.params().camera.height + 64, nw = 3 * (world.params().camera.width + 64);
     t->noise_pos = cv::Mat::zeros(nh, nw, CV_8UC1);
     t->noise_neg = cv::Mat::zeros(nh, nw, CV_8UC1);
-    for (int r = 0; r < nh; ++r)
+    // a table of normal draws spread over the planes by a hash of the position
+    std::vector<int> table(4096);
+    for (auto& v : table)
+      v = static_cast<int>(std::clamp(std::lround(rng.normal() * sd), -100L, 100L));
+    const std::uint64_t salt = rng.next();
+    for (int r = 0; r < nh; ++r) {
+      auto* pp = t->noise_pos.ptr<std::uint8_t>(r);
+      auto* pn = t->noise_neg.ptr<std::uint8_t>(r);
       for (int c = 0; c < nw; ++c) {
-        const long v = std::clamp(std::lround(rng.normal() * sd), -100L, 100L);
-        (v >= 0 ? t->noise_pos : t->noise_neg).at<std::uint8_t>(r, c) =
-            static_cast<std::uint8_t>(std::abs(v));
+        std::uint64_t k =
+            (static_cast<std::uint64_t>(r) << 32 | static_cast<std::uint64_t>(c)) ^ salt;
+        k ^= k >> 33;
+        k *= 0xff51afd7ed558ccdULL;
+        k ^= k >> 33;
+        const int v = table[k & 4095];
+        (v >= 0 ? pp : pn)[c] = static_cast<std::uint8_t>(std::abs(v));
       }
+    }
   }
   tex_ = std::move(t);
   // tallest thing a procedural tile can hold (trees with their crowns)
@@ -276,6 +297,7 @@ struct FrameSetup {
   float haze_lut_scale = 0.f;            // entries per metre
   float obj_top = 0.f, obj_depth = 0.f;  // bounds of the obstacle being splatted
   double wedge_tan = 0.0, wedge_sec = 0.0;  // half-angle of the level view wedge
+  int pre_c0 = -1, pre_c1 = -1;  // column range of the current primitive, if already known
 };
 
 // Haze share at a distance: 1 - exp(-d / haze distance), faded to 1 over the last 30% of the
@@ -489,7 +511,12 @@ bool closed(const FrameSetup& fs, int c) {
 void splat_cylinder(const FrameSetup& fs, const Obstacle& o, double cx, double cy, double r,
                     double z0, double z1, const Look& look) {
   int c0 = 0, c1 = 0;
-  if (!column_range(fs, cx, cy, r, c0, c1)) return;
+  if (fs.pre_c0 >= 0) {
+    c0 = fs.pre_c0;
+    c1 = fs.pre_c1;
+  } else if (!column_range(fs, cx, cy, r, c0, c1)) {
+    return;
+  }
   const RenderScratch& s = *fs.s;
   const double ox = fs.cam_x - cx, oy = fs.cam_y - cy;
   const double cc = ox * ox + oy * oy - r * r;
@@ -525,7 +552,12 @@ void splat_cylinder(const FrameSetup& fs, const Obstacle& o, double cx, double c
 void splat_ellipsoid(const FrameSetup& fs, const Obstacle& o, double cx, double cy, double zc,
                      double rh, double rv, const Look& look) {
   int c0 = 0, c1 = 0;
-  if (!column_range(fs, cx, cy, rh, c0, c1)) return;
+  if (fs.pre_c0 >= 0) {
+    c0 = fs.pre_c0;
+    c1 = fs.pre_c1;
+  } else if (!column_range(fs, cx, cy, rh, c0, c1)) {
+    return;
+  }
   const RenderScratch& s = *fs.s;
   const double px = cx - fs.cam_x, py = cy - fs.cam_y;
   const float amb = static_cast<float>(fs.ap->ambient);
@@ -572,7 +604,12 @@ void splat_branch(const FrameSetup& fs, const Obstacle& o, const Look& look) {
   int c0 = 0, c1 = 0;
   const double mx = 0.5 * (o.x0_m + o.x1_m), my = 0.5 * (o.y0_m + o.y1_m);
   const double half = 0.5 * std::hypot(o.x1_m - o.x0_m, o.y1_m - o.y0_m) + o.radius_m;
-  if (!column_range(fs, mx, my, half, c0, c1)) return;
+  if (fs.pre_c0 >= 0) {
+    c0 = fs.pre_c0;
+    c1 = fs.pre_c1;
+  } else if (!column_range(fs, mx, my, half, c0, c1)) {
+    return;
+  }
   const RenderScratch& s = *fs.s;
   const double r = o.radius_m;
   const double ax = o.x0_m - fs.cam_x, ay = o.y0_m - fs.cam_y;
@@ -626,7 +663,12 @@ void splat_branch(const FrameSetup& fs, const Obstacle& o, const Look& look) {
 void splat_board(const FrameSetup& fs, const Obstacle& o, const Look& look) {
   int c0 = 0, c1 = 0;
   const double half = 0.5 * std::hypot(o.x1_m - o.x0_m, o.y1_m - o.y0_m) + 0.05;
-  if (!column_range(fs, o.x_m, o.y_m, half, c0, c1)) return;
+  if (fs.pre_c0 >= 0) {
+    c0 = fs.pre_c0;
+    c1 = fs.pre_c1;
+  } else if (!column_range(fs, o.x_m, o.y_m, half, c0, c1)) {
+    return;
+  }
   const RenderScratch& s = *fs.s;
   const double ax = o.x0_m - fs.cam_x, ay = o.y0_m - fs.cam_y;
   const double ex = o.x1_m - o.x0_m, ey = o.y1_m - o.y0_m;
@@ -684,10 +726,15 @@ void splat(FrameSetup& fs, const Obstacle& o) {
   bool any = false;
   for (int c = c0; c <= c1 && !any; ++c) any = !closed(fs, c);
   if (!any) return;
+  fs.pre_c0 = c0;
+  fs.pre_c1 = c1;
   switch (o.kind) {
     case ObstacleKind::tree: {
       const Look trunk = look_of(o, ap, false);
+      fs.pre_c0 = -1;  // the trunk is narrower than the crown: its own range
       splat_cylinder(fs, o, o.x_m, o.y_m, o.radius_m, 0.0, o.z_max_m, trunk);
+      fs.pre_c0 = c0;
+      fs.pre_c1 = c1;
       if (o.crown_radius_m > 0.0) {
         const Look crown = look_of(o, ap, true);
         splat_ellipsoid(fs, o, o.x_m, o.y_m, 0.5 * (o.crown_base_m + o.crown_top_m),
@@ -701,6 +748,7 @@ void splat(FrameSetup& fs, const Obstacle& o) {
     case ObstacleKind::sign: {
       const Look board = look_of(o, ap, false);
       splat_board(fs, o, board);
+      fs.pre_c0 = -1;
       Look post = board;
       post.base[0] = post.base[1] = post.base[2] = 110.f;
       post.tex = Renderer::Textures::metal;
@@ -714,6 +762,7 @@ void splat(FrameSetup& fs, const Obstacle& o) {
       splat_ellipsoid(fs, o, o.x_m, o.y_m, 0.5 * (o.z_min_m + o.z_max_m), o.radius_m,
                       0.5 * (o.z_max_m - o.z_min_m), look_of(o, ap, false));
   }
+  fs.pre_c0 = -1;
 }
 
 }  // namespace
@@ -1073,16 +1122,39 @@ void Renderer::render(const CameraPose& pose, int scenario, std::uint64_t noise_
       if (iout) std::memcpy(iout, s.level_id.data() + li, static_cast<std::size_t>(W) * 4);
       continue;
     }
-    for (int i = 0; i < W; ++i, ax += step_a, bx += step_b) {
-      const auto c = static_cast<std::size_t>(ax >> 16);
-      const auto r = static_cast<std::size_t>(std::clamp(static_cast<int>(bx >> 16), 0, NR - 1));
-      const std::size_t li = r * NC + c;
-      const std::uint8_t* src = level + li * 3;
-      out[3 * i + 0] = src[0];
-      out[3 * i + 1] = src[1];
-      out[3 * i + 2] = src[2];
-      if (dout) dout[i] = s.level_depth[li];
-      if (iout) iout[i] = s.level_id[li];
+    // runs of pixels that read one level row with consecutive columns are copied at once
+    int i = 0;
+    while (i < W) {
+      const std::int64_t rr = bx >> 16;
+      int n = W - i;
+      if (step_b > 0) {
+        n = std::min<std::int64_t>(n, (((rr + 1) << 16) - bx + step_b - 1) / step_b);
+      } else if (step_b < 0) {
+        n = std::min<std::int64_t>(n, (bx - (rr << 16)) / (-step_b) + 1);
+      }
+      n = std::max(n, 1);
+      const auto c_first = static_cast<std::size_t>(ax >> 16);
+      const auto c_last = static_cast<std::size_t>((ax + step_a * (n - 1)) >> 16);
+      const auto r = static_cast<std::size_t>(std::clamp(static_cast<int>(rr), 0, NR - 1));
+      if (c_last - c_first == static_cast<std::size_t>(n - 1)) {
+        const std::size_t li = r * NC + c_first;
+        std::memcpy(out + 3 * i, level + li * 3, static_cast<std::size_t>(n) * 3);
+        if (dout) std::memcpy(dout + i, s.level_depth.data() + li, static_cast<std::size_t>(n) * 4);
+        if (iout) std::memcpy(iout + i, s.level_id.data() + li, static_cast<std::size_t>(n) * 4);
+        ax += step_a * n;
+        bx += step_b * n;
+        i += n;
+        continue;
+      }
+      for (int k = 0; k < n; ++k, ++i, ax += step_a, bx += step_b) {
+        const std::size_t li = r * NC + static_cast<std::size_t>(ax >> 16);
+        const std::uint8_t* src = level + li * 3;
+        out[3 * i + 0] = src[0];
+        out[3 * i + 1] = src[1];
+        out[3 * i + 2] = src[2];
+        if (dout) dout[i] = s.level_depth[li];
+        if (iout) iout[i] = s.level_id[li];
+      }
     }
   }
   // ---- sensor noise: saturating add and subtract of shifted noise planes (SIMD in OpenCV) ----

@@ -90,7 +90,8 @@ struct RenderBuffers {
 
 class Renderer {
  public:
-  // Builds the textures for `world` (a few milliseconds). The world must outlive the renderer.
+  // Builds the textures for `world` (10-50 ms; build one per world and share it between
+  // vehicles and threads). The world must outlive the renderer.
   explicit Renderer(const World& world);
 
   // Renders the view from `pose` into `frame` (CV_8UC3 BGR of the world's camera size,

@@ -58,7 +58,8 @@ struct CollisionEvent {
 class SimVehicle : public Vehicle {
  public:
   // Throws Error when options are invalid or the scenario does not exist. `renderer` may be
-  // shared; if null one is built for `world` (a few milliseconds). `world` must outlive this.
+  // shared; if null one is built for `world` (10-50 ms: pass a shared one to make per-rollout
+  // construction cheap). `world` must outlive this.
   SimVehicle(const World& world, const SimOptions& options,
              std::shared_ptr<const Renderer> renderer = nullptr);
 
