@@ -29,14 +29,20 @@ void integrate(const VehicleParams& p, VehicleState& s, double h) {
     v1 = v0 + a * t_lim;
   }
   const double rest = h - t_lim;
-  if (rest > 0.0) v1 = target + (v1 - target) * std::exp(-rest / p.lateral_tau_s);
+  // lateral distance, integrated exactly: ramp, then exponential approach
+  double lateral = v0 * t_lim + 0.5 * a * t_lim * t_lim;
+  const double v_ramp = v1;
+  if (rest > 0.0) {
+    const double decay = std::exp(-rest / p.lateral_tau_s);
+    v1 = target + (v_ramp - target) * decay;
+    lateral += target * rest + (v_ramp - target) * p.lateral_tau_s * (1.0 - decay);
+  }
   const double a_end = rest > 0.0 ? (target - v1) / p.lateral_tau_s : a;
-  // position: trapezoid in the world frame, yaw at the mid-point
-  const double vm = 0.5 * (v0 + v1);
+  // position in the world frame, yaw at the mid-point of the step
   const double yaw_mid = s.yaw_rad + 0.5 * h * s.yaw_rate_radps;
   const double c = std::cos(yaw_mid), sn = std::sin(yaw_mid);
-  s.x_m += h * (p.forward_speed_mps * c - vm * sn);
-  s.y_m += h * (p.forward_speed_mps * sn + vm * c);
+  s.x_m += h * p.forward_speed_mps * c - lateral * sn;
+  s.y_m += h * p.forward_speed_mps * sn + lateral * c;
   s.yaw_rad += h * s.yaw_rate_radps;
   s.lateral_velocity_mps = v1;
   s.lateral_accel_mps2 = a_end;

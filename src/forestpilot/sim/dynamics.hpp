@@ -63,8 +63,10 @@ struct VehicleState {
 void push_command(const VehicleParams& p, VehicleState& s, double u);
 
 // Advances the state by dt_s (>= 0): applies the pending commands at their exact times and
-// integrates the lateral velocity (exactly, piecewise) and position (trapezoidal per sub-step of
-// at most physics_dt_s). Deterministic, no noise, no allocation.
+// integrates lateral velocity and lateral distance exactly (piecewise ramp and exponential), in
+// sub-steps of at most physics_dt_s for the heading (yaw at each sub-step's mid-point), so that
+// without yaw drift the result does not depend on how a span of time is split into calls.
+// Deterministic, no noise, no allocation.
 void step_dynamics(const VehicleParams& p, VehicleState& s, double dt_s);
 
 // Convenience for planners: push_command(u) then step_dynamics(dt_s).
