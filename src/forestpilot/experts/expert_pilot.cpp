@@ -47,6 +47,9 @@ bool ExpertOptions::is_valid(std::string* error) const {
   if (!(view_range_m > 0.0)) return fail(error, "view_range_m must be > 0");
   if (!(safety_margin_m > 0.0)) return fail(error, "safety_margin_m must be > 0");
   if (!(w_clearance >= 0.0)) return fail(error, "w_clearance must be >= 0");
+  if (!(room_distance_m > 0.0 && room_distance_m <= 5.0))
+    return fail(error, "room_distance_m must be in (0, 5]");
+  if (!(w_room >= 0.0)) return fail(error, "w_room must be >= 0");
   if (!(w_deviation >= 0.0)) return fail(error, "w_deviation must be >= 0");
   if (!(w_effort >= 0.0)) return fail(error, "w_effort must be >= 0");
   if (!(w_smoothness >= 0.0)) return fail(error, "w_smoothness must be >= 0");
@@ -164,7 +167,8 @@ void ExpertPilot::observe() {
 void ExpertPilot::gather_relevant() {
   // the region the horizon can reach, in the heading frame, widened by what can touch the body
   const sim::VehicleState& s = vehicle_->state();
-  const double pad = predict_.body_radius_m + options_.safety_margin_m + 0.1;
+  const double pad =
+      predict_.body_radius_m + std::max(options_.safety_margin_m, options_.room_distance_m) + 0.1;
   const double ahead = predict_.forward_speed_mps * options_.horizon_s + pad;
   const double back = pad;
   const double side = predict_.max_lateral_speed_mps * options_.horizon_s + pad;
@@ -227,7 +231,8 @@ double ExpertPilot::plan(double* second, double* cost_out, double* min_clear, bo
     const double ae = std::abs(e);
     const double dev = ae < 1.0 ? e * e : 2.0 * ae - 1.0;  // Huber: the yaw drift can take the
                                                            // line far away; do not let it dominate
-    return o.step_s * (o.w_clearance * v * v + o.w_deviation * dev);
+    const double w = c < o.room_distance_m ? (o.room_distance_m - c) / o.room_distance_m : 0.0;
+    return o.step_s * (o.w_clearance * v * v + o.w_room * w * w + o.w_deviation * dev);
   };
   const std::size_t n = levels_.size();
   // first segments: u1 held until the switch

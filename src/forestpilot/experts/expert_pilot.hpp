@@ -6,13 +6,16 @@
 // command u1 (re-sent every step_s, like the control loop) until switch_s, then u2, for u1 and
 // u2 on an even grid of command_levels values in [-1, 1]. Each candidate is scored by
 //
-//     cost = sum_k step_s * ( w_clearance * max(0, (m - c_k) / m)^2 + w_deviation * e_k^2 )
+//     cost = sum_k step_s * ( w_clearance * max(0, (m - c_k) / m)^2
+//                             + w_room * max(0, (R - c_k) / R)^2 + w_deviation * huber(e_k) )
 //            + w_effort * (u1^2 switch_s + u2^2 (horizon_s - switch_s))
 //            + w_smoothness * ((u1 - u_prev)^2 + (u2 - u1)^2 / 2)
 //            + kCollisionCost * (2 - k_hit / K)    if the body touches an obstacle at step k_hit
 //
 // with c_k the predicted clearance (m) of the body disc at step k (the obstacle's cross-section
-// at flight altitude minus body_radius_m), m = safety_margin_m, e_k the lateral offset (m) from
+// at flight altitude minus body_radius_m), m = safety_margin_m, R = room_distance_m (a weak
+// preference for the middle of gaps), huber(e) = e^2 for |e| < 1 m, 2|e| - 1 beyond (the yaw
+// drift can take the line far away; it must not dominate), e_k the lateral offset (m) from
 // the reference line (through the flight's start, or the spot of the last reset(), along the
 // vehicle's reference heading), u_prev the previous planned command. The first command of the
 // cheapest candidate is the plan (ties: the lowest index, so decisions are deterministic).
@@ -76,6 +79,8 @@ struct ExpertOptions {
   // ---- scoring ----
   double safety_margin_m = 0.35;  // clearance (beyond the body radius) below which cost rises (m)
   double w_clearance = 20.0;      // weight of the squared relative margin violation (1/s)
+  double room_distance_m = 1.0;   // clearance below which a weak cost prefers more room (m)
+  double w_room = 1.0;            // weight of the squared relative room shortfall (1/s)
   double w_deviation = 0.04;  // weight of the squared offset from the reference line (1/(m^2 s))
   double w_effort = 0.02;     // weight of the squared command (1/s)
   double w_smoothness = 0.1;  // weight of the squared command change

@@ -1,0 +1,8 @@
+forestpilot_test(experts_tests
+  SOURCES
+    cross_section_test.cpp
+    expert_pilot_test.cpp
+  DEPS
+    forestpilot::experts
+  LABELS experts
+)
