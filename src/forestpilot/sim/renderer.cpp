@@ -992,6 +992,14 @@ void Renderer::render(const CameraPose& pose, int scenario, std::uint64_t noise_
   constexpr float kInfDepth = std::numeric_limits<float>::infinity();
   const double hw = 0.5 * W, hh = 0.5 * H;
 
+  // the arena goal marker (drawn on the floor, not an obstacle)
+  const bool has_goal = wp.arena && scenario >= 0;
+  constexpr float kGoalRadius2 = 0.35f * 0.35f;
+  const auto goal_dx =
+      has_goal ? static_cast<float>(world.scenario(scenario).goal_x_m - fs.cam_x) : 0.f;
+  const auto goal_dy =
+      has_goal ? static_cast<float>(world.scenario(scenario).goal_y_m - fs.cam_y) : 0.f;
+
   // ---- level image, column by column: nearest span per row, else ground or sky ----
   for (int c = 0; c < fs.NC; ++c) {
     const auto cs = static_cast<std::size_t>(c);
@@ -1023,6 +1031,7 @@ void Renderer::render(const CameraPose& pose, int scenario, std::uint64_t noise_
       r1 = std::min(r1, hi);
       if (r1 > r0) std::memset(owner + r0, k, static_cast<std::size_t>(r1 - r0));
     }
+    const auto dxw = static_cast<float>(s.dir_x[cs]), dyw = static_cast<float>(s.dir_y[cs]);
     const float dx16 = static_cast<float>(s.dir_x[cs]) * 16.f;
     const float dy16 = static_cast<float>(s.dir_y[cs]) * 16.f;
     const int su = s.sky_u[cs];
@@ -1095,6 +1104,15 @@ void Renderer::render(const CameraPose& pose, int scenario, std::uint64_t noise_
         const std::uint8_t pv =
             patch[((ix >> 3) & (kPatch - 1)) + ((iy >> 3) & (kPatch - 1)) * kPatch];
         const float g = tv * (1.f - h);
+        if (has_goal) {
+          // the arena goal: a red disc on the floor
+          const float ex = d * dxw - goal_dx, ey = d * dyw - goal_dy;
+          if (ex * ex + ey * ey < kGoalRadius2) {
+            put(r, 40.f * g / 128.f + ap.haze[0] * h, 40.f * g / 128.f + ap.haze[1] * h,
+                210.f * g / 128.f + ap.haze[2] * h, d, 0);
+            continue;
+          }
+        }
         put(r, ground_lut[pv][0] * g + ap.haze[0] * h, ground_lut[pv][1] * g + ap.haze[1] * h,
             ground_lut[pv][2] * g + ap.haze[2] * h, d, 0);
       }

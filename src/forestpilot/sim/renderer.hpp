@@ -80,7 +80,6 @@ struct RenderScratch {
   std::vector<float> level_depth;
   std::vector<std::int32_t> level_id;
   TileCache tiles;
-  std::vector<Obstacle> list;
 };
 
 struct RenderBuffers {
