@@ -216,5 +216,21 @@ TEST(Renderer, ForestFramesHaveTextureAndSky) {
   EXPECT_GT(trees, 10);
 }
 
+TEST(TileCache, GivesWhatTheWorldGives) {
+  const World w = World::from_preset("dense", 6);
+  TileCache cache(8);  // small: evictions happen
+  std::vector<Obstacle> a, b;
+  for (int i = 0; i < 30; ++i) {
+    const Rect r{i * 7.0, i * 7.0 + 25.0, -6.0 + i, 6.0 + i};
+    w.obstacles_in(r, a);
+    cache.obstacles_in(w, r, b);
+    ASSERT_EQ(a.size(), b.size()) << i;
+    for (std::size_t k = 0; k < a.size(); ++k) {
+      EXPECT_EQ(a[k].id, b[k].id);
+      EXPECT_EQ(a[k].x_m, b[k].x_m);
+    }
+  }
+}
+
 }  // namespace
 }  // namespace forestpilot::sim

@@ -233,10 +233,20 @@ TEST(SimVehicle, ObservationsCarryFramesAndNoisyNavdata) {
   EXPECT_EQ(obs.frame_index, 45);
 }
 
-// One flight: per-step state, frame and id checksums.
+// FNV-1a over a matrix's bytes.
+std::uint64_t hash_of(const cv::Mat& m) {
+  std::uint64_t h = 1469598103934665603ULL;
+  for (int r = 0; r < m.rows; ++r) {
+    const auto* p = m.ptr<std::uint8_t>(r);
+    for (std::size_t i = 0; i < m.cols * m.elemSize(); ++i) h = (h ^ p[i]) * 1099511628211ULL;
+  }
+  return h;
+}
+
+// One flight: per-step state and hashes of the frame and the id buffer.
 struct Trace {
   std::vector<double> xs, ys, rolls;
-  std::vector<double> frame_sums, id_sums;
+  std::vector<std::uint64_t> frame_sums, id_sums;
 };
 
 Trace trace(const World& w, const std::shared_ptr<const Renderer>& renderer) {
@@ -251,8 +261,8 @@ Trace trace(const World& w, const std::shared_ptr<const Renderer>& renderer) {
     t.xs.push_back(v.state().x_m);
     t.ys.push_back(v.state().y_m);
     t.rolls.push_back(v.state().roll_rad);
-    t.frame_sums.push_back(cv::sum(obs.frame)[0] + 3.0 * cv::sum(obs.frame)[1]);
-    t.id_sums.push_back(cv::sum(v.ids())[0]);
+    t.frame_sums.push_back(hash_of(obs.frame));
+    t.id_sums.push_back(hash_of(v.ids()));
   }
   return t;
 }
