@@ -207,6 +207,29 @@ TEST(SimVehicle, PlannerPredictionWithStepDynamicsMatchesTheFlight) {
   EXPECT_GT(std::abs(v.state().y_m), 0.05);
 }
 
+TEST(SimVehicle, YawHoldKeepsTheDriftSmallButPresent) {
+  WorldParams p = calm_params();
+  p.vehicle.yaw_drift_stddev_radps = 0.01;
+  p.vehicle.yaw_drift_walk_radps = 0.004;
+  const World w(p, {}, {}, 1);
+  SimOptions o;
+  o.render = false;
+  o.seed = 5;
+  SimVehicle v(w, o);
+  Observation obs;
+  double worst = 0.0, sum = 0.0;
+  int n = 0;
+  while (v.next_observation(obs) && obs.time_s < 600.0) {
+    worst = std::max(worst, std::abs(v.state().yaw_rad));
+    sum += std::abs(obs.imu.yaw_rad - v.state().yaw_rad);
+    ++n;
+    v.send_command(0.0);
+  }
+  EXPECT_GT(worst, 0.005);  // it drifts
+  EXPECT_LT(worst, 0.3);    // but the hold keeps it within degrees
+  EXPECT_NEAR(sum / n, 0.01 * std::sqrt(2.0 / 3.14159265358979), 0.002);  // navdata yaw noise
+}
+
 TEST(SimVehicle, ObservationsCarryFramesAndNoisyNavdata) {
   const World w = World::from_preset("park", 3);
   SimOptions o;

@@ -66,6 +66,8 @@ bool VehicleParams::is_valid(std::string* error) const {
     return fail(error, "physics_dt_s must be in (0, 0.05]");
   if (!(yaw_drift_stddev_radps >= 0.0)) return fail(error, "yaw_drift_stddev_radps must be >= 0");
   if (!(yaw_drift_walk_radps >= 0.0)) return fail(error, "yaw_drift_walk_radps must be >= 0");
+  if (!(yaw_drift_fade_s > 0.0)) return fail(error, "yaw_drift_fade_s must be > 0");
+  if (!(yaw_hold_tau_s > 0.0)) return fail(error, "yaw_hold_tau_s must be > 0");
   if (!(imu_velocity_noise_mps >= 0.0)) return fail(error, "imu_velocity_noise_mps must be >= 0");
   if (!(imu_velocity_bias_mps >= 0.0)) return fail(error, "imu_velocity_bias_mps must be >= 0");
   if (!(imu_yaw_noise_rad >= 0.0)) return fail(error, "imu_yaw_noise_rad must be >= 0");

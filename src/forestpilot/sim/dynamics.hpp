@@ -28,6 +28,8 @@ struct VehicleParams {
   double physics_dt_s = 0.005;           // integration step of the simulator (s)
   double yaw_drift_stddev_radps = 0.01;  // std of the initial yaw drift rate (rad/s)
   double yaw_drift_walk_radps = 0.002;   // random walk of the drift rate per sqrt(s) (rad/s)
+  double yaw_drift_fade_s = 30.0;        // the drift rate fades back to 0 with this time (s)
+  double yaw_hold_tau_s = 8.0;           // the heading hold pulls the yaw error back (s)
   double imu_velocity_noise_mps = 0.05;  // navdata lateral velocity noise std (m/s)
   double imu_velocity_bias_mps = 0.03;   // std of the per-flight navdata velocity bias (m/s)
   double imu_yaw_noise_rad = 0.01;       // navdata yaw noise std (rad)

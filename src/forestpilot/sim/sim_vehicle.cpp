@@ -137,19 +137,17 @@ void SimVehicle::respawn(double x, double y) {
 }
 
 // The AR.Drone's heading hold (gyro and magnetometer) keeps the yaw near the reference: the drift
-// rate wanders (a random walk that fades with kYawDriftFade_s) and the hold pulls the heading error
-// back with time constant kYawHoldTau_s, so the yaw deviation stays a few degrees, as on the drone.
-constexpr double kYawHoldTau_s = 8.0;
-constexpr double kYawDriftFade_s = 30.0;
+// rate wanders (a random walk that fades with yaw_drift_fade_s) and the hold pulls the heading
+// error back with time constant yaw_hold_tau_s, so the yaw deviation stays a few degrees.
 
 void SimVehicle::physics_step(double dt_s) {
   const VehicleParams& p = vehicle_params();
   state_.yaw_rate_radps += p.yaw_drift_walk_radps * std::sqrt(dt_s) * drift_rng_.normal() -
-                           state_.yaw_rate_radps * dt_s / kYawDriftFade_s;
+                           state_.yaw_rate_radps * dt_s / p.yaw_drift_fade_s;
   const double x0 = state_.x_m, y0 = state_.y_m;
   step_dynamics(p, state_, dt_s);
   state_.yaw_rad -=
-      std::remainder(state_.yaw_rad - reference_yaw_rad_, 2.0 * M_PI) * dt_s / kYawHoldTau_s;
+      std::remainder(state_.yaw_rad - reference_yaw_rad_, 2.0 * M_PI) * dt_s / p.yaw_hold_tau_s;
   distance_m_ += (state_.x_m - x0) * std::cos(reference_yaw_rad_) +
                  (state_.y_m - y0) * std::sin(reference_yaw_rad_);
   check_collision();

@@ -544,7 +544,8 @@ World World::from_yaml_string(const std::string& text, std::uint64_t seed,
     check_keys(c, n, "vehicle",
                {"max_lateral_speed_mps", "lateral_tau_s", "max_lateral_accel_mps2", "latency_s",
                 "body_radius_m", "physics_dt_s", "yaw_drift_stddev_radps", "yaw_drift_walk_radps",
-                "imu_velocity_noise_mps", "imu_velocity_bias_mps", "imu_yaw_noise_rad"});
+                "yaw_drift_fade_s", "yaw_hold_tau_s", "imu_velocity_noise_mps",
+                "imu_velocity_bias_mps", "imu_yaw_noise_rad"});
     VehicleParams& v = p.vehicle;
     const std::string q = "vehicle.";
     v.max_lateral_speed_mps =
@@ -558,6 +559,8 @@ World World::from_yaml_string(const std::string& text, std::uint64_t seed,
     v.yaw_drift_stddev_radps =
         get_nonneg(c, n, q, "yaw_drift_stddev_radps", v.yaw_drift_stddev_radps);
     v.yaw_drift_walk_radps = get_nonneg(c, n, q, "yaw_drift_walk_radps", v.yaw_drift_walk_radps);
+    v.yaw_drift_fade_s = get_positive(c, n, q, "yaw_drift_fade_s", v.yaw_drift_fade_s);
+    v.yaw_hold_tau_s = get_positive(c, n, q, "yaw_hold_tau_s", v.yaw_hold_tau_s);
     v.imu_velocity_noise_mps =
         get_nonneg(c, n, q, "imu_velocity_noise_mps", v.imu_velocity_noise_mps);
     v.imu_velocity_bias_mps = get_nonneg(c, n, q, "imu_velocity_bias_mps", v.imu_velocity_bias_mps);
