@@ -32,13 +32,17 @@
 //   full_map  every obstacle of the world (an upper bound; a person cannot do this).
 //
 // A person's imperfections (all off by default): the command returned at time t is the plan made
-// at t - reaction_delay_s (linear interpolation between control steps; 0 before the first plan
-// that old), multiplied by overcorrection_gain, plus Gaussian noise of noise_stddev from
-// Rng(seed, "expert/noise"), clipped to [-1, 1].
+// at t - reaction_delay_s (from what it knew and where the vehicle was then: a short history of
+// plans is kept; linear interpolation between control steps; 0 before the first plan that old),
+// multiplied by overcorrection_gain, plus Gaussian noise of noise_stddev from
+// Rng(seed, "expert/noise"), clipped to [-1, 1]. The smoothness term compares with the expert's
+// own previous plan, not with the executed command (under DAgger a learned policy flies).
 //
-// Cost: about 0.1 ms per decision in `dense` with the defaults (81 candidates, bench/
-// experts_bench.cpp measures it); allocation-free after the first steps. The expert keeps a
-// reference to the vehicle, which must outlive it; one expert per vehicle, not thread-safe.
+// Cost: about 0.15 ms per decision in `dense` with the defaults (121 candidates sharing 11 first
+// segments; plus about 0.6 ms to scan a 640x360 id buffer when there is one), 1 us per
+// imminent_collision(); bench/experts_bench.cpp measures it. Its buffers are reused (it allocates
+// only when they grow). The expert keeps a reference to the vehicle, which must outlive it; one
+// expert per vehicle, not thread-safe.
 //
 //     sim::SimVehicle drone(world, {.seed = 7, .render = false});
 //     ExpertPilot expert(drone, {.knowledge = ExpertKnowledge::full_map});
