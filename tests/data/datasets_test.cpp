@@ -19,10 +19,28 @@ FeatureLayout small_layout() {
   return FeatureLayout(2, 1, {{"a", 3, true}, {"b", 2, false}});
 }
 
+// every file a test made, removed (with its -wal and -shm) when the suite ends
+std::vector<std::string>& created_files() {
+  static std::vector<std::string> files;
+  return files;
+}
+
+class RemoveCreatedFiles : public ::testing::Environment {
+ public:
+  void TearDown() override {
+    std::error_code ignored;
+    for (const auto& f : created_files())
+      for (const char* ext : {"", "-wal", "-shm"}) std::filesystem::remove(f + ext, ignored);
+  }
+};
+[[maybe_unused]] ::testing::Environment* const kRemoveCreatedFiles =
+    ::testing::AddGlobalTestEnvironment(new RemoveCreatedFiles);
+
 std::string fresh_path(const std::string& name) {
   const auto p = std::filesystem::temp_directory_path() /
                  ("forestpilot_datasets_" + std::to_string(::getpid()) + "_" + name);
   for (const char* ext : {"", "-wal", "-shm"}) std::filesystem::remove(p.string() + ext);
+  created_files().push_back(p.string());
   return p.string();
 }
 
