@@ -33,6 +33,8 @@ add_subdirectory(src/forestpilot/control)
 add_subdirectory(src/forestpilot/sim)
 add_subdirectory(src/forestpilot/experts)
 add_subdirectory(src/forestpilot/data)
+add_subdirectory(src/forestpilot/dagger)
+add_subdirectory(src/forestpilot/eval)
 
 add_subdirectory(apps)
 

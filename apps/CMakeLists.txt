@@ -4,10 +4,15 @@ add_executable(forestpilot
   features_command.cpp
   train_command.cpp
   sim_command.cpp
+  run_options.cpp
+  dagger_command.cpp
+  eval_command.cpp
 )
 target_include_directories(forestpilot PRIVATE ${PROJECT_SOURCE_DIR})
 target_link_libraries(forestpilot PRIVATE
   forestpilot::control
+  forestpilot::dagger
+  forestpilot::eval
   forestpilot::data
   forestpilot::sim
   forestpilot::vision

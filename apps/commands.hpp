@@ -11,5 +11,9 @@ namespace forestpilot::app {
 void add_features_command(CLI::App& app);
 void add_train_command(CLI::App& app);
 void add_sim_command(CLI::App& app);
+void add_fly_command(CLI::App& app);
+void add_dagger_command(CLI::App& app);
+void add_evaluate_command(CLI::App& app);
+void add_reproduce_command(CLI::App& app);
 
 }  // namespace forestpilot::app

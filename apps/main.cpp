@@ -15,6 +15,10 @@ int main(int argc, char** argv) {
   forestpilot::app::add_features_command(app);
   forestpilot::app::add_train_command(app);
   forestpilot::app::add_sim_command(app);
+  forestpilot::app::add_fly_command(app);
+  forestpilot::app::add_dagger_command(app);
+  forestpilot::app::add_evaluate_command(app);
+  forestpilot::app::add_reproduce_command(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

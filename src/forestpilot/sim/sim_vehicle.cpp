@@ -209,6 +209,7 @@ bool SimVehicle::next_observation(Observation& obs) {
       state_.lateral_velocity_mps + imu_bias_mps_ + imu_rng_.normal(0.0, p.imu_velocity_noise_mps);
   obs.imu.yaw_rad = state_.yaw_rad + imu_rng_.normal(0.0, p.imu_yaw_noise_rad);
   obs.reference_yaw_rad = reference_yaw_rad_;
+  obs.segment = collision_count_;  // every collision puts the vehicle back: a new segment
   return true;
 }
 

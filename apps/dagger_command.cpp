@@ -1,0 +1,221 @@
+// forestpilot fly --world W (--policy model.json | --pilot expert) --distance 500 --out flight.db
+// forestpilot dagger --world W --iterations 3 --distance-per-iteration 400 --out runs/NAME
+//     [--resume]
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <opencv2/core/utility.hpp>
+
+#include "apps/commands.hpp"
+#include "apps/run_options.hpp"
+#include "forestpilot/core/error.hpp"
+#include "forestpilot/dagger/dagger.hpp"
+
+namespace forestpilot::app {
+namespace {
+
+struct FlyArgs {
+  std::string world = "park";
+  std::uint64_t seed = 1;
+  std::string policy;
+  std::string pilot;
+  double distance_m = 500.0;
+  int flights = 1;
+  int threads = 2;
+  std::string out;
+  bool takeover = false;
+  bool no_label = false;
+  bool frames = false;
+  FeatureArgs features;
+  ExpertArgs expert;
+};
+
+Controller parse_pilot(const std::string& name) {
+  if (name == "expert") return Controller::expert;
+  if (name == "straight") return Controller::straight;
+  if (name == "flow-balance") return Controller::flow_balance;
+  throw Error("--pilot '" + name + "': use expert, straight or flow-balance (or --policy FILE)");
+}
+
+void run_fly(const FlyArgs& a) {
+  if (a.policy.empty() == a.pilot.empty())
+    throw Error("fly: pass either --policy model.json or --pilot expert|straight|flow-balance");
+  if (!(a.distance_m > 0)) throw Error("--distance must be positive (m)");
+  if (a.flights < 1) throw Error("--flights must be at least 1");
+  if (std::filesystem::exists(a.out))
+    throw Error("--out " + a.out + " exists; choose a new file (recordings are never overwritten)");
+  cv::setNumThreads(0);  // rollouts run in our own threads
+
+  RolloutOptions ro;
+  ro.features = a.features.options();
+  ro.expert = a.expert.options();
+  ro.label = !a.no_label;
+  ro.safety_takeover = a.takeover;
+  ro.store_frames = a.frames;
+  std::shared_ptr<const LinearModel> model;
+  Controller controller = Controller::policy;
+  if (!a.policy.empty()) {
+    const FeatureLayout layout = ro.features.layout();
+    model = std::make_shared<const LinearModel>(LinearModel::load(a.policy, &layout));
+  } else {
+    controller = parse_pilot(a.pilot);
+  }
+
+  const sim::World world = sim::World::load(a.world, a.seed);
+  DaggerOptions dummy;
+  dummy.seed = a.seed;
+  dummy.flights_per_iteration = a.flights;
+  dummy.out_dir = ".";
+  auto specs = iteration_flights(world, dummy, 1, a.distance_m * a.flights);
+  for (auto& s : specs) {
+    s.controller = controller;
+    s.model = model;
+    s.pilot_name = model ? std::filesystem::path(a.policy).stem().string() : a.pilot;
+  }
+  Recorder recorder(a.out, ro.features.layout(), {world.params().name, a.seed});
+  std::mutex mutex;
+  const auto results = run_rollouts(
+      world, specs, ro, a.threads, {&recorder, &mutex}, {}, [&](const FlightResult& r) {
+        progress_line("flight " + std::to_string(r.spec.flight_id) + " done");
+      });
+
+  // summary
+  double distance = 0, sse = 0;
+  std::int64_t labelled = 0, interventions = 0, steps = 0;
+  std::map<std::string, int> kinds;
+  int collisions = 0;
+  StageTimes times;
+  for (const auto& r : results) {
+    distance += r.distance_m;
+    sse += r.imitation_sse;
+    labelled += r.labelled;
+    interventions += r.interventions;
+    steps += r.steps;
+    times.features_s += r.times.features_s;
+    times.pilot_s += r.times.pilot_s;
+    times.vehicle_s += r.times.vehicle_s;
+    for (const auto& c : r.collisions) {
+      ++collisions;
+      ++kinds[c.kind == sim::ObstacleKind::tree ? (c.thin_tree ? "thin tree" : "large tree")
+                                                : std::string(sim::to_string(c.kind))];
+    }
+  }
+  std::printf("flew %d flight(s) in %s with %s: %.1f m, %d collisions (%s m per collision)\n",
+              static_cast<int>(results.size()), world.params().name.c_str(),
+              specs.front().pilot_name.c_str(), distance, collisions,
+              collisions ? std::to_string(distance / collisions).c_str() : "no collision,");
+  for (const auto& [k, n] : kinds) std::printf("  %-18s %d\n", k.c_str(), n);
+  if (labelled > 0)
+    std::printf("imitation loss vs the expert: %.4f over %lld labelled frames\n",
+                sse / static_cast<double>(labelled), static_cast<long long>(labelled));
+  if (a.takeover) std::printf("interventions: %lld\n", static_cast<long long>(interventions));
+  std::printf("per control step: features %.2f ms, pilots %.2f ms, simulator %.2f ms\n",
+              1e3 * times.features_s / steps, 1e3 * times.pilot_s / steps,
+              1e3 * times.vehicle_s / steps);
+  std::printf("recording: %s (%lld frames)\n", a.out.c_str(), static_cast<long long>(steps));
+}
+
+struct DaggerArgs {
+  std::string world = "park";
+  std::uint64_t seed = 1;
+  int iterations = 3;
+  double distance_m = 400.0;
+  int flights = 4;
+  std::vector<double> beta;
+  std::string lambda = "auto";
+  int threads = 2;
+  std::string out;
+  bool resume = false;
+  bool no_takeover = false;
+  bool cloning = false;
+  FeatureArgs features;
+  ExpertArgs expert;
+};
+
+DaggerOptions dagger_options(const DaggerArgs& a) {
+  DaggerOptions o;
+  o.world = a.world;
+  o.seed = a.seed;
+  o.iterations = a.iterations;
+  o.distance_per_iteration_m = a.distance_m;
+  o.flights_per_iteration = a.flights;
+  o.beta = a.beta;
+  if (a.lambda != "auto") {
+    try {
+      std::size_t used = 0;
+      o.lambda = std::stod(a.lambda, &used);
+      if (used != a.lambda.size()) throw std::invalid_argument(a.lambda);
+    } catch (const std::exception&) {
+      throw Error("--lambda '" + a.lambda + "': expected auto or a number >= 0");
+    }
+  }
+  o.threads = a.threads;
+  o.rollout.features = a.features.options();
+  o.rollout.expert = a.expert.options();
+  o.rollout.safety_takeover = !a.no_takeover;
+  o.out_dir = a.out;
+  o.resume = a.resume;
+  std::string error;
+  if (!o.is_valid(&error)) throw Error("dagger: " + error);
+  return o;
+}
+
+void run_dagger_command(const DaggerArgs& a) {
+  cv::setNumThreads(0);
+  const DaggerOptions o = dagger_options(a);
+  progress_line("DAgger in " + a.world + ": " + std::to_string(a.iterations) + " iterations of " +
+                std::to_string(static_cast<int>(a.distance_m)) + " m, " +
+                std::to_string(a.threads) + " threads, out " + a.out);
+  const DaggerSummary s = run_dagger(o, progress_line);
+  std::fputs(s.brief().c_str(), stdout);
+}
+
+}  // namespace
+
+void add_fly_command(CLI::App& app) {
+  auto a = std::make_shared<FlyArgs>();
+  auto* cmd = app.add_subcommand("fly", "Fly a policy or a pilot in the simulator and record it");
+  cmd->add_option("--world", a->world, "Preset (arena, park, park-test, dense) or world .yaml")
+      ->capture_default_str();
+  cmd->add_option("--seed", a->seed, "World and flight seed")->capture_default_str();
+  cmd->add_option("--policy", a->policy, "Model file (JSON) to fly");
+  cmd->add_option("--pilot", a->pilot, "expert, straight or flow-balance");
+  cmd->add_option("--distance", a->distance_m, "Distance per flight (m)")->capture_default_str();
+  cmd->add_option("--flights", a->flights, "Number of flights (from separate start lines)")
+      ->capture_default_str();
+  cmd->add_option("--threads", a->threads, "Flights in parallel")->capture_default_str();
+  cmd->add_option("--out", a->out, "Recording to write (SQLite)")->required();
+  cmd->add_flag("--takeover", a->takeover, "Let the expert take over before collisions");
+  cmd->add_flag("--no-label", a->no_label, "Do not ask the expert for labels");
+  cmd->add_flag("--frames", a->frames, "Store camera frames (PNG) in the recording");
+  a->features.add_to(*cmd);
+  a->expert.add_to(*cmd);
+  cmd->callback([a] { run_fly(*a); });
+}
+
+void add_dagger_command(CLI::App& app) {
+  auto a = std::make_shared<DaggerArgs>();
+  auto* cmd = app.add_subcommand("dagger", "Learn a policy with DAgger in the simulator");
+  cmd->add_option("--world", a->world, "Preset or world .yaml")->capture_default_str();
+  cmd->add_option("--seed", a->seed, "World and run seed")->capture_default_str();
+  cmd->add_option("--iterations", a->iterations, "DAgger iterations")->capture_default_str();
+  cmd->add_option("--distance-per-iteration", a->distance_m, "Distance flown per iteration (m)")
+      ->capture_default_str();
+  cmd->add_option("--flights", a->flights, "Flights per iteration (outdoors)")
+      ->capture_default_str();
+  cmd->add_option("--beta", a->beta, "beta_n for iterations 2, 3, ... (default 0)")->delimiter(',');
+  cmd->add_option("--lambda", a->lambda, "Ridge lambda: auto (held-out flights) or a value")
+      ->capture_default_str();
+  cmd->add_option("--threads", a->threads, "Rollouts in parallel")->capture_default_str();
+  cmd->add_option("--out", a->out, "Run directory")->required();
+  cmd->add_flag("--resume", a->resume, "Continue the run in --out");
+  cmd->add_flag("--no-takeover", a->no_takeover, "No safety takeover by the expert");
+  a->features.add_to(*cmd);
+  a->expert.add_to(*cmd);
+  cmd->callback([a] { run_dagger_command(*a); });
+}
+
+}  // namespace forestpilot::app

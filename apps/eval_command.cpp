@@ -1,0 +1,174 @@
+// forestpilot evaluate --world W --policy model.json --distance 1000 [--seeds 1-5] --out eval.json
+// forestpilot reproduce [--quick] --out runs/paper
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <opencv2/core/utility.hpp>
+
+#include "apps/commands.hpp"
+#include "apps/run_options.hpp"
+#include "forestpilot/core/error.hpp"
+#include "forestpilot/eval/reproduce.hpp"
+
+namespace forestpilot::app {
+namespace {
+
+// "1-5" or "1,3,7" or "4".
+std::vector<std::uint64_t> parse_seeds(const std::string& text) {
+  std::vector<std::uint64_t> seeds;
+  std::size_t pos = 0;
+  auto fail = [&] {
+    throw Error("--seeds '" + text + "': expected a range A-B or a list A,B,C of seeds");
+  };
+  while (pos < text.size()) {
+    const std::size_t end = text.find(',', pos);
+    const std::string part =
+        text.substr(pos, end == std::string::npos ? std::string::npos : end - pos);
+    const std::size_t dash = part.find('-');
+    try {
+      std::size_t used = 0;
+      if (dash == std::string::npos) {
+        seeds.push_back(std::stoull(part, &used));
+        if (used != part.size()) fail();
+      } else {
+        const auto a = std::stoull(part.substr(0, dash)), b = std::stoull(part.substr(dash + 1));
+        if (b < a || b - a > 1000) fail();
+        for (auto s = a; s <= b; ++s) seeds.push_back(s);
+      }
+    } catch (const std::logic_error&) {
+      fail();
+    }
+    if (end == std::string::npos) break;
+    pos = end + 1;
+  }
+  if (seeds.empty()) fail();
+  return seeds;
+}
+
+struct EvaluateArgs {
+  std::string world = "park";
+  std::uint64_t world_seed = 1;
+  std::string policy;
+  std::string pilot;
+  double distance_m = 1000.0;
+  std::string seeds = "1-5";
+  int threads = 2;
+  std::string out;
+  FeatureArgs features;
+  ExpertArgs expert;
+};
+
+void run_evaluate(const EvaluateArgs& a) {
+  cv::setNumThreads(0);
+  if (a.policy.empty() == a.pilot.empty())
+    throw Error(
+        "evaluate: pass either --policy model.json or --pilot expert|straight|flow-balance");
+  EvaluationOptions eo;
+  eo.distance_m = a.distance_m;
+  eo.seeds = parse_seeds(a.seeds);
+  eo.threads = a.threads;
+  eo.rollout.features = a.features.options();
+  eo.rollout.expert = a.expert.options();
+  std::string error;
+  if (!eo.is_valid(&error)) throw Error("evaluate: " + error);
+  std::shared_ptr<const LinearModel> model;
+  Controller c = Controller::policy;
+  std::string name;
+  if (!a.policy.empty()) {
+    const FeatureLayout layout = eo.rollout.features.layout();
+    model = std::make_shared<const LinearModel>(LinearModel::load(a.policy, &layout));
+    name = std::filesystem::path(a.policy).stem().string();
+  } else {
+    name = a.pilot;
+    if (a.pilot == "expert")
+      c = Controller::expert;
+    else if (a.pilot == "straight")
+      c = Controller::straight;
+    else if (a.pilot == "flow-balance")
+      c = Controller::flow_balance;
+    else
+      throw Error("--pilot '" + a.pilot + "': use expert, straight or flow-balance");
+  }
+  const sim::World world = sim::World::load(a.world, a.world_seed);
+  const EvaluationResult r = evaluate(world, c, model, name, eo, progress_line);
+  if (!a.out.empty()) {
+    std::ofstream out(a.out);
+    out << r.to_json().dump(2) << "\n";
+    if (!out) throw Error("--out " + a.out + ": cannot write");
+  }
+  std::fputs(metrics_table({r}).c_str(), stdout);
+  std::printf("failures by type:");
+  for (int t = 0; t < kFailureTypes; ++t)
+    std::printf(" %s %d%s", to_string(static_cast<FailureType>(t)).c_str(), r.totals.failures[t],
+                t + 1 < kFailureTypes ? "," : "\n");
+  if (!a.out.empty()) std::printf("metrics: %s\n", a.out.c_str());
+}
+
+struct ReproduceArgs {
+  bool quick = false;
+  std::string out = "runs/paper";
+  std::uint64_t seed = 1;
+  int threads = 2;
+  std::vector<std::string> experiments;
+};
+
+void run_reproduce(const ReproduceArgs& a) {
+  cv::setNumThreads(0);
+  ReproduceOptions o;
+  o.quick = a.quick;
+  o.out_dir = a.out;
+  o.seed = a.seed;
+  o.threads = a.threads;
+  if (!a.experiments.empty()) o.experiments = a.experiments;
+  std::string error;
+  if (!o.is_valid(&error)) throw Error("reproduce: " + error);
+  progress_line(std::string("reproducing the paper's experiments") + (a.quick ? " (quick)" : "") +
+                " into " + a.out);
+  const ReproduceResult r = reproduce(o, progress_line);
+  for (const auto& ex : r.experiments) {
+    std::printf("\n%s (%s):\n", ex.name.c_str(), ex.world.c_str());
+    std::fputs(metrics_table(ex.test).c_str(), stdout);
+  }
+  if (!r.ablation.empty()) {
+    std::printf("\nfeature ablation (held-out imitation loss):\n");
+    for (const auto& row : r.ablation)
+      std::printf("  without %-16s %.5f (%+.1f%%)\n", row.removed.c_str(), row.heldout_mse,
+                  100 * row.change);
+  }
+  std::printf("\nreport: %s/report.md (%.1f min)\n", a.out.c_str(), r.seconds / 60.0);
+}
+
+}  // namespace
+
+void add_evaluate_command(CLI::App& app) {
+  auto a = std::make_shared<EvaluateArgs>();
+  auto* cmd = app.add_subcommand("evaluate", "Fly a policy or baseline on test lines; metrics");
+  cmd->add_option("--world", a->world, "Preset or world .yaml")->capture_default_str();
+  cmd->add_option("--world-seed", a->world_seed, "World seed (the training forest: 1)")
+      ->capture_default_str();
+  cmd->add_option("--policy", a->policy, "Model file (JSON)");
+  cmd->add_option("--pilot", a->pilot, "expert, straight or flow-balance");
+  cmd->add_option("--distance", a->distance_m, "Distance per seed (m)")->capture_default_str();
+  cmd->add_option("--seeds", a->seeds, "Test lines: range A-B or list A,B")->capture_default_str();
+  cmd->add_option("--threads", a->threads, "Flights in parallel")->capture_default_str();
+  cmd->add_option("--out", a->out, "Metrics as JSON");
+  a->features.add_to(*cmd);
+  a->expert.add_to(*cmd);
+  cmd->callback([a] { run_evaluate(*a); });
+}
+
+void add_reproduce_command(CLI::App& app) {
+  auto a = std::make_shared<ReproduceArgs>();
+  auto* cmd = app.add_subcommand(
+      "reproduce", "Run the paper's experiments (arena, park, dense, ablation) and write a report");
+  cmd->add_flag("--quick", a->quick, "Reduced distances: a few minutes");
+  cmd->add_option("--out", a->out, "Output directory")->capture_default_str();
+  cmd->add_option("--seed", a->seed, "Seed")->capture_default_str();
+  cmd->add_option("--threads", a->threads, "Rollouts in parallel")->capture_default_str();
+  cmd->add_option("--experiments", a->experiments, "Subset: arena, park, dense, features")
+      ->delimiter(',');
+  cmd->callback([a] { run_reproduce(*a); });
+}
+
+}  // namespace forestpilot::app

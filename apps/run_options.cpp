@@ -1,0 +1,78 @@
+#include "apps/run_options.hpp"
+
+#include <chrono>
+#include <cstdio>
+
+#include "forestpilot/core/error.hpp"
+#include "forestpilot/vision/windows.hpp"
+
+namespace forestpilot::app {
+
+void FeatureArgs::add_to(CLI::App& cmd) {
+  cmd.add_option("--grid", grid, "Window grid NXxNY")->capture_default_str();
+  cmd.add_option("--flow", flow, "Optical flow: dis, farneback or tvl1")->capture_default_str();
+  cmd.add_option("--without", without,
+                 "Feature groups to leave out (ablation): radon, structure_tensor, laws, flow, "
+                 "command_history, drift, yaw_deviation")
+      ->delimiter(',');
+}
+
+FeatureOptions FeatureArgs::options() const {
+  FeatureOptions o;
+  parse_grid(grid, o.grid_x, o.grid_y, "--grid");
+  o.flow_method = parse_flow_method(flow, "--flow");
+  for (const auto& g : without) {
+    auto& s = o.groups;
+    if (g == "radon")
+      s.radon = false;
+    else if (g == "structure_tensor")
+      s.structure_tensor = false;
+    else if (g == "laws")
+      s.laws = false;
+    else if (g == "flow")
+      s.flow = false;
+    else if (g == "command_history")
+      s.command_history = false;
+    else if (g == "drift")
+      s.drift = false;
+    else if (g == "yaw_deviation")
+      s.yaw_deviation = false;
+    else
+      throw Error("--without '" + g +
+                  "': unknown group; use radon, structure_tensor, laws, flow, command_history, "
+                  "drift or yaw_deviation");
+  }
+  return o;
+}
+
+void ExpertArgs::add_to(CLI::App& cmd) {
+  cmd.add_option("--expert-knowledge", knowledge,
+                 "What the expert knows: visible (obstacles seen by the camera) or full_map")
+      ->capture_default_str();
+  cmd.add_option("--expert-delay", reaction_delay_s, "Expert reaction delay (s)")
+      ->capture_default_str();
+  cmd.add_option("--expert-noise", noise, "Std of noise on the expert's commands")
+      ->capture_default_str();
+  cmd.add_option("--expert-overcorrection", overcorrection,
+                 "Gain on the expert's commands (> 1: over-strong corrections)")
+      ->capture_default_str();
+}
+
+ExpertOptions ExpertArgs::options() const {
+  ExpertOptions o;
+  o.knowledge = parse_expert_knowledge(knowledge, "--expert-knowledge");
+  o.reaction_delay_s = reaction_delay_s;
+  o.noise_stddev = noise;
+  o.overcorrection_gain = overcorrection;
+  std::string error;
+  if (!o.is_valid(&error)) throw Error("expert options: " + error);
+  return o;
+}
+
+void progress_line(std::string_view line) {
+  static const auto start = std::chrono::steady_clock::now();
+  const double t = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  std::fprintf(stderr, "[%7.1f s] %.*s\n", t, static_cast<int>(line.size()), line.data());
+}
+
+}  // namespace forestpilot::app

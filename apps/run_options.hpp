@@ -1,0 +1,34 @@
+// Command-line options shared by the commands that fly (fly, dagger, evaluate, reproduce): the
+// feature vector (grid, flow, groups left out) and the simulated expert.
+#pragma once
+
+#include <CLI/CLI.hpp>
+#include <string>
+#include <vector>
+
+#include "forestpilot/experts/expert_pilot.hpp"
+#include "forestpilot/vision/feature_extractor.hpp"
+
+namespace forestpilot::app {
+
+struct FeatureArgs {
+  std::string grid = "15x7";
+  std::string flow = "dis";
+  std::vector<std::string> without;
+  void add_to(CLI::App& cmd);
+  FeatureOptions options() const;  // throws Error naming the option
+};
+
+struct ExpertArgs {
+  std::string knowledge = "visible";
+  double reaction_delay_s = 0.0;
+  double noise = 0.0;
+  double overcorrection = 1.0;
+  void add_to(CLI::App& cmd);
+  ExpertOptions options() const;  // throws Error naming the option
+};
+
+// Progress lines on stderr, prefixed with the elapsed time.
+void progress_line(std::string_view line);
+
+}  // namespace forestpilot::app

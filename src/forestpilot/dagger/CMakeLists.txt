@@ -1,0 +1,12 @@
+forestpilot_layer(dagger
+  SOURCES
+    rollout.cpp
+    dagger.cpp
+  PUBLIC_DEPS
+    forestpilot::control
+    forestpilot::sim
+    forestpilot::experts
+    forestpilot::data
+    forestpilot::learning
+    Threads::Threads
+)

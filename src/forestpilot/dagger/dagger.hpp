@@ -1,0 +1,87 @@
+// DAgger (Ross, Gordon and Bagnell 2011) as spec/learning.md describes it, and behaviour cloning.
+//
+//   iteration 1:   the expert flies; its commands are recorded; train pi_1 on them.
+//   iteration n:   pi_{n-1} flies while the expert labels every frame (executed with probability
+//                  beta_n; 0 by default) and takes over when a collision is imminent; aggregate
+//                  with all earlier data; train pi_n on everything.
+//   selection:     every policy is scored on flights it flew itself and never trained on (pi_n on
+//                  iteration n + 1's flights, the last one on validation flights); the one that
+//                  mimics the expert best on its own distribution is returned.
+//
+// Files (out_dir): iteration-N.db (the recording of iteration N, complete once renamed from
+// iteration-N.db.partial), policy-N.json (pi_N), state.json (what is done, for --resume),
+// validation.db. A resumed run repeats no finished iteration and gives the same policies as an
+// uninterrupted one; the thread count changes nothing either.
+#pragma once
+
+#include <functional>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "forestpilot/dagger/rollout.hpp"
+#include "forestpilot/learning/trainer.hpp"
+
+namespace forestpilot {
+
+struct DaggerOptions {
+  std::string world = "park";  // preset or world .yaml
+  std::uint64_t seed = 1;      // world and run seed
+  int iterations = 3;
+  double distance_per_iteration_m = 400.0;  // outdoors: split over flights_per_iteration
+  int flights_per_iteration = 4;            // outdoors; the arena flies its scenarios
+  double validation_distance_m = 0.0;       // flights of the last policy for selection; 0 = 1/2 of
+                                            // an iteration's distance
+  std::vector<double> beta;      // beta_n for n = 2, 3, ...; missing entries are 0 (the paper)
+  std::optional<double> lambda;  // fixed ridge lambda; empty: chosen on held-out flights
+  int threads = 2;               // rollouts in parallel
+  RolloutOptions rollout;        // features, expert, takeover
+  std::string out_dir;
+  bool resume = false;
+  bool is_valid(std::string* error) const;
+};
+
+struct IterationSummary {
+  int iteration = 0;
+  std::string pilot;  // pilot in control
+  int flights = 0;
+  double distance_m = 0.0;
+  int collisions = 0;
+  std::int64_t interventions = 0;
+  int flights_with_intervention = 0;  // scenarios (arena) or flights with at least one
+  std::int64_t frames = 0;
+  double imitation_mse = 0.0;  // of the pilot in control vs the expert (NaN for the expert)
+  double seconds = 0.0;        // wall time of the rollouts and training
+  std::string model_path;      // policy-N.json trained after this iteration
+  TrainingSummary training;
+  std::vector<FlightResult> results;  // this run only (empty for iterations resumed from disk)
+};
+
+struct DaggerSummary {
+  std::vector<IterationSummary> iterations;
+  std::vector<double> policy_scores;  // imitation MSE of pi_n on its own flights (n = 1..N)
+  int best_policy = 0;                // 1-based
+  std::string best_model_path;
+  std::int64_t labelled_frames = 0;  // aggregated over all iterations
+  double seconds = 0.0;
+  std::string brief() const;  // a table for the terminal
+};
+
+using ProgressFn = std::function<void(std::string_view)>;
+
+// The spec's flights of iteration `iteration` in `world` (outdoors: flights_per_iteration flights
+// from separate start lines of the training area; the arena: its scenarios).
+std::vector<RolloutSpec> iteration_flights(const sim::World& world, const DaggerOptions& options,
+                                           int iteration, double distance_m);
+
+// Runs DAgger. Throws forestpilot::Error on invalid options, an out_dir that holds another run
+// (without resume), or a resume whose options differ from the recorded ones.
+DaggerSummary run_dagger(const DaggerOptions& options, const ProgressFn& progress = {});
+
+// Behaviour cloning with (about) `frames` labelled frames, all flown by the expert, trained once;
+// files in options.out_dir as for DAgger (iteration-1.db, policy-1.json).
+DaggerSummary run_behaviour_cloning(const DaggerOptions& options, std::int64_t frames,
+                                    const ProgressFn& progress = {});
+
+}  // namespace forestpilot

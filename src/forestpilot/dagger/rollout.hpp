@@ -1,0 +1,113 @@
+// Rollouts: one simulated flight through the spine (control/controller.hpp), recorded.
+//
+// A rollout builds its own SimVehicle, feature extractor and pilots from the immutable World, so
+// rollouts run in parallel threads and give the same result whatever the thread count: every
+// random draw comes from the flight's seed. The pilot in control is the expert (DAgger's first
+// iteration, behaviour cloning, the expert baseline), a learned policy, or any other pilot; the
+// expert labels every frame and, while another pilot flies, takes over when it judges a collision
+// imminent (an intervention, spec/learning.md "Safety").
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "forestpilot/control/controller.hpp"
+#include "forestpilot/data/recording.hpp"
+#include "forestpilot/experts/expert_pilot.hpp"
+#include "forestpilot/learning/linear_model.hpp"
+#include "forestpilot/sim/sim_vehicle.hpp"
+#include "forestpilot/vision/feature_extractor.hpp"
+
+namespace forestpilot {
+
+// Which pilot flies a rollout.
+enum class Controller {
+  expert,        // the simulated expert (its commands are also its labels)
+  policy,        // a learned linear policy (RolloutSpec::model)
+  straight,      // always 0 (lower bound)
+  flow_balance,  // steer away from the side with more optical flow
+};
+std::string to_string(Controller c);
+
+// One flight: where, how far, with what.
+struct RolloutSpec {
+  std::int64_t flight_id = 1;  // unique in the run; fixes the order data is read back in
+  int iteration = 1;           // DAgger iteration the flight belongs to (1 = expert's)
+  std::uint64_t seed = 1;      // flight seed: vehicle noise, expert noise, beta mixing
+  int scenario = -1;           // arena scenario (its start and goal), or -1 outdoors
+  double start_x_m = 0.0;      // start outdoors (reference heading +x)
+  double start_y_m = 0.0;
+  double distance_m = 100.0;  // outdoors: fly until this distance along the reference direction
+  double max_time_s = 0.0;    // time limit (s); 0 = 3 x distance / forward speed + 10 s
+  Controller controller = Controller::expert;
+  std::shared_ptr<const LinearModel> model;  // for Controller::policy
+  std::string pilot_name;  // recorded name of the pilot in control ("expert", "policy-2")
+};
+
+struct RolloutOptions {
+  FeatureOptions features;      // grid and groups of the run
+  ExpertOptions expert;         // the expert that labels (and flies iteration 1)
+  bool label = true;            // ask the expert for a label on every frame
+  bool safety_takeover = true;  // the expert may take over from a non-expert pilot
+  double beta = 0.0;            // probability the expert's label is executed (DAgger's beta)
+  bool render_ids = false;      // obstacle-id buffers (evaluation's visibility metrics)
+  bool store_frames = false;    // PNG frames in the recording
+  bool is_valid(std::string* error) const;
+};
+
+struct TrajectoryPoint {
+  double time_s = 0.0;
+  double x_m = 0.0, y_m = 0.0;
+  double command = 0.0;
+  bool intervention = false;
+};
+
+struct FlightResult {
+  RolloutSpec spec;
+  double distance_m = 0.0;  // autonomous distance along the reference direction
+  double flight_time_s = 0.0;
+  std::int64_t steps = 0;
+  std::int64_t interventions = 0;
+  std::int64_t segments = 1;
+  bool goal_reached = false;
+  std::vector<sim::CollisionEvent> collisions;
+  double imitation_sse = 0.0;  // sum of (pilot command - expert label)^2 over labelled steps
+  std::int64_t labelled = 0;
+  std::vector<TrajectoryPoint> trajectory;  // one point per control step
+  StageTimes times;
+  double imitation_mse() const;  // NaN without labels
+};
+
+// A Recorder shared by rollouts: each flight segment is written whole, under the lock.
+struct SharedRecorder {
+  Recorder* recorder = nullptr;
+  std::mutex* mutex = nullptr;
+};
+
+// Gives flight `index` an extra observer of every step, with read access to the vehicle's ground
+// truth (evaluation metrics); the caller owns it. May return null.
+using ObserverFactory =
+    std::function<FlightObserver*(std::size_t index, const sim::SimVehicle& vehicle)>;
+
+// Flies one rollout. `recorder` (optional) receives every segment; `extra` (optional) observes
+// every step. Throws forestpilot::Error on invalid options or a model whose layout does not match
+// the features.
+FlightResult run_rollout(const sim::World& world, std::shared_ptr<const sim::Renderer> renderer,
+                         const RolloutSpec& spec, const RolloutOptions& options,
+                         SharedRecorder recorder = {}, FlightObserver* extra = nullptr,
+                         const ObserverFactory& make_extra = {}, std::size_t index = 0);
+
+// Runs the rollouts on `threads` threads (each flight independent of the others) and returns the
+// results in the order of `specs`; `on_done` is called (under a lock) as each flight ends.
+// Exceptions of a rollout are rethrown after all threads stop.
+std::vector<FlightResult> run_rollouts(
+    const sim::World& world, const std::vector<RolloutSpec>& specs, const RolloutOptions& options,
+    int threads, SharedRecorder recorder = {}, const ObserverFactory& make_extra = {},
+    const std::function<void(const FlightResult&)>& on_done = {});
+
+}  // namespace forestpilot

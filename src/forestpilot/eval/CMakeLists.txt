@@ -1,0 +1,14 @@
+forestpilot_layer(eval
+  SOURCES
+    metrics.cpp
+    evaluate.cpp
+    reproduce.cpp
+    report.cpp
+    plots.cpp
+  PUBLIC_DEPS
+    forestpilot::dagger
+    nlohmann_json::nlohmann_json
+  PRIVATE_DEPS
+    opencv_imgcodecs
+    opencv_imgproc
+)

@@ -1,0 +1,197 @@
+#include "forestpilot/eval/evaluate.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "forestpilot/core/error.hpp"
+#include "forestpilot/core/stopwatch.hpp"
+
+namespace forestpilot {
+
+namespace {
+constexpr double kTestOffset_m = 20000.0;
+constexpr double kLineSpacing_m = 100.0;
+
+nlohmann::json number(double v) {
+  return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(std::isnan(v) ? "nan" : "inf");
+}
+}  // namespace
+
+EvaluationOptions::EvaluationOptions() {
+  rollout.safety_takeover = false;
+  rollout.render_ids = true;
+}
+
+bool EvaluationOptions::is_valid(std::string* error) const {
+  auto fail = [&](const std::string& m) {
+    if (error) *error = m;
+    return false;
+  };
+  if (!(distance_m > 0)) return fail("distance_m must be positive");
+  if (seeds.empty()) return fail("seeds must not be empty");
+  if (flights_per_seed < 1) return fail("flights_per_seed must be at least 1");
+  if (threads < 1) return fail("threads must be at least 1");
+  if (!rollout.render_ids) return fail("rollout.render_ids must be on (visibility metrics)");
+  std::string why;
+  if (!rollout.is_valid(&why)) return fail("rollout: " + why);
+  return true;
+}
+
+std::vector<RolloutSpec> test_flights(const sim::World& world, const EvaluationOptions& options) {
+  std::vector<RolloutSpec> specs;
+  std::int64_t id = 500001;
+  for (std::uint64_t seed : options.seeds) {
+    if (world.params().arena) {
+      for (int s = 0; s < world.scenario_count(); ++s) {
+        RolloutSpec spec;
+        spec.flight_id = id++;
+        spec.iteration = 0;
+        spec.seed = derive_seed(seed, "test", static_cast<std::uint64_t>(s));
+        spec.scenario = s;
+        const auto& sc = world.scenario(s);
+        spec.distance_m = std::hypot(sc.goal_x_m - sc.start_x_m, sc.goal_y_m - sc.start_y_m);
+        spec.max_time_s = 2.0 * spec.distance_m / world.params().vehicle.forward_speed_mps + 5.0;
+        specs.push_back(spec);
+      }
+      continue;
+    }
+    for (int k = 0; k < options.flights_per_seed; ++k) {
+      RolloutSpec spec;
+      spec.flight_id = id++;
+      spec.iteration = 0;
+      spec.seed = derive_seed(seed, "test", static_cast<std::uint64_t>(k));
+      spec.start_y_m = kTestOffset_m + kLineSpacing_m * (seed * options.flights_per_seed + k);
+      spec.distance_m = options.distance_m / options.flights_per_seed;
+      specs.push_back(spec);
+    }
+  }
+  return specs;
+}
+
+EvaluationResult evaluate(const sim::World& world, Controller controller,
+                          std::shared_ptr<const LinearModel> model, const std::string& name,
+                          const EvaluationOptions& options,
+                          const std::function<void(std::string_view)>& progress) {
+  std::string error;
+  if (!options.is_valid(&error)) throw Error("evaluation options: " + error);
+  Stopwatch watch;
+  auto specs = test_flights(world, options);
+  for (auto& s : specs) {
+    s.controller = controller;
+    s.model = model;
+    s.pilot_name = name;
+  }
+  // one metrics observer per flight, owned here
+  std::vector<std::unique_ptr<MetricsObserver>> observers(specs.size());
+  std::mutex mutex;
+  const ObserverFactory make = [&](std::size_t i, const sim::SimVehicle& v) {
+    std::lock_guard<std::mutex> lock(mutex);
+    observers[i] = std::make_unique<MetricsObserver>(v);
+    return observers[i].get();
+  };
+  std::vector<MetricsTotals> per_flight(specs.size());
+  std::vector<std::vector<FailureType>> types(specs.size());
+  std::size_t done = 0;
+  EvaluationResult result;
+  result.pilot = name;
+  result.world = world.params().name;
+  result.flights = run_rollouts(
+      world, specs, options.rollout, options.threads, {}, make, [&](const FlightResult& r) {
+        // the flight is over: its observer can be read now
+        const std::size_t i = static_cast<std::size_t>(r.spec.flight_id - 500001);
+        per_flight[i] = observers[i]->finish(r.distance_m);
+        per_flight[i].flights_with_intervention = r.interventions > 0;
+        types[i] = observers[i]->failure_types();
+        observers[i].reset();
+        ++done;
+        if (progress)
+          progress("evaluate " + name + ": flight " + std::to_string(done) + "/" +
+                   std::to_string(specs.size()) + ", " +
+                   std::to_string(per_flight[i].failure_count()) + " failures in " +
+                   std::to_string(static_cast<int>(r.distance_m)) + " m");
+      });
+  double sse = 0.0;
+  std::int64_t labelled = 0;
+  for (std::size_t i = 0; i < specs.size(); ++i) {
+    result.totals += per_flight[i];
+    result.failure_types.insert(result.failure_types.end(), types[i].begin(), types[i].end());
+    sse += result.flights[i].imitation_sse;
+    labelled += result.flights[i].labelled;
+  }
+  result.per_flight = std::move(per_flight);
+  result.imitation_mse = labelled > 0 ? sse / static_cast<double>(labelled) : std::nan("");
+  result.seconds = watch.elapsed();
+  return result;
+}
+
+nlohmann::json EvaluationResult::to_json() const {
+  const auto& t = totals;
+  nlohmann::json failures = nlohmann::json::object();
+  for (int i = 0; i < kFailureTypes; ++i)
+    failures[to_string(static_cast<FailureType>(i))] = t.failures[i];
+  nlohmann::json flights_json = nlohmann::json::array();
+  for (std::size_t i = 0; i < per_flight.size(); ++i) {
+    const auto& f = per_flight[i];
+    flights_json.push_back({{"flight_id", flights[i].spec.flight_id},
+                            {"seed", flights[i].spec.seed},
+                            {"distance_m", f.distance_m},
+                            {"failures", f.failure_count()},
+                            {"trees_passed", f.trees_passed},
+                            {"interventions", f.interventions},
+                            {"goal_reached", flights[i].goal_reached}});
+  }
+  return {{"pilot", pilot},
+          {"world", world},
+          {"flights", t.flights},
+          {"distance_m", t.distance_m},
+          {"failures", failures},
+          {"failure_count", t.failure_count()},
+          {"distance_per_failure_m", number(t.distance_per_failure())},
+          {"distance_per_failure_excluding_fov_and_foliage_m",
+           number(t.distance_per_failure_excluding_fov_and_foliage())},
+          {"trees_passed", t.trees_passed},
+          {"metres_per_tree_passed", number(t.metres_per_tree_passed())},
+          {"actively_avoided_share", number(t.active_share())},
+          {"interventions", t.interventions},
+          {"intervention_share", number(t.intervention_share())},
+          {"imitation_mse", number(imitation_mse)},
+          {"seconds", seconds},
+          {"per_flight", flights_json}};
+}
+
+std::string metrics_table(const std::vector<EvaluationResult>& results) {
+  auto fmt = [](double v, const char* unit = "") {
+    char buf[32];
+    if (std::isnan(v)) return std::string("-");
+    if (std::isinf(v)) return std::string("no failure");
+    std::snprintf(buf, sizeof(buf), "%.1f%s", v, unit);
+    return std::string(buf);
+  };
+  auto imitation = [](double v) {
+    char buf[32];
+    if (std::isnan(v)) return std::string("-");
+    std::snprintf(buf, sizeof(buf), "%.4f", v);
+    return std::string(buf);
+  };
+  std::ostringstream os;
+  char line[256];
+  std::snprintf(line, sizeof(line), "%-14s %9s %8s %12s %14s %11s %8s %10s\n", "pilot", "distance",
+                "failures", "m/failure", "m/failure excl", "m/tree", "active", "imitation");
+  os << line;
+  for (const auto& r : results) {
+    const auto& t = r.totals;
+    const double active = t.active_share();
+    std::snprintf(line, sizeof(line), "%-14s %8.0fm %8d %12s %14s %11s %8s %10s\n", r.pilot.c_str(),
+                  t.distance_m, t.failure_count(), fmt(t.distance_per_failure()).c_str(),
+                  fmt(t.distance_per_failure_excluding_fov_and_foliage()).c_str(),
+                  fmt(t.metres_per_tree_passed()).c_str(),
+                  std::isnan(active) ? "-" : fmt(100 * active, "%").c_str(),
+                  imitation(r.imitation_mse).c_str());
+    os << line;
+  }
+  return os.str();
+}
+
+}  // namespace forestpilot

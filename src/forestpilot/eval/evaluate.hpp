@@ -1,0 +1,54 @@
+// Evaluation flights: a pilot (a learned policy or a baseline) flown on test lines of a world, with
+// the paper's metrics (metrics.hpp) and the imitation loss against the expert.
+//
+// Test lines start at y = 20 km + 100 m * seed, far from the training lines DAgger flies (y >= 0,
+// a few km at most) and from its validation lines (y < -40 km), so a policy is tested on forest it
+// never saw; every pilot flies the same lines with the same seeds. In the arena every scenario is
+// flown once per seed.
+#pragma once
+
+#include <memory>
+#include <nlohmann/json_fwd.hpp>
+#include <string>
+#include <vector>
+
+#include "forestpilot/dagger/rollout.hpp"
+#include "forestpilot/eval/metrics.hpp"
+
+namespace forestpilot {
+
+struct EvaluationOptions {
+  double distance_m = 1000.0;  // per seed (split over flights_per_seed flights)
+  std::vector<std::uint64_t> seeds = {1, 2, 3, 4, 5};
+  int flights_per_seed = 1;
+  int threads = 2;
+  RolloutOptions rollout;  // features, expert (labels); takeover off by default
+  EvaluationOptions();
+  bool is_valid(std::string* error) const;
+};
+
+struct EvaluationResult {
+  std::string pilot;
+  std::string world;
+  MetricsTotals totals;
+  std::vector<MetricsTotals> per_flight;
+  std::vector<FailureType> failure_types;  // every failure, flight by flight
+  double imitation_mse = 0.0;              // NaN for the expert
+  std::vector<FlightResult> flights;       // trajectories, collisions
+  double seconds = 0.0;
+  nlohmann::json to_json() const;
+};
+
+// The test lines of `world` for `options` (flight ids 500001...).
+std::vector<RolloutSpec> test_flights(const sim::World& world, const EvaluationOptions& options);
+
+// Flies `controller` (with `model` for a policy) on the test lines. `name` labels the pilot.
+EvaluationResult evaluate(const sim::World& world, Controller controller,
+                          std::shared_ptr<const LinearModel> model, const std::string& name,
+                          const EvaluationOptions& options,
+                          const std::function<void(std::string_view)>& progress = {});
+
+// A terminal table of several results side by side.
+std::string metrics_table(const std::vector<EvaluationResult>& results);
+
+}  // namespace forestpilot

@@ -1,0 +1,124 @@
+// Tests src/forestpilot/eval/metrics.cpp on hand-built flights with known answers.
+#include "forestpilot/eval/metrics.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+namespace forestpilot {
+namespace {
+
+using sim::ObstacleKind;
+
+SeenObstacle tree(std::int32_t id, int pixels, double distance_m, bool left = false,
+                  bool right = false, bool thin = false) {
+  SeenObstacle s;
+  s.id = id;
+  s.kind = ObstacleKind::tree;
+  s.thin_tree = thin;
+  s.pixels = pixels;
+  s.at_left_edge = left;
+  s.at_right_edge = right;
+  s.distance_m = distance_m;
+  return s;
+}
+
+FrameFacts frame(double t, double u, std::vector<SeenObstacle> seen = {},
+                 std::vector<Impact> impacts = {}) {
+  FrameFacts f;
+  f.time_s = t;
+  f.command = u;
+  f.seen = std::move(seen);
+  f.impacts = std::move(impacts);
+  return f;
+}
+
+TEST(Metrics, TwoCollisionsOver100Metres) {
+  FlightMetrics m;
+  // a large tree seen for a second, then hit; a thin tree seen, then hit
+  for (int i = 0; i < 10; ++i) m.add(frame(0.1 * i, 0.0, {tree(7, 500, 5.0 - 0.4 * i)}));
+  m.add(frame(1.0, 0.0, {}, {{7, ObstacleKind::tree, false}}));
+  for (int i = 11; i < 20; ++i) m.add(frame(0.1 * i, 0.0, {tree(9, 80, 3.0, false, false, true)}));
+  m.add(frame(2.0, 0.0, {}, {{9, ObstacleKind::tree, true}}));
+  const auto t = m.finish(100.0);
+  EXPECT_EQ(t.failure_count(), 2);
+  EXPECT_EQ(t.failures[static_cast<int>(FailureType::large_tree)], 1);
+  EXPECT_EQ(t.failures[static_cast<int>(FailureType::thin_tree)], 1);
+  EXPECT_DOUBLE_EQ(t.distance_per_failure(), 50.0);
+  EXPECT_DOUBLE_EQ(t.distance_per_failure_excluding_fov_and_foliage(), 50.0);
+}
+
+TEST(Metrics, ACollisionWithAnObstacleNeverSeenIsTooNarrowFov) {
+  FlightMetrics m;
+  for (int i = 0; i < 10; ++i) m.add(frame(0.1 * i, 0.0, {tree(3, 400, 6.0)}));
+  m.add(frame(1.0, 0.0, {}, {{4, ObstacleKind::tree, false}}));  // id 4 never in a frame
+  // seen, but only 1.5 s before the impact: also outside the 1 s window
+  m.add(frame(1.1, 0.0, {tree(5, 300, 2.0)}));
+  for (int i = 12; i < 27; ++i) m.add(frame(0.1 * i, 0.0));
+  m.add(frame(2.7, 0.0, {}, {{5, ObstacleKind::tree, false}}));
+  // seen with too few pixels: not visible
+  m.add(frame(2.8, 0.0, {tree(6, kVisiblePixels - 1, 1.0)}));
+  m.add(frame(2.9, 0.0, {}, {{6, ObstacleKind::branch, false}}));
+  const auto t = m.finish(30.0);
+  EXPECT_EQ(t.failures[static_cast<int>(FailureType::too_narrow_fov)], 3);
+  EXPECT_EQ(t.failure_count_excluding_fov_and_foliage(), 0);
+  EXPECT_TRUE(std::isinf(t.distance_per_failure_excluding_fov_and_foliage()));
+}
+
+TEST(Metrics, BranchesAndFoliageAreLeavesAndBranchesWhenSeen) {
+  FlightMetrics m;
+  SeenObstacle b = tree(11, 200, 2.0);
+  b.kind = ObstacleKind::branch;
+  m.add(frame(0.0, 0.0, {b}));
+  m.add(frame(0.1, 0.0, {}, {{11, ObstacleKind::branch, false}}));
+  const auto t = m.finish(10.0);
+  EXPECT_EQ(t.failures[static_cast<int>(FailureType::leaves_and_branches)], 1);
+  EXPECT_EQ(t.failure_count_excluding_fov_and_foliage(), 0);
+}
+
+TEST(Metrics, ATreeLeavingTheImageEdgeNearbyIsPassed) {
+  FlightMetrics m;
+  // tree 1 drifts to the left edge within 10 m and leaves: passed, with a strong command in its
+  // last 2 s of visibility: actively avoided
+  for (int i = 0; i < 30; ++i)
+    m.add(frame(0.1 * i, i >= 25 ? -0.6 : 0.1, {tree(1, 300, 9.0 - 0.2 * i, i >= 28)}));
+  // tree 2 leaves through the right edge but 15 m away: not passed
+  for (int i = 30; i < 40; ++i) m.add(frame(0.1 * i, 0.1, {tree(2, 300, 15.0, false, i >= 38)}));
+  // tree 3 vanishes in the middle of the image (occluded): not passed
+  for (int i = 40; i < 50; ++i) m.add(frame(0.1 * i, 0.1, {tree(3, 300, 5.0)}));
+  // tree 4 passes on the right with weak commands only: passive
+  for (int i = 50; i < 80; ++i) m.add(frame(0.1 * i, 0.2, {tree(4, 300, 4.0, false, i >= 78)}));
+  m.add(frame(8.0, 0.0));
+  const auto t = m.finish(12.0);
+  EXPECT_EQ(t.trees_passed, 2);
+  EXPECT_EQ(t.actively_avoided, 1);
+  EXPECT_DOUBLE_EQ(t.active_share(), 0.5);
+  EXPECT_DOUBLE_EQ(t.metres_per_tree_passed(), 6.0);
+}
+
+TEST(Metrics, AStrongCommandOutsideTheLastTwoSecondsIsNotActive) {
+  FlightMetrics m;
+  for (int i = 0; i < 50; ++i)
+    m.add(frame(0.1 * i, i < 10 ? 0.9 : 0.0, {tree(1, 300, 5.0, i >= 48)}));
+  m.add(frame(5.0, 0.0));
+  const auto t = m.finish(5.0);
+  EXPECT_EQ(t.trees_passed, 1);
+  EXPECT_EQ(t.actively_avoided, 0);
+  EXPECT_EQ(t.strong_steps, 10);
+}
+
+TEST(Metrics, TotalsAddUpAndInterventionsCountFlights) {
+  FlightMetrics a, b;
+  FrameFacts f = frame(0.0, 0.0);
+  f.intervention = true;
+  a.add(f);
+  b.add(frame(0.0, 0.0));
+  MetricsTotals t = a.finish(10.0);
+  t += b.finish(30.0);
+  EXPECT_EQ(t.flights, 2);
+  EXPECT_DOUBLE_EQ(t.distance_m, 40.0);
+  EXPECT_DOUBLE_EQ(t.intervention_share(), 0.5);
+}
+
+}  // namespace
+}  // namespace forestpilot
