@@ -1,0 +1,125 @@
+// Tests apps/dagger_command.cpp: `forestpilot fly` and `forestpilot dagger`, their summaries and
+// their errors.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <regex>
+
+#include "../dagger/test_worlds.hpp"
+#include "command_runner.hpp"
+
+namespace forestpilot {
+namespace {
+
+using testing::run_forestpilot;
+
+class DaggerCommand : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = std::make_unique<testing::TempDir>("dagger_command");
+    world_ = path("tiny.yaml");
+    testing::write_text(world_, testing::forest_yaml(0.1, "tiny-forest"));
+  }
+  std::string path(const std::string& name) const { return dir_->path(name); }
+  // Options of a small flight: the tiny world and the coarse grid.
+  std::string small() const { return " --world " + world_ + " --grid 5x3 "; }
+  std::unique_ptr<testing::TempDir> dir_;
+  std::string world_;
+};
+
+TEST_F(DaggerCommand, FlyWithoutOutIsAnErrorNamingOut) {
+  const auto r = run_forestpilot("fly" + small() + "--pilot expert --distance 5");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("--out"), std::string::npos) << r.output;
+}
+
+TEST_F(DaggerCommand, FlyRefusesAnExistingRecording) {
+  testing::write_text(path("taken.db"), "x");
+  const auto r =
+      run_forestpilot("fly" + small() + "--pilot expert --distance 5 --out " + path("taken.db"));
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("--out"), std::string::npos) << r.output;
+  EXPECT_EQ(testing::read_bytes(path("taken.db")), "x");  // untouched
+}
+
+TEST_F(DaggerCommand, FlyRefusesAPolicyOfAnotherLayout) {
+  FeatureOptions other = testing::small_features();
+  other.grid_x = 4;
+  other.grid_y = 2;
+  testing::constant_model(other.layout(), 0.0).save(path("other.json"));
+  const auto r = run_forestpilot("fly" + small() + "--policy " + path("other.json") +
+                                 " --distance 5 --out " + path("f.db"));
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("other.json"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("--policy"), std::string::npos) << r.output;
+  EXPECT_FALSE(std::filesystem::exists(path("f.db")));
+}
+
+TEST_F(DaggerCommand, FlyRefusesAnUnknownPilot) {
+  const auto r =
+      run_forestpilot("fly" + small() + "--pilot wizard --distance 5 --out " + path("f.db"));
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("--pilot"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("wizard"), std::string::npos) << r.output;
+}
+
+TEST_F(DaggerCommand, FlyRefusesANegativeDistance) {
+  const auto r =
+      run_forestpilot("fly" + small() + "--pilot expert --distance -5 --out " + path("f.db"));
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("--distance"), std::string::npos) << r.output;
+}
+
+TEST_F(DaggerCommand, FlyPrintsASummaryAndWritesTheRecording) {
+  const auto r = run_forestpilot(
+      "fly" + small() + "--pilot flow-balance --distance 15 --takeover " + "--out " + path("f.db"));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  std::smatch m;
+  ASSERT_TRUE(std::regex_search(
+      r.output, m,
+      std::regex(R"(flew 1 flight\(s\) in tiny-forest with flow-balance: ([0-9.]+) m)")))
+      << r.output;
+  EXPECT_GE(std::stod(m[1]), 15.0);
+  EXPECT_NE(r.output.find("imitation loss vs the expert"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("interventions: "), std::string::npos) << r.output;
+  ASSERT_TRUE(
+      std::regex_search(r.output, m, std::regex(R"(recording: .*f\.db \(([0-9]+) frames\))")))
+      << r.output;
+  EXPECT_GE(std::stoi(m[1]), 150);  // 15 m at 1 m/s and 10 Hz
+  EXPECT_TRUE(std::filesystem::exists(path("f.db")));
+}
+
+TEST_F(DaggerCommand, DaggerRunsResumesAndRefusesOtherOptions) {
+  const std::string run = " --iterations 1 --distance-per-iteration 10 --flights 1 --lambda 100 " +
+                          std::string("--threads 2 --out ") + path("run");
+  const auto r = run_forestpilot("dagger" + small() + run);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("iteration  pilot"), std::string::npos) << r.output;
+  EXPECT_TRUE(std::regex_search(r.output, std::regex(R"(\n\s+1  expert\s+1\s)"))) << r.output;
+  EXPECT_NE(r.output.find("best policy: policy-1"), std::string::npos) << r.output;
+  EXPECT_TRUE(std::filesystem::exists(path("run/policy-1.json")));
+  EXPECT_TRUE(std::filesystem::exists(path("run/state.json")));
+
+  // the same directory again without --resume
+  const auto again = run_forestpilot("dagger" + small() + run);
+  EXPECT_EQ(again.exit_code, 2) << again.output;
+  EXPECT_NE(again.output.find("--resume"), std::string::npos) << again.output;
+  // --resume with another seed
+  const auto other = run_forestpilot("dagger" + small() + run + " --seed 9 --resume");
+  EXPECT_EQ(other.exit_code, 2) << other.output;
+  EXPECT_NE(other.output.find("--resume"), std::string::npos) << other.output;
+  EXPECT_NE(other.output.find("other options"), std::string::npos) << other.output;
+  // --resume with the same options: nothing to fly, the same summary
+  const auto same = run_forestpilot("dagger" + small() + run + " --resume");
+  EXPECT_EQ(same.exit_code, 0) << same.output;
+  EXPECT_NE(same.output.find("best policy: policy-1"), std::string::npos) << same.output;
+}
+
+TEST_F(DaggerCommand, DaggerRejectsABadLambda) {
+  const auto r = run_forestpilot("dagger" + small() + "--lambda fast --out " + path("run"));
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("--lambda"), std::string::npos) << r.output;
+}
+
+}  // namespace
+}  // namespace forestpilot

@@ -1,0 +1,225 @@
+// Tests src/forestpilot/dagger/rollout.cpp: what a rollout records, safety takeover, and flights
+// flown in parallel.
+#include "forestpilot/dagger/rollout.hpp"
+
+#include <gtest/gtest.h>
+#include <sqlite3.h>
+
+#include <cmath>
+#include <set>
+
+#include "forestpilot/core/error.hpp"
+#include "test_worlds.hpp"
+
+namespace forestpilot {
+namespace {
+
+using testing::TempDir;
+
+// One row of numbers from an SQL query on a recording.
+std::vector<double> query_row(const std::string& db, const std::string& sql) {
+  sqlite3* h = nullptr;
+  EXPECT_EQ(sqlite3_open_v2(db.c_str(), &h, SQLITE_OPEN_READONLY, nullptr), SQLITE_OK);
+  sqlite3_stmt* st = nullptr;
+  EXPECT_EQ(sqlite3_prepare_v2(h, sql.c_str(), -1, &st, nullptr), SQLITE_OK) << sqlite3_errmsg(h);
+  std::vector<double> row;
+  if (sqlite3_step(st) == SQLITE_ROW)
+    for (int c = 0; c < sqlite3_column_count(st); ++c) row.push_back(sqlite3_column_double(st, c));
+  sqlite3_finalize(st);
+  sqlite3_close(h);
+  return row;
+}
+
+RolloutOptions options() {
+  RolloutOptions o;
+  o.features = testing::small_features();
+  return o;
+}
+
+RolloutSpec outdoor(double distance_m, std::uint64_t seed, double y_m = 0.0) {
+  RolloutSpec s;
+  s.flight_id = 7;
+  s.iteration = 2;
+  s.seed = seed;
+  s.start_y_m = y_m;
+  s.distance_m = distance_m;
+  return s;
+}
+
+// Frames, labels, policy commands, interventions and collisions of the recording against the
+// result of a flow-balance flight (a non-expert pilot) with labels and takeover.
+TEST(Rollout, RecordingOfAPilotWithLabelsMatchesTheFlightResult) {
+  TempDir dir("rollout_rec");
+  const auto world = sim::World::from_yaml_string(testing::forest_yaml(0.12), 3);
+  RolloutOptions o = options();
+  o.safety_takeover = true;
+  RolloutSpec spec = outdoor(30.0, 11);
+  spec.controller = Controller::flow_balance;
+  spec.pilot_name = "flow-balance";
+  const std::string db = dir.path("flight.db");
+  FlightResult r;
+  {
+    Recorder recorder(db, o.features.layout(), {"test-forest", 3});
+    std::mutex mutex;
+    r = run_rollout(world, std::make_shared<const sim::Renderer>(world), spec, o,
+                    {&recorder, &mutex});
+  }
+  ASSERT_GT(r.steps, 100);
+  EXPECT_GE(r.distance_m, 30.0);
+  EXPECT_EQ(static_cast<std::int64_t>(r.trajectory.size()), r.steps);
+  EXPECT_EQ(r.labelled, r.steps);  // the expert labels every frame of another pilot
+  EXPECT_GT(r.interventions, 0) << "flow balance in this forest should need the expert";
+
+  const auto frames = query_row(
+      db,
+      "SELECT COUNT(*), COUNT(expert_label), COUNT(policy_command), SUM(intervention), "
+      "COUNT(collision_obstacle), SUM((policy_command - expert_label) * (policy_command - "
+      "expert_label)) FROM frames");
+  ASSERT_EQ(frames.size(), 6u);
+  EXPECT_EQ(frames[0], static_cast<double>(r.steps));
+  EXPECT_EQ(frames[1], static_cast<double>(r.steps));
+  EXPECT_EQ(frames[2], static_cast<double>(r.steps));
+  EXPECT_EQ(frames[3], static_cast<double>(r.interventions));
+  std::set<double> collision_steps;
+  for (const auto& c : r.collisions) collision_steps.insert(c.time_s);
+  EXPECT_LE(frames[4], static_cast<double>(r.collisions.size()));
+  EXPECT_GE(frames[4], collision_steps.empty() ? 0.0 : 1.0);
+  EXPECT_NEAR(frames[5], r.imitation_sse, 1e-9 * (1.0 + r.imitation_sse));
+
+  const auto seg = query_row(db,
+                             "SELECT COUNT(*), SUM(frame_count), MIN(flight_id), "
+                             "MAX(flight_id), MIN(iteration), MAX(iteration) FROM segments");
+  ASSERT_EQ(seg.size(), 6u);
+  EXPECT_EQ(seg[0], static_cast<double>(r.segments));
+  EXPECT_EQ(seg[1], static_cast<double>(r.steps));
+  EXPECT_EQ(seg[2], 7.0);
+  EXPECT_EQ(seg[3], 7.0);
+  EXPECT_EQ(seg[4], 2.0);
+  EXPECT_EQ(seg[5], 2.0);
+  EXPECT_EQ(query_row(db, "SELECT COUNT(*) FROM segments WHERE pilot = 'flow-balance'")[0],
+            static_cast<double>(r.segments));
+  // executed commands are the pilot's except on interventions
+  EXPECT_EQ(query_row(db,
+                      "SELECT COUNT(*) FROM frames WHERE intervention = 0 AND command <> "
+                      "policy_command")[0],
+            0.0);
+  EXPECT_EQ(query_row(db,
+                      "SELECT COUNT(*) FROM frames WHERE intervention = 1 AND command <> "
+                      "expert_label")[0],
+            0.0);
+}
+
+// When the expert flies, its commands are its labels; there is no policy command, no
+// intervention, and no imitation loss.
+TEST(Rollout, ExpertFlightRecordsItsCommandsAsLabels) {
+  TempDir dir("rollout_expert");
+  const auto world = sim::World::from_yaml_string(testing::forest_yaml(0.12), 3);
+  RolloutSpec spec = outdoor(20.0, 5);
+  spec.pilot_name = "expert";
+  const std::string db = dir.path("expert.db");
+  FlightResult r;
+  {
+    Recorder recorder(db, options().features.layout(), {"test-forest", 3});
+    std::mutex mutex;
+    r = run_rollout(world, nullptr, spec, options(), {&recorder, &mutex});
+  }
+  EXPECT_EQ(r.interventions, 0);
+  EXPECT_EQ(r.labelled, 0);
+  EXPECT_TRUE(std::isnan(r.imitation_mse()));
+  const auto f = query_row(db,
+                           "SELECT COUNT(*), COUNT(expert_label), COUNT(policy_command), "
+                           "SUM(intervention), SUM(expert_label = command) FROM frames");
+  ASSERT_EQ(f.size(), 5u);
+  EXPECT_EQ(f[0], static_cast<double>(r.steps));
+  EXPECT_EQ(f[1], static_cast<double>(r.steps));
+  EXPECT_EQ(f[2], 0.0);
+  EXPECT_EQ(f[3], 0.0);
+  EXPECT_EQ(f[4], static_cast<double>(r.steps));
+  double strong = 0;
+  for (const auto& p : r.trajectory) strong = std::max(strong, std::abs(p.command));
+  EXPECT_GT(strong, 0.25) << "the expert never steered in a forest of 0.12 trees per m^2";
+}
+
+// A policy that always commands full left beside a wall of trunks on its left: without takeover
+// it hits the wall again and again; with the expert's takeover it intervenes and hits less.
+TEST(Rollout, SafetyTakeoverIntervenesAndPreventsCollisions) {
+  const auto world = sim::World::from_yaml_string(testing::left_wall_yaml(), 1);
+  RolloutOptions o = options();
+  auto left =
+      std::make_shared<const LinearModel>(testing::constant_model(o.features.layout(), 1.0));
+  RolloutSpec spec = outdoor(30.0, 2);
+  spec.controller = Controller::policy;
+  spec.model = left;
+  spec.pilot_name = "left";
+
+  o.safety_takeover = false;
+  const FlightResult free = run_rollout(world, nullptr, spec, o);
+  o.safety_takeover = true;
+  const FlightResult guarded = run_rollout(world, nullptr, spec, o);
+
+  EXPECT_EQ(free.interventions, 0);
+  EXPECT_GE(free.collisions.size(), 3u);
+  EXPECT_GT(guarded.interventions, 0);
+  EXPECT_LT(guarded.collisions.size(), free.collisions.size());
+  int flagged = 0;
+  for (const auto& p : guarded.trajectory) {
+    if (!p.intervention) {
+      EXPECT_EQ(p.command, 1.0);  // the policy flies whenever the expert does not take over
+    } else {
+      ++flagged;
+      EXPECT_LT(p.command, 1.0);
+    }
+  }
+  EXPECT_EQ(flagged, guarded.interventions);
+  for (const auto& p : free.trajectory) EXPECT_EQ(p.command, 1.0);
+}
+
+// Flights in parallel: results in the order of the specs, and the same flights whatever the
+// thread count.
+TEST(Rollout, ParallelRolloutsAreIndependentOfTheThreadCount) {
+  const auto world = sim::World::from_yaml_string(testing::forest_yaml(0.1), 4);
+  std::vector<RolloutSpec> specs;
+  for (int k = 0; k < 3; ++k) {
+    RolloutSpec s = outdoor(12.0, 100 + k, 100.0 * k);
+    s.flight_id = 10 + k;
+    specs.push_back(s);
+  }
+  const auto one = run_rollouts(world, specs, options(), 1);
+  std::vector<std::int64_t> done;
+  const auto two = run_rollouts(world, specs, options(), 2, {}, {},
+                                [&](const FlightResult& r) { done.push_back(r.spec.flight_id); });
+  ASSERT_EQ(one.size(), 3u);
+  ASSERT_EQ(two.size(), 3u);
+  EXPECT_EQ(done.size(), 3u);
+  for (std::size_t k = 0; k < 3; ++k) {
+    EXPECT_EQ(one[k].spec.flight_id, specs[k].flight_id);
+    EXPECT_EQ(two[k].spec.flight_id, specs[k].flight_id);
+    ASSERT_EQ(one[k].trajectory.size(), two[k].trajectory.size());
+    for (std::size_t i = 0; i < one[k].trajectory.size(); ++i) {
+      EXPECT_EQ(one[k].trajectory[i].x_m, two[k].trajectory[i].x_m);
+      EXPECT_EQ(one[k].trajectory[i].y_m, two[k].trajectory[i].y_m);
+      EXPECT_EQ(one[k].trajectory[i].command, two[k].trajectory[i].command);
+    }
+    EXPECT_EQ(one[k].collisions.size(), two[k].collisions.size());
+  }
+  // separate start lines: separate flights
+  EXPECT_NE(one[0].trajectory.back().y_m, one[1].trajectory.back().y_m);
+}
+
+TEST(Rollout, RejectsAModelOfAnotherLayoutAndAPolicyWithoutModel) {
+  const auto world = sim::World::from_yaml_string(testing::left_wall_yaml(), 1);
+  FeatureOptions other = testing::small_features();
+  other.grid_x = 4;
+  RolloutSpec spec = outdoor(5.0, 1);
+  spec.controller = Controller::policy;
+  EXPECT_THROW(run_rollout(world, nullptr, spec, options()), Error);
+  spec.model = std::make_shared<const LinearModel>(testing::constant_model(other.layout(), 0.0));
+  EXPECT_THROW(run_rollout(world, nullptr, spec, options()), Error);
+  RolloutOptions bad = options();
+  bad.label = false;  // takeover without the expert's labels
+  spec.controller = Controller::straight;
+  EXPECT_THROW(run_rollout(world, nullptr, spec, bad), Error);
+}
+
+}  // namespace
+}  // namespace forestpilot
