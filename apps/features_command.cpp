@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "apps/commands.hpp"
+#include "apps/run_options.hpp"
 #include "forestpilot/core/error.hpp"
 #include "forestpilot/vision/feature_extractor.hpp"
 #include "forestpilot/vision/windows.hpp"
@@ -21,20 +22,20 @@ namespace {
 struct FeaturesArgs {
   std::string frame;
   std::string prev;
-  std::string grid = "15x7";
   std::string format = "text";
-  std::string flow = "dis";
-  std::vector<std::string> without;
+  FeatureArgs features;
 };
 
 // Reads an 8-bit BGR image; a missing or unreadable file is an error naming `option` and the path.
 cv::Mat read_frame(const std::string& path, const std::string& option) {
   if (!std::filesystem::exists(path))
-    throw Error(option + " " + path + ": no such file; give the path of a PNG or JPEG camera frame");
+    throw Error(option + " " + path +
+                ": no such file; give the path of a PNG or JPEG camera frame");
   cv::Mat img = cv::imread(path, cv::IMREAD_COLOR);
   if (img.empty())
-    throw Error(option + " " + path +
-                ": not an image OpenCV can read (corrupt or not PNG/JPEG/BMP); re-export the frame");
+    throw Error(
+        option + " " + path +
+        ": not an image OpenCV can read (corrupt or not PNG/JPEG/BMP); re-export the frame");
   return img;
 }
 
@@ -45,23 +46,7 @@ std::string value_text(float v) {
 }
 
 void run(const FeaturesArgs& args) {
-  FeatureOptions options;
-  parse_grid(args.grid, options.grid_x, options.grid_y, "--grid");
-  options.flow_method = parse_flow_method(args.flow, "--flow");
-  for (const auto& g : args.without) {
-    auto& s = options.groups;
-    if (g == "radon") s.radon = false;
-    else if (g == "structure_tensor") s.structure_tensor = false;
-    else if (g == "laws") s.laws = false;
-    else if (g == "flow") s.flow = false;
-    else if (g == "command_history") s.command_history = false;
-    else if (g == "drift") s.drift = false;
-    else if (g == "yaw_deviation") s.yaw_deviation = false;
-    else
-      throw Error("--without '" + g +
-                  "': unknown group; use radon, structure_tensor, laws, flow, command_history, "
-                  "drift or yaw_deviation");
-  }
+  const FeatureOptions options = args.features.options();
 
   const cv::Mat frame = read_frame(args.frame, "FRAME");
   cv::Mat prev;
@@ -76,7 +61,7 @@ void run(const FeaturesArgs& args) {
   try {
     make_window_grid(frame.cols, frame.rows, options.grid_x, options.grid_y);
   } catch (const Error& e) {
-    throw Error(std::string("--grid ") + args.grid + ": " + e.what());
+    throw Error(std::string("--grid ") + args.features.grid + ": " + e.what());
   }
 
   FeatureExtractor extractor(options);
@@ -124,13 +109,9 @@ void add_features_command(CLI::App& app) {
       "features", "Print the feature vector of one camera frame (spec/features.md layout)");
   cmd->add_option("FRAME", args->frame, "Camera frame (PNG, JPEG, ...)")->required();
   cmd->add_option("--prev", args->prev, "Previous frame, for optical flow (same size)");
-  cmd->add_option("--grid", args->grid, "Window grid NXxNY")->capture_default_str();
   cmd->add_option("--format", args->format, "text (one value per line), json or csv")
       ->capture_default_str();
-  cmd->add_option("--flow", args->flow, "Optical flow: dis, farneback or tvl1")
-      ->capture_default_str();
-  cmd->add_option("--without", args->without, "Groups to leave out (ablation), e.g. flow")
-      ->delimiter(',');
+  args->features.add_to(*cmd);
   cmd->callback([args] { run(*args); });
 }
 

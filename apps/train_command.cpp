@@ -18,6 +18,7 @@
 #include "forestpilot/core/error.hpp"
 #include "forestpilot/core/stopwatch.hpp"
 #include "forestpilot/data/datasets.hpp"
+#include "forestpilot/vision/windows.hpp"
 
 namespace forestpilot::app {
 namespace {
@@ -34,12 +35,9 @@ struct TrainArgs {
   bool quiet = false;
 };
 
-std::pair<int, int> parse_grid(const std::string& grid) {
+std::pair<int, int> grid_of(const std::string& grid) {
   int nx = 0, ny = 0;
-  char x = 0, extra = 0;
-  if (std::sscanf(grid.c_str(), "%d%c%d%c", &nx, &x, &ny, &extra) != 3 || x != 'x' || nx < 1 ||
-      ny < 1)
-    throw Error("--grid '" + grid + "': expected NXxNY, e.g. 15x7");
+  parse_grid(grid, nx, ny, "--grid");
   return {nx, ny};
 }
 
@@ -77,11 +75,11 @@ void run_train(const TrainArgs& a) {
   TrainingResult result = [&] {
     if (!a.csv.empty()) {
       const CsvDataset csv(a.csv);
-      const auto [nx, ny] = parse_grid(a.grid.empty() ? "15x7" : a.grid);
+      const auto [nx, ny] = grid_of(a.grid.empty() ? "15x7" : a.grid);
       return csv.train(csv.paper_layout(nx, ny), options, progress);
     }
     if (!a.grid.empty()) {
-      const auto [nx, ny] = parse_grid(a.grid);
+      const auto [nx, ny] = grid_of(a.grid);
       for (const auto& p : a.data) {
         const RecordingReader reader(p);
         if (reader.layout().grid_x() != nx || reader.layout().grid_y() != ny)

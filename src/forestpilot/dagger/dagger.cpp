@@ -171,10 +171,12 @@ std::vector<FlightResult> fly_and_record(const sim::World& world,
   return results;
 }
 
+// Trains on `dbs`; `near` (> 0) narrows the lambda search to around it.
 TrainingResult train(const std::vector<std::string>& dbs, const DaggerOptions& options,
-                     const ProgressFn& progress) {
+                     const ProgressFn& progress, double near = 0.0) {
   TrainerOptions to;
   to.lambda = options.lambda;
+  if (near > 0) to.lambda_near = near;
   return train_on_recordings(dbs, SampleFilter{}, to, progress);
 }
 
@@ -318,7 +320,10 @@ DaggerSummary run_dagger(const DaggerOptions& options, const ProgressFn& progres
     add_results(s, s.results);
 
     // aggregate everything so far and train pi_it
-    const TrainingResult trained = train(dbs, options, progress);
+    // the first iteration searches the whole lambda grid, later ones near the last choice
+    const double near =
+        summary.iterations.empty() ? 0.0 : summary.iterations.back().training.lambda;
+    const TrainingResult trained = train(dbs, options, progress, near);
     s.training = trained.summary;
     s.model_path = policy_path(options.out_dir, it);
     trained.model.save(s.model_path);

@@ -403,7 +403,8 @@ void write_report(const ReproduceResult& result, const std::string& dir,
       eo.seeds = {result.options.seed};
       eo.distance_m = arena ? 10.0 : std::min(60.0, result.scale.park_test_m);
       auto specs = test_flights(world, eo);
-      specs.resize(1);
+      // the arena: its last scenario has two obstacles (the first is empty)
+      specs.erase(specs.begin(), specs.end() - 1);
       specs[0].controller = Controller::policy;
       specs[0].model = model;
       specs[0].pilot_name = "dagger";

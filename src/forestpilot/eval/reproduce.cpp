@@ -96,7 +96,8 @@ ExperimentResult run_experiment(const std::string& name, const std::string& worl
   eo.threads = options.threads;
   eo.seeds = {options.seed};
   eo.flights_per_seed = world.params().arena ? 1 : scale.flights_per_iteration;
-  eo.distance_m = second_world.empty() ? test_m : test_m / 2.0;
+  // the arena flies its scenarios to their goals: the distance is theirs
+  eo.distance_m = world.params().arena ? 1.0 : second_world.empty() ? test_m : test_m / 2.0;
   auto load = [](const std::string& path) {
     return std::make_shared<const LinearModel>(LinearModel::load(path));
   };
@@ -145,6 +146,7 @@ std::vector<AblationRow> feature_ablation(const std::vector<std::string>& record
     }
 
   std::vector<AblationRow> rows;
+  TrainerOptions to;  // the full model chooses lambda; the ablations use the same one
   for (const std::string removed : {"none", "radon", "structure_tensor", "laws", "flow"}) {
     const int group = layout.find_group(removed);
     if (removed != "none" && group < 0) continue;
@@ -154,7 +156,7 @@ std::vector<AblationRow> feature_ablation(const std::vector<std::string>& record
       for (int i = 0; i < layout.dim(); ++i)
         if (g[i] == group) zero.push_back(i);
     }
-    RidgeTrainer trainer(layout, flights);
+    RidgeTrainer trainer(layout, flights, to);
     std::vector<float> x(layout.dim());
     for (std::size_t r = 0; r < readers.size(); ++r)
       readers[r]->for_each_sample({}, [&](const Sample& s) {
@@ -165,6 +167,7 @@ std::vector<AblationRow> feature_ablation(const std::vector<std::string>& record
         trainer.add(index, x, s.label);
       });
     const TrainingResult result = trainer.finish();
+    if (!to.lambda) to.lambda = result.summary.lambda;
     AblationRow row;
     row.removed = removed;
     row.heldout_mse = result.summary.heldout_mse;
@@ -206,7 +209,7 @@ ReproduceResult reproduce(const ReproduceOptions& options,
     for (int it = 1; it <= 3; ++it)
       dbs.push_back((dagger / ("iteration-" + std::to_string(it) + ".db")).string());
     result.ablation = feature_ablation(dbs, progress);
-    result.ablation_data = "the arena's three DAgger iterations";
+    result.ablation_data = "the arena's three DAgger iterations, lambda of the full model";
   }
   result.seconds = watch.elapsed();
   write_report(result, options.out_dir, progress);

@@ -85,9 +85,9 @@ struct ExpertOptions {
   double w_clearance = 20.0;      // weight of the squared relative margin violation (1/s)
   double room_distance_m = 1.0;   // clearance below which a weak cost prefers more room (m)
   double w_room = 1.0;            // weight of the squared relative room shortfall (1/s)
-  double w_deviation = 0.04;  // weight of the squared offset from the reference line (1/(m^2 s))
-  double w_effort = 0.02;     // weight of the squared command (1/s)
-  double w_smoothness = 0.1;  // weight of the squared command change
+  double w_deviation = 0.005;  // weight of the squared offset from the reference line (1/(m^2 s))
+  double w_effort = 0.02;      // weight of the squared command (1/s)
+  double w_smoothness = 0.1;   // weight of the squared command change
   // ---- safety takeover (imminent_collision) ----
   double takeover_lookahead_s = 1.0;  // how long the proposed command is held (s)
   double takeover_margin_m = 0.0;     // clearance beyond the body radius that counts as a hit (m)

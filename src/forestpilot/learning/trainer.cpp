@@ -36,6 +36,9 @@ bool TrainerOptions::is_valid(std::string* error) const {
   if (!statistics.is_valid(error)) return false;
   if (lambda && !(*lambda >= 0 && std::isfinite(*lambda)))
     return fail("lambda must be a finite number >= 0 (got " + format_double(*lambda) + ")");
+  if (lambda_near && !(*lambda_near > 0 && std::isfinite(*lambda_near)))
+    return fail("lambda_near must be a finite number > 0 (got " + format_double(*lambda_near) +
+                ")");
   if (!(heldout_fraction > 0 && heldout_fraction <= 0.5))
     return fail("heldout_fraction must be in (0, 0.5] (got " + format_double(heldout_fraction) +
                 ")");
@@ -189,20 +192,25 @@ TrainingResult RidgeTrainer::finish(const std::function<void(std::string_view)>&
         return true;
       };
       auto decade = [&](int e) { return try_exponent(e); };
-      decade(kStartDecade);
-      for (int step : {-1, 1}) {
-        if (step > 0 && best_e < kStartDecade) break;  // smaller lambda won: larger ones lose
-        int worse = 0;
-        for (int e = kStartDecade + step; e >= kMinDecade && e <= kMaxDecade && worse < 2;
-             e += step)
-          worse = decade(e) ? 0 : worse + 1;
+      if (options_.lambda_near && *options_.lambda_near > 0 && nt > 0) {
+        const double centre = std::log10(*options_.lambda_near / nt);
+        for (double e : {centre, centre + 0.5, centre - 0.5}) try_exponent(e);
+      } else {
+        decade(kStartDecade);
+        for (int step : {-1, 1}) {
+          if (step > 0 && best_e < kStartDecade) break;  // smaller lambda won: larger ones lose
+          int worse = 0;
+          for (int e = kStartDecade + step; e >= kMinDecade && e <= kMaxDecade && worse < 2;
+               e += step)
+            worse = decade(e) ? 0 : worse + 1;
+        }
+        const double centre = best_e;
+        for (double e : {centre + 0.5, centre - 0.5}) try_exponent(e);
       }
-      const double centre = best_e;
-      for (double e : {centre + 0.5, centre - 0.5}) try_exponent(e);
       lambda = nt * std::pow(10.0, best_e);
       summary.heldout_mse = best;
       summary.lambda_chosen = true;
-      lambda_rule = "held-out grid";
+      lambda_rule = options_.lambda_near ? "held-out, near the previous lambda" : "held-out grid";
     }
   } else if (!options_.lambda) {
     summary.split_rule += "; no held-out samples, lambda = 1e-3 * samples";

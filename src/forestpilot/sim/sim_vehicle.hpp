@@ -34,7 +34,7 @@ namespace forestpilot::sim {
 struct SimOptions {
   std::uint64_t seed = 0;  // flight seed: yaw drift, navdata and sensor noise
   int scenario = -1;       // arena scenario index (start, goal, obstacles); -1 = none
-  double start_x_m = 0.0;  // start pose when scenario < 0
+  double start_x_m = 0.0;  // start pose when scenario < 0 (moved ahead to a free spot if needed)
   double start_y_m = 0.0;
   double start_yaw_rad = 0.0;        // also the reference heading outdoors
   bool render = true;                // false: no camera frames (fast rollouts for planners)
