@@ -70,6 +70,18 @@ TEST_F(DaggerCommand, FlyRefusesANegativeDistance) {
   EXPECT_NE(r.output.find("--distance"), std::string::npos) << r.output;
 }
 
+// Takeover needs the expert's labels: the conflict is named in the options' terms, and the refused
+// run leaves no recording behind (else the retry would fail on an existing --out).
+TEST_F(DaggerCommand, FlyWithTakeoverButNoLabelsIsRefusedWithoutLeavingARecording) {
+  const auto r = run_forestpilot("fly" + small() + "--pilot straight --takeover --no-label " +
+                                 "--distance 3 --out " + path("f.db"));
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_TRUE(r.output.find("--takeover") != std::string::npos ||
+              r.output.find("--no-label") != std::string::npos)
+      << r.output;
+  EXPECT_FALSE(std::filesystem::exists(path("f.db"))) << "a refused flight left its recording";
+}
+
 TEST_F(DaggerCommand, FlyPrintsASummaryAndWritesTheRecording) {
   const auto r = run_forestpilot(
       "fly" + small() + "--pilot flow-balance --distance 15 --takeover " + "--out " + path("f.db"));

@@ -11,6 +11,7 @@
 
 #include "forestpilot/core/error.hpp"
 #include "forestpilot/eval/evaluate.hpp"
+#include "query.hpp"
 #include "test_worlds.hpp"
 
 namespace forestpilot {
@@ -203,6 +204,65 @@ TEST(Dagger, ARunDirectoryIsNotReusedWithoutResumeNorResumedWithOtherOptions) {
   same.resume = true;
   same.threads = 1;  // the thread count is not part of the run's identity
   EXPECT_EQ(message(same), "");
+}
+
+// A crash mid-iteration leaves iteration-N.db.partial: the resumed run flies that iteration again
+// and the partial file is gone. An iteration recorded as done whose files are missing is an error.
+TEST(Dagger, ResumeRedoesAnInterruptedIterationAndChecksFinishedOnes) {
+  TempDir dir("dagger_partial");
+  DaggerOptions o = small_run(dir, "run");
+  o.iterations = 1;
+  o.distance_per_iteration_m = 10.0;
+  o.validation_distance_m = 5.0;
+  run_dagger(o);
+  const fs::path run(o.out_dir);
+  testing::write_text((run / "iteration-2.db.partial").string(), "half a recording");
+  DaggerOptions more = o;
+  more.iterations = 2;
+  more.resume = true;
+  const DaggerSummary s = run_dagger(more);
+  ASSERT_EQ(s.iterations.size(), 2u);
+  EXPECT_FALSE(s.iterations[1].results.empty());
+  EXPECT_FALSE(fs::exists(run / "iteration-2.db.partial"));
+  EXPECT_TRUE(fs::exists(run / "iteration-2.db"));
+  EXPECT_TRUE(fs::exists(run / "policy-2.json"));
+
+  fs::remove(run / "policy-1.json");
+  try {
+    run_dagger(more);
+    ADD_FAILURE() << "a finished iteration without its policy file was accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("missing"), std::string::npos) << e.what();
+  }
+}
+
+// beta_2 = 1: in iteration 2 the expert's label is executed on every frame although policy-1 is
+// in control; with beta 0 the policy's own commands fly.
+TEST(Dagger, BetaOneExecutesTheExpertsLabels) {
+  TempDir dir("dagger_beta");
+  DaggerOptions o = small_run(dir, "beta1");
+  o.beta = {1.0};
+  o.rollout.safety_takeover = false;
+  run_dagger(o);
+  const std::string db1 = (fs::path(o.out_dir) / "iteration-2.db").string();
+  const auto mixed = testing::query_row(
+      db1,
+      "SELECT COUNT(*), SUM(command = expert_label), SUM(policy_command <> expert_label), "
+      "SUM(intervention) FROM frames");
+  ASSERT_EQ(mixed.size(), 4u);
+  EXPECT_GT(mixed[0], 250.0);
+  EXPECT_EQ(mixed[1], mixed[0]);
+  EXPECT_GT(mixed[2], 0.0);  // the policy did propose something else
+  EXPECT_EQ(mixed[3], 0.0);
+
+  DaggerOptions plain = o;
+  plain.beta = {};
+  plain.out_dir = dir.path("beta0");
+  run_dagger(plain);
+  const auto own = testing::query_row((fs::path(plain.out_dir) / "iteration-2.db").string(),
+                                      "SELECT COUNT(*), SUM(command = policy_command) FROM frames");
+  ASSERT_EQ(own.size(), 2u);
+  EXPECT_EQ(own[1], own[0]);
 }
 
 TEST(Dagger, ThreadCountDoesNotChangeThePolicies) {

@@ -3,12 +3,12 @@
 #include "forestpilot/dagger/rollout.hpp"
 
 #include <gtest/gtest.h>
-#include <sqlite3.h>
 
 #include <cmath>
 #include <set>
 
 #include "forestpilot/core/error.hpp"
+#include "query.hpp"
 #include "test_worlds.hpp"
 
 namespace forestpilot {
@@ -16,19 +16,7 @@ namespace {
 
 using testing::TempDir;
 
-// One row of numbers from an SQL query on a recording.
-std::vector<double> query_row(const std::string& db, const std::string& sql) {
-  sqlite3* h = nullptr;
-  EXPECT_EQ(sqlite3_open_v2(db.c_str(), &h, SQLITE_OPEN_READONLY, nullptr), SQLITE_OK);
-  sqlite3_stmt* st = nullptr;
-  EXPECT_EQ(sqlite3_prepare_v2(h, sql.c_str(), -1, &st, nullptr), SQLITE_OK) << sqlite3_errmsg(h);
-  std::vector<double> row;
-  if (sqlite3_step(st) == SQLITE_ROW)
-    for (int c = 0; c < sqlite3_column_count(st); ++c) row.push_back(sqlite3_column_double(st, c));
-  sqlite3_finalize(st);
-  sqlite3_close(h);
-  return row;
-}
+using testing::query_row;
 
 RolloutOptions options() {
   RolloutOptions o;

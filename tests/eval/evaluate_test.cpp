@@ -49,6 +49,34 @@ TEST(Evaluate, TestLinesAreFarFromTrainingAndDistinctPerSeed) {
   EXPECT_THROW(evaluate(world, Controller::straight, nullptr, "straight", o), Error);
 }
 
+// In the arena every scenario is flown once per seed, to its goal.
+TEST(Evaluate, ArenaFliesEveryScenarioPerSeedToItsGoal) {
+  const auto world = sim::World::from_yaml_string(
+      "name: mini-arena\nbase: arena\narena: true\n"
+      "camera: {width: 160, height: 120, rate_hz: 10}\n"
+      "scenarios:\n"
+      "  - {name: empty, start: [0, 0], goal: [4, 0]}\n"
+      "  - name: pole\n    start: [0, 0]\n    goal: [4, 0]\n"
+      "    obstacles: [{kind: pole, x_m: 2, y_m: 0.05, radius_m: 0.08, height_m: 3}]\n",
+      1);
+  EvaluationOptions o = small_options(100.0, {1, 2});
+  const auto specs = test_flights(world, o);
+  ASSERT_EQ(specs.size(), 4u);
+  EXPECT_EQ(specs[0].scenario, 0);
+  EXPECT_EQ(specs[1].scenario, 1);
+  EXPECT_EQ(specs[2].scenario, 0);
+  EXPECT_NE(specs[0].seed, specs[2].seed);
+  o.seeds = {1};
+  o.rollout.expert.knowledge = ExpertKnowledge::full_map;
+  const auto r = evaluate(world, Controller::expert, nullptr, "expert", o);
+  ASSERT_EQ(r.flights.size(), 2u);
+  for (const auto& f : r.flights) {
+    EXPECT_TRUE(f.goal_reached) << "scenario " << f.spec.scenario;
+    EXPECT_TRUE(f.collisions.empty()) << "scenario " << f.spec.scenario;
+  }
+  EXPECT_EQ(r.totals.failure_count(), 0);
+}
+
 TEST(Evaluate, SamePilotOnSameLinesGivesIdenticalMetrics) {
   const auto world = sim::World::from_yaml_string(testing::forest_yaml(0.12), 2);
   const EvaluationOptions o = small_options(25.0, {1, 2});
