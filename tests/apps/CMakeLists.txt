@@ -2,7 +2,10 @@
 forestpilot_test(apps_tests
   SOURCES
     features_command_test.cpp
+    dagger_command_test.cpp
+    eval_command_test.cpp
   DEPS
+    forestpilot::dagger
     opencv_imgcodecs
     opencv_imgproc
     nlohmann_json::nlohmann_json

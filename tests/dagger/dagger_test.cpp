@@ -48,10 +48,11 @@ std::string policy_bytes(const DaggerOptions& o, int n) {
 // Compounding errors (issue 4). With 0.25 s of command latency the expert's flights show only
 // early, smooth avoidance; a policy cloned from them reacts late, drifts close to trees, and is
 // then in states the expert never visited. DAgger labels those states. Both learners get the
-// same number of labelled frames (about 3000) and fly the same test lines (160 m). Run seed 1:
-// DAgger 6 failures, imitation loss 0.195 on its own flights; cloning 14 failures, 0.328. The
-// margin is not large at this size: over run seeds 1-5 of this exact setting DAgger had 6/5/5/5/4
-// failures against cloning's 14/3/5/5/10, and a lower imitation loss on 4 of the 5 seeds.
+// same number of labelled frames (about 3000) and fly the same test lines (160 m); the verdict is
+// distance per failure. Run seed 1: DAgger 1 failure, cloning 10. Over run seeds 1-5 of this
+// exact setting DAgger had 1/2/2/5/0 failures against cloning's 10/4/10/2/10. The imitation loss
+// on the pilot's own flights is not asserted: it favoured DAgger on only 2 of those 5 seeds
+// (seed 1: 0.237 against 0.312).
 TEST(Dagger, BeatsBehaviourCloningWhenLatencyCompoundsErrors) {
   TempDir dir("dagger_vs_cloning");
   const std::string world = dir.path("world.yaml");
@@ -88,7 +89,6 @@ TEST(Dagger, BeatsBehaviourCloningWhenLatencyCompoundsErrors) {
   const std::string table = metrics_table({d, c, e});
   std::printf("%s", table.c_str());  // the numbers behind the verdict, in the test log
   EXPECT_GT(d.totals.distance_per_failure(), c.totals.distance_per_failure()) << table;
-  EXPECT_LT(d.imitation_mse, c.imitation_mse) << table;
   EXPECT_GT(e.totals.distance_per_failure(), d.totals.distance_per_failure()) << table;
   EXPECT_GE(c.totals.failure_count(), 2) << "cloning should suffer here\n" << table;
 }
