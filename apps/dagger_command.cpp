@@ -45,6 +45,11 @@ void run_fly(const FlyArgs& a) {
     throw Error("fly: pass either --policy model.json or --pilot expert|straight|flow-balance");
   if (!(a.distance_m > 0)) throw Error("--distance must be positive (m)");
   if (a.flights < 1) throw Error("--flights must be at least 1");
+  if (a.threads < 1) throw Error("--threads must be at least 1");
+  if (a.takeover && a.no_label)
+    throw Error(
+        "--takeover needs the expert's labels (its command is what it takes over with); "
+        "drop --no-label");
   if (std::filesystem::exists(a.out))
     throw Error("--out " + a.out + " exists; choose a new file (recordings are never overwritten)");
   cv::setNumThreads(0);  // rollouts run in our own threads
@@ -59,7 +64,11 @@ void run_fly(const FlyArgs& a) {
   Controller controller = Controller::policy;
   if (!a.policy.empty()) {
     const FeatureLayout layout = ro.features.layout();
-    model = std::make_shared<const LinearModel>(LinearModel::load(a.policy, &layout));
+    try {
+      model = std::make_shared<const LinearModel>(LinearModel::load(a.policy, &layout));
+    } catch (const Error& e) {
+      throw Error(std::string("--policy: ") + e.what());
+    }
   } else {
     controller = parse_pilot(a.pilot);
   }

@@ -33,7 +33,8 @@ std::vector<std::uint64_t> parse_seeds(const std::string& text) {
         if (used != part.size()) fail();
       } else {
         const auto a = std::stoull(part.substr(0, dash)), b = std::stoull(part.substr(dash + 1));
-        if (b < a || b - a > 1000) fail();
+        if (b < a) fail();
+        if (b - a > 1000) throw Error("--seeds '" + text + "': a range holds at most 1001 seeds");
         for (auto s = a; s <= b; ++s) seeds.push_back(s);
       }
     } catch (const std::logic_error&) {
@@ -64,6 +65,8 @@ void run_evaluate(const EvaluateArgs& a) {
   if (a.policy.empty() == a.pilot.empty())
     throw Error(
         "evaluate: pass either --policy model.json or --pilot expert|straight|flow-balance");
+  if (!(a.distance_m > 0)) throw Error("--distance must be positive (m)");
+  if (a.threads < 1) throw Error("--threads must be at least 1");
   EvaluationOptions eo;
   eo.distance_m = a.distance_m;
   eo.seeds = parse_seeds(a.seeds);
@@ -77,7 +80,11 @@ void run_evaluate(const EvaluateArgs& a) {
   std::string name;
   if (!a.policy.empty()) {
     const FeatureLayout layout = eo.rollout.features.layout();
-    model = std::make_shared<const LinearModel>(LinearModel::load(a.policy, &layout));
+    try {
+      model = std::make_shared<const LinearModel>(LinearModel::load(a.policy, &layout));
+    } catch (const Error& e) {
+      throw Error(std::string("--policy: ") + e.what());
+    }
     name = std::filesystem::path(a.policy).stem().string();
   } else {
     name = a.pilot;

@@ -22,7 +22,9 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    return app.exit(e);
+    // --help and --version end here too (exit 0); a bad command line is a user error (exit 2)
+    const int code = app.exit(e);
+    return code == 0 ? 0 : 2;
   } catch (const forestpilot::Error& e) {
     std::cerr << "error: " << e.what() << "\n";
     return 2;

@@ -282,6 +282,7 @@ DaggerSummary run_dagger(const DaggerOptions& options, const ProgressFn& progres
                   ": --resume with other options than the run was started with (" +
                   old.value("options", nlohmann::json()).dump() + "); use the same options");
     state["iterations"] = old.value("iterations", nlohmann::json::array());
+    if (old.contains("validation")) state["validation"] = old["validation"];
   }
 
   const sim::World world = sim::World::load(options.world, options.seed);
@@ -345,9 +346,10 @@ DaggerSummary run_dagger(const DaggerOptions& options, const ProgressFn& progres
       summary.policy_scores.push_back(summary.iterations[n].imitation_mse);
       continue;
     }
-    const auto cached = state.value("validation_mse", nlohmann::json());
-    if (!cached.is_null()) {
-      summary.policy_scores.push_back(cached.get<double>());
+    // flown before for this very policy (a resume that adds no iteration)
+    const auto cached = state.value("validation", nlohmann::json());
+    if (cached.is_object() && cached.value("policy", 0) == n && cached["mse"].is_number()) {
+      summary.policy_scores.push_back(cached["mse"].get<double>());
       continue;
     }
     const double distance = options.validation_distance_m > 0
@@ -365,7 +367,9 @@ DaggerSummary run_dagger(const DaggerOptions& options, const ProgressFn& progres
     IterationSummary v;
     add_results(v, results);
     summary.policy_scores.push_back(v.imitation_mse);
-    state["validation_mse"] = v.imitation_mse;
+    state["validation"] = {
+        {"policy", n},
+        {"mse", std::isnan(v.imitation_mse) ? nlohmann::json() : nlohmann::json(v.imitation_mse)}};
     write_state(options.out_dir, state);
   }
   summary.best_policy = 1;

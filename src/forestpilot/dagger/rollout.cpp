@@ -195,6 +195,7 @@ FlightResult run_rollout(const sim::World& world, std::shared_ptr<const sim::Ren
   sim_options.scenario = spec.scenario;
   sim_options.start_x_m = spec.start_x_m;
   sim_options.start_y_m = spec.start_y_m;
+  sim_options.free_start = true;  // a test or training line never starts inside a tree
   sim_options.render_ids =
       options.render_ids || options.expert.knowledge == ExpertKnowledge::visible;
   sim::SimVehicle vehicle(world, sim_options, std::move(renderer));

@@ -138,7 +138,7 @@ class FrameGrabber : public FlightObserver {
   std::vector<Grab> grabs;
 };
 
-// Map of the first test flight of every DAgger iteration (and the expert's) over one stretch.
+// Map of the last test flight of every DAgger iteration (and the expert's) over one stretch.
 cv::Mat trajectory_map(const ExperimentResult& ex, const sim::World& world) {
   std::vector<const FlightResult*> flights;
   std::vector<std::string> names;

@@ -51,9 +51,9 @@ SimVehicle::SimVehicle(const World& world, const SimOptions& options,
   state_.yaw_rate_radps = drift_rng_.normal(0.0, p.yaw_drift_stddev_radps);
   imu_bias_mps_ = imu_rng_.normal(0.0, p.imu_velocity_bias_mps);
   if (options.render && !renderer_) renderer_ = std::make_shared<const Renderer>(world);
-  if (options.scenario < 0) {
-    // outdoors a flight starts on a free spot, as a respawn does: the nearest one at or after the
-    // requested start (the requested spot itself when it is free)
+  if (options.scenario < 0 && options.free_start) {
+    // outdoors a flight may start on a free spot, as a respawn does: the nearest one at or after
+    // the requested start (the requested spot itself when it is free)
     respawn(start_x_m_ - options.respawn_ahead_m * std::cos(reference_yaw_rad_),
             start_y_m_ - options.respawn_ahead_m * std::sin(reference_yaw_rad_));
     start_x_m_ = state_.x_m;

@@ -34,12 +34,13 @@ namespace forestpilot::sim {
 struct SimOptions {
   std::uint64_t seed = 0;  // flight seed: yaw drift, navdata and sensor noise
   int scenario = -1;       // arena scenario index (start, goal, obstacles); -1 = none
-  double start_x_m = 0.0;  // start pose when scenario < 0 (moved ahead to a free spot if needed)
+  double start_x_m = 0.0;  // start pose when scenario < 0
   double start_y_m = 0.0;
   double start_yaw_rad = 0.0;        // also the reference heading outdoors
   bool render = true;                // false: no camera frames (fast rollouts for planners)
   bool render_depth = false;         // ground-truth forward depth buffer of each frame
   bool render_ids = false;           // ground-truth obstacle id buffer of each frame
+  bool free_start = false;           // outdoors: move the start ahead to a free spot (as a respawn)
   double respawn_ahead_m = 2.0;      // respawn at least this far ahead of the collision (m)
   double respawn_clearance_m = 1.5;  // free radius around a respawn spot (m)
   bool is_valid(std::string* error) const;
