@@ -105,10 +105,16 @@ ExperimentResult run_experiment(const std::string& name, const std::string& worl
   for (const auto& it : ex.dagger.iterations)
     ex.per_iteration.push_back(evaluate(world, Controller::policy, load(it.model_path),
                                         "dagger-" + std::to_string(it.iteration), eo, log));
-  auto pilots_on = [&](const sim::World& w) {
+  auto pilots_on = [&](const sim::World& w, bool training_world) {
     std::vector<EvaluationResult> r;
-    r.push_back(
-        evaluate(w, Controller::policy, load(ex.dagger.best_model_path), "dagger", eo, log));
+    if (training_world) {
+      // the returned policy flew these very lines above: the same flights, no need to fly again
+      r.push_back(ex.per_iteration[ex.dagger.best_policy - 1]);
+      r.back().pilot = "dagger";
+    } else {
+      r.push_back(
+          evaluate(w, Controller::policy, load(ex.dagger.best_model_path), "dagger", eo, log));
+    }
     r.push_back(
         evaluate(w, Controller::policy, load(ex.cloning.best_model_path), "cloning", eo, log));
     r.push_back(evaluate(w, Controller::expert, nullptr, "expert", eo, log));
@@ -116,9 +122,9 @@ ExperimentResult run_experiment(const std::string& name, const std::string& worl
     r.push_back(evaluate(w, Controller::straight, nullptr, "straight", eo, log));
     return r;
   };
-  ex.test = pilots_on(world);
+  ex.test = pilots_on(world, true);
   if (!second_world.empty())
-    ex.test_second = pilots_on(sim::World::load(second_world, options.seed));
+    ex.test_second = pilots_on(sim::World::load(second_world, options.seed), false);
 
   nlohmann::json j = {{"experiment", name}, {"world", world_name}};
   for (const auto& r : ex.per_iteration) j["per_iteration"].push_back(r.to_json());
