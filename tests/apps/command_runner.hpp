@@ -1,10 +1,11 @@
 // Runs the forestpilot binary for command-line tests and captures what it prints.
 #pragma once
 
+#include <sys/wait.h>
+
 #include <array>
 #include <cstdio>
 #include <string>
-#include <sys/wait.h>
 
 namespace forestpilot::testing {
 

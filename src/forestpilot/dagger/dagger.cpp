@@ -395,11 +395,9 @@ DaggerSummary run_behaviour_cloning(const DaggerOptions& options, std::int64_t f
   // the expert flies the routes DAgger's iterations fly, for as many frames as DAgger labelled
   std::vector<RolloutSpec> specs;
   if (p.arena) {
-    const int scenarios = world.scenario_count();
-    const int rounds = std::max<int>(1, static_cast<int>(options.iterations));
-    for (int it = 1; it <= rounds; ++it)
+    // the scenarios once per DAgger iteration, as DAgger flies them
+    for (int it = 1; it <= options.iterations; ++it)
       for (auto spec : iteration_flights(world, options, it, 0.0)) specs.push_back(spec);
-    (void)scenarios;
   } else {
     const double distance =
         static_cast<double>(frames) / p.control_rate_hz * p.vehicle.forward_speed_mps;

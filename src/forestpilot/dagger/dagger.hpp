@@ -21,6 +21,7 @@
 #include <vector>
 
 #include "forestpilot/dagger/rollout.hpp"
+#include "forestpilot/data/datasets.hpp"  // ProgressFn
 #include "forestpilot/learning/trainer.hpp"
 
 namespace forestpilot {
@@ -67,8 +68,6 @@ struct DaggerSummary {
   double seconds = 0.0;
   std::string brief() const;  // a table for the terminal
 };
-
-using ProgressFn = std::function<void(std::string_view)>;
 
 // The spec's flights of iteration `iteration` in `world` (outdoors: flights_per_iteration flights
 // from separate start lines of the training area; the arena: its scenarios).
