@@ -10,6 +10,7 @@
 #include <atomic>
 #include <cstdlib>
 #include <new>
+#include <opencv2/core/utility.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/tracking.hpp>
 #include <vector>
@@ -78,6 +79,8 @@ long opencv_flow_allocations(int width, int height) {
 }
 
 TEST(Allocation, WithFlowOnlyOpenCVsOwnAllocationsRemain) {
+  // OpenCV's thread pool allocates depending on scheduling: without it, its count is exact
+  cv::setNumThreads(0);
   EXPECT_EQ(allocations_over_frames(FeatureOptions{}, 320, 240), opencv_flow_allocations(320, 240));
 }
 
