@@ -74,11 +74,11 @@ void run_fly(const FlyArgs& a) {
   }
 
   const sim::World world = sim::World::load(a.world, a.seed);
-  DaggerOptions dummy;
-  dummy.seed = a.seed;
-  dummy.flights_per_iteration = a.flights;
-  dummy.out_dir = ".";
-  auto specs = iteration_flights(world, dummy, 1, a.distance_m * a.flights);
+  // the start lines of DAgger's first iteration (the arena: its scenarios)
+  DaggerOptions lines;
+  lines.seed = a.seed;
+  lines.flights_per_iteration = a.flights;
+  auto specs = iteration_flights(world, lines, 1, a.distance_m * a.flights);
   for (auto& s : specs) {
     s.controller = controller;
     s.model = model;
