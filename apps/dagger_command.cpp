@@ -112,10 +112,11 @@ void run_fly(const FlyArgs& a) {
                                                 : std::string(sim::to_string(c.kind))];
     }
   }
-  std::printf("flew %d flight(s) in %s with %s: %.1f m, %d collisions (%s m per collision)\n",
+  std::printf("flew %d flight(s) in %s with %s: %.1f m, %d collisions",
               static_cast<int>(results.size()), world.params().name.c_str(),
-              specs.front().pilot_name.c_str(), distance, collisions,
-              collisions ? std::to_string(distance / collisions).c_str() : "no collision,");
+              specs.front().pilot_name.c_str(), distance, collisions);
+  if (collisions > 0) std::printf(" (%.1f m per collision)", distance / collisions);
+  std::printf("\n");
   for (const auto& [k, n] : kinds) std::printf("  %-18s %d\n", k.c_str(), n);
   if (labelled > 0)
     std::printf("imitation loss vs the expert: %.4f over %lld labelled frames\n",
@@ -139,7 +140,6 @@ struct DaggerArgs {
   std::string out;
   bool resume = false;
   bool no_takeover = false;
-  bool cloning = false;
   FeatureArgs features;
   ExpertArgs expert;
 };
@@ -152,15 +152,7 @@ DaggerOptions dagger_options(const DaggerArgs& a) {
   o.distance_per_iteration_m = a.distance_m;
   o.flights_per_iteration = a.flights;
   o.beta = a.beta;
-  if (a.lambda != "auto") {
-    try {
-      std::size_t used = 0;
-      o.lambda = std::stod(a.lambda, &used);
-      if (used != a.lambda.size()) throw std::invalid_argument(a.lambda);
-    } catch (const std::exception&) {
-      throw Error("--lambda '" + a.lambda + "': expected auto or a number >= 0");
-    }
-  }
+  o.lambda = parse_lambda(a.lambda);
   o.threads = a.threads;
   o.rollout.features = a.features.options();
   o.rollout.expert = a.expert.options();

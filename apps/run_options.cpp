@@ -1,6 +1,7 @@
 #include "apps/run_options.hpp"
 
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 
 #include "forestpilot/core/error.hpp"
@@ -67,6 +68,20 @@ ExpertOptions ExpertArgs::options() const {
   std::string error;
   if (!o.is_valid(&error)) throw Error("expert options: " + error);
   return o;
+}
+
+std::optional<double> parse_lambda(const std::string& text) {
+  if (text == "auto") return std::nullopt;
+  std::size_t used = 0;
+  double v = -1;
+  try {
+    v = std::stod(text, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used != text.size() || !(v >= 0) || !std::isfinite(v))
+    throw Error("--lambda '" + text + "': expected 'auto' or a number >= 0");
+  return v;
 }
 
 void progress_line(std::string_view line) {

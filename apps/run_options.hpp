@@ -3,6 +3,7 @@
 #pragma once
 
 #include <CLI/CLI.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -27,6 +28,9 @@ struct ExpertArgs {
   void add_to(CLI::App& cmd);
   ExpertOptions options() const;  // throws Error naming the option
 };
+
+// "--lambda": "auto" (empty: choose on held-out flights) or a finite number >= 0; throws Error.
+std::optional<double> parse_lambda(const std::string& text);
 
 // Progress lines on stderr, prefixed with the elapsed time.
 void progress_line(std::string_view line);

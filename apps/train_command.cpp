@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "apps/commands.hpp"
+#include "apps/run_options.hpp"
 #include "forestpilot/core/error.hpp"
 #include "forestpilot/core/stopwatch.hpp"
 #include "forestpilot/data/datasets.hpp"
@@ -45,18 +46,7 @@ void run_train(const TrainArgs& a) {
   if (a.data.empty() == a.csv.empty())
     throw Error("train: pass either --data FILE.db [FILE.db ...] or --csv FILE.csv");
   TrainerOptions options;
-  if (a.lambda != "auto") {
-    std::size_t used = 0;
-    double v = -1;
-    try {
-      v = std::stod(a.lambda, &used);
-    } catch (const std::exception&) {
-      used = 0;
-    }
-    if (used != a.lambda.size() || !(v >= 0) || !std::isfinite(v))
-      throw Error("--lambda '" + a.lambda + "': expected 'auto' or a number >= 0");
-    options.lambda = v;
-  }
+  options.lambda = parse_lambda(a.lambda);
   options.heldout_fraction = a.heldout_fraction;
   if (a.precision == "float64")
     options.statistics.precision = BatchPrecision::kFloat64;

@@ -99,12 +99,12 @@ class RolloutObserver : public FlightObserver {
         segment_ = step.observation.segment;
         segment_start_s_ = step.observation.time_s;
       }
-      Buffered b;
+      FrameRecord b;  // features are placed at flush, once the buffer no longer moves
       b.frame_index = step.observation.frame_index;
       b.time_s = step.observation.time_s;
       b.command = step.command;
-      b.label = label;
-      if (!expert_flies) b.policy = step.pilot_command;
+      b.expert_label = label;
+      if (!expert_flies) b.policy_command = step.pilot_command;
       b.intervention = step.intervention;
       b.state = {state.x_m, state.y_m, state.yaw_rad, state.lateral_velocity_mps, state.roll_rad};
       if (!vehicle_.collisions_last_step().empty()) {
@@ -136,19 +136,8 @@ class RolloutObserver : public FlightObserver {
     info.start_time_s = segment_start_s_;
     recorder_.recorder->begin_segment(info);
     for (std::size_t i = 0; i < frames_.size(); ++i) {
-      const Buffered& b = frames_[i];
-      FrameRecord r;
-      r.frame_index = b.frame_index;
-      r.time_s = b.time_s;
-      r.features = std::span<const float>(features_.data() + i * dim_, dim_);
-      r.command = b.command;
-      r.expert_label = b.label;
-      r.policy_command = b.policy;
-      r.intervention = b.intervention;
-      r.state = b.state;
-      r.collision = b.collision;
-      r.frame = b.frame;
-      recorder_.recorder->add_frame(r);
+      frames_[i].features = std::span<const float>(features_.data() + i * dim_, dim_);
+      recorder_.recorder->add_frame(frames_[i]);
     }
     recorder_.recorder->commit_segment();
     frames_.clear();
@@ -156,15 +145,6 @@ class RolloutObserver : public FlightObserver {
   }
 
  private:
-  struct Buffered {
-    std::int64_t frame_index = 0;
-    double time_s = 0.0, command = 0.0;
-    std::optional<double> label, policy;
-    bool intervention = false;
-    VehicleStateRecord state;
-    std::optional<CollisionRecord> collision;
-    cv::Mat frame;
-  };
   const sim::SimVehicle& vehicle_;
   const RolloutSpec& spec_;
   FlightResult& result_;
@@ -174,7 +154,7 @@ class RolloutObserver : public FlightObserver {
   FlightObserver* extra_;
   std::int64_t segment_ = -1;
   double segment_start_s_ = 0.0;
-  std::vector<Buffered> frames_;
+  std::vector<FrameRecord> frames_;
   std::vector<float> features_;
 };
 
