@@ -57,10 +57,18 @@ void ExpertArgs::add_to(CLI::App& cmd) {
   cmd.add_option("--expert-overcorrection", overcorrection,
                  "Gain on the expert's commands (> 1: over-strong corrections)")
       ->capture_default_str();
+  cmd.add_option("--expert-memory", planner.memory_s,
+                 "How long the expert remembers an obstacle after it left the view (s)")
+      ->capture_default_str();
+  cmd.add_option("--expert-margin", planner.safety_margin_m,
+                 "Clearance beyond the body radius the expert keeps (m)")
+      ->capture_default_str();
+  cmd.add_option("--expert-horizon", planner.horizon_s, "The expert's planning horizon (s)")
+      ->capture_default_str();
 }
 
 ExpertOptions ExpertArgs::options() const {
-  ExpertOptions o;
+  ExpertOptions o = planner;
   o.knowledge = parse_expert_knowledge(knowledge, "--expert-knowledge");
   o.reaction_delay_s = reaction_delay_s;
   o.noise_stddev = noise;

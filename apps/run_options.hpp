@@ -25,6 +25,7 @@ struct ExpertArgs {
   double reaction_delay_s = 0.0;
   double noise = 0.0;
   double overcorrection = 1.0;
+  ExpertOptions planner;  // the planner's defaults; --expert-memory etc. override them
   void add_to(CLI::App& cmd);
   ExpertOptions options() const;  // throws Error naming the option
 };

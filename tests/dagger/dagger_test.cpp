@@ -158,6 +158,22 @@ TEST(Dagger, ResumeGivesTheSameResultAsAnUninterruptedRun) {
   for (int n = 0; n < 3; ++n)
     EXPECT_EQ(r.policy_scores[n], f.policy_scores[n]) << "score of policy-" << n + 1;
   EXPECT_EQ(r.best_policy, f.best_policy);
+
+  // the last policy's validation pass, flown once and then read back from state.json
+  EXPECT_EQ(f.validation.iteration, 3);
+  EXPECT_EQ(f.validation.pilot, "policy-3");
+  EXPECT_GT(f.validation.flights, 0);
+  EXPECT_GT(f.validation.frames, 0);
+  const DaggerSummary again = run_dagger(more);
+  EXPECT_TRUE(again.validation.results.empty());
+  for (const DaggerSummary* s : {&r, &again}) {
+    EXPECT_EQ(s->validation.flights, f.validation.flights);
+    EXPECT_EQ(s->validation.frames, f.validation.frames);
+    EXPECT_EQ(s->validation.interventions, f.validation.interventions);
+    EXPECT_EQ(s->validation.flights_with_intervention, f.validation.flights_with_intervention);
+    EXPECT_EQ(s->validation.collisions, f.validation.collisions);
+    EXPECT_DOUBLE_EQ(s->validation.distance_m, f.validation.distance_m);
+  }
 }
 
 TEST(Dagger, ARunDirectoryIsNotReusedWithoutResumeNorResumedWithOtherOptions) {

@@ -136,7 +136,8 @@ TEST(Report, SmallRunProducesEveryTableAndFigure) {
        {"# forestpilot: the paper's experiments", "## park (", "### DAgger iterations",
         "### Test flights: ", "## Feature ablation", "## Speed (per control step",
         "| metric | paper (DAgger) | DAgger | cloning | expert | flow balance | straight |",
-        "| removed | held-out imitation loss | change | paper |", "> **Quick scale**"})
+        "| removed | held-out imitation loss | change | paper |", "> **Quick scale**",
+        "| validation | policy-2 | "})
     EXPECT_NE(md.find(heading), std::string::npos) << "missing: " << heading << "\n" << md;
   for (const char* row :
        {"| 1 | expert |", "| 2 | policy-1 |", "| m per failure (all) |", "| m per tree passed |",

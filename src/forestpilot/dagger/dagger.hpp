@@ -62,6 +62,9 @@ struct IterationSummary {
 struct DaggerSummary {
   std::vector<IterationSummary> iterations;
   std::vector<double> policy_scores;  // imitation MSE of pi_n on its own flights (n = 1..N)
+  // The last policy's own flights (validation.db, with takeover): its interventions are the
+  // paper's "after the last iteration" (the arena: scenarios in which the expert took over).
+  IterationSummary validation;
   int best_policy = 0;                // 1-based
   std::string best_model_path;
   std::int64_t labelled_frames = 0;  // aggregated over all iterations

@@ -269,6 +269,11 @@ void write_report(const ReproduceResult& result, const std::string& dir,
          << num(it.distance_m) << " | " << it.collisions << " | " << it.interventions << " | "
          << it.flights_with_intervention << "/" << it.flights << " | " << it.frames << " | "
          << num(it.imitation_mse, 4) << " | " << num(it.training.lambda, 1) << " |\n";
+    if (const auto& v = ex.dagger.validation; v.flights > 0)
+      md << "| validation | " << v.pilot << " | " << v.flights << " | " << num(v.distance_m)
+         << " | " << v.collisions << " | " << v.interventions << " | "
+         << v.flights_with_intervention << "/" << v.flights << " | " << v.frames << " | "
+         << num(v.imitation_mse, 4) << " | - |\n";
     md << "\nPolicy selection (imitation loss of each policy on flights it flew itself): ";
     for (std::size_t i = 0; i < ex.dagger.policy_scores.size(); ++i)
       md << (i ? ", " : "") << "policy-" << i + 1 << " " << num(ex.dagger.policy_scores[i], 4);
@@ -276,12 +281,18 @@ void write_report(const ReproduceResult& result, const std::string& dir,
        << ex.cloning.labelled_frames << " expert frames (DAgger: " << ex.dagger.labelled_frames
        << ").\n\n";
     if (arena) {
-      md << "Paper: interventions fall each iteration; none after the 3rd. Here: ";
+      // policy-n flew iteration n + 1; the last policy flew the validation pass
+      md << "Paper: interventions fall each iteration; none after the 3rd. Here, scenarios in "
+            "which the expert took over while the policy trained after iteration n flew: ";
       for (std::size_t i = 1; i < ex.dagger.iterations.size(); ++i) {
         const auto& it = ex.dagger.iterations[i];
-        md << (i > 1 ? ", " : "") << "iteration " << it.iteration << " (" << it.pilot
-           << "): " << it.flights_with_intervention << "/" << it.flights << " scenarios";
+        md << (i > 1 ? ", " : "") << "after iteration " << it.iteration - 1 << " (" << it.pilot
+           << ") " << it.flights_with_intervention << "/" << it.flights;
       }
+      const auto& v = ex.dagger.validation;
+      if (v.flights > 0)
+        md << ", after iteration " << v.iteration << " (" << v.pilot << ", validation flights) "
+           << v.flights_with_intervention << "/" << v.flights;
       md << ".\n\n";
     }
 

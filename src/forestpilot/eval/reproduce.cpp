@@ -22,7 +22,7 @@ ExperimentScale ExperimentScale::paper() {
 ExperimentScale ExperimentScale::quick() {
   ExperimentScale s;
   s.park_training_m = 240.0;
-  s.park_test_m = 200.0;
+  s.park_test_m = 100.0;
   s.dense_training_m = 180.0;
   s.dense_test_m = 120.0;
   s.flights_per_iteration = 2;
@@ -97,7 +97,7 @@ ExperimentResult run_experiment(const std::string& name, const std::string& worl
   eo.seeds = {options.seed};
   eo.flights_per_seed = world.params().arena ? 1 : scale.flights_per_iteration;
   // the arena flies its scenarios to their goals: the distance is theirs
-  eo.distance_m = world.params().arena ? 1.0 : second_world.empty() ? test_m : test_m / 2.0;
+  eo.distance_m = world.params().arena ? 1.0 : test_m;  // in each test world
   auto load = [](const std::string& path) {
     return std::make_shared<const LinearModel>(LinearModel::load(path));
   };
