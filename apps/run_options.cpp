@@ -65,6 +65,9 @@ void ExpertArgs::add_to(CLI::App& cmd) {
       ->capture_default_str();
   cmd.add_option("--expert-horizon", planner.horizon_s, "The expert's planning horizon (s)")
       ->capture_default_str();
+  cmd.add_option("--expert-blend", planner.blend_temperature,
+                 "Cost temperature that blends the expert's candidate commands (0: the cheapest)")
+      ->capture_default_str();
 }
 
 ExpertOptions ExpertArgs::options() const {

@@ -12,12 +12,40 @@ namespace {
 
 using namespace forestpilot;
 
-enum Mode { kFullMap = 0, kVisibleGeometric = 1, kVisibleIds = 2 };
+// Knowledge (full map, visible by the geometric test, visible from id buffers), then variants
+// of the visible geometric expert: without blending, with a narrower camera, with a person's
+// imperfections.
+enum Mode {
+  kFullMap = 0,
+  kVisibleGeometric = 1,
+  kVisibleIds = 2,
+  kCheapestCandidate = 3,  // blend_temperature 0
+  kCamera60 = 4,           // 60-degree camera
+  kCamera40 = 5,           // 40-degree camera
+  kHuman = 6,              // reaction delay 0.3 s, noise 0.1, over-correction 1.3
+  kClumsyHuman = 7,        // 0.5 s, 0.2, 1.5
+};
 
 ExpertOptions options_for(int mode) {
   ExpertOptions o;
   o.knowledge = mode == kFullMap ? ExpertKnowledge::full_map : ExpertKnowledge::visible;
+  if (mode == kCheapestCandidate) o.blend_temperature = 0.0;
+  if (mode == kHuman || mode == kClumsyHuman) {
+    const bool clumsy = mode == kClumsyHuman;
+    o.reaction_delay_s = clumsy ? 0.5 : 0.3;
+    o.noise_stddev = clumsy ? 0.2 : 0.1;
+    o.overcorrection_gain = clumsy ? 1.5 : 1.3;
+    o.seed = 9;
+  }
   return o;
+}
+
+sim::World dense_for(int mode, std::uint64_t seed) {
+  sim::World world = sim::World::from_preset("dense", seed);
+  if (mode != kCamera60 && mode != kCamera40) return world;
+  sim::WorldParams p = world.params();
+  p.camera.hfov_deg = mode == kCamera60 ? 60.0 : 40.0;
+  return sim::World(p, world.explicit_obstacles(), {}, seed);
 }
 
 sim::SimOptions sim_for(int mode, std::uint64_t seed) {
@@ -84,7 +112,7 @@ void distance_per_collision(benchmark::State& state) {
     total_m = 0.0;
     total_collisions = unseen = 0;
     for (std::uint64_t seed = 0; seed < 3; ++seed) {
-      const sim::World world = sim::World::from_preset("dense", 100 + seed);
+      const sim::World world = dense_for(mode, 100 + seed);
       sim::SimVehicle v(world, sim_for(mode, seed));
       ExpertPilot expert(v, options_for(mode));
       Observation obs;
@@ -117,6 +145,11 @@ BENCHMARK(distance_per_collision)
     ->Args({kFullMap, 5000})
     ->Args({kVisibleGeometric, 5000})
     ->Args({kVisibleIds, 700})
+    ->Args({kCheapestCandidate, 5000})
+    ->Args({kCamera60, 2000})
+    ->Args({kCamera40, 2000})
+    ->Args({kHuman, 2000})
+    ->Args({kClumsyHuman, 2000})
     ->Iterations(1)
     ->Unit(benchmark::kSecond);
 

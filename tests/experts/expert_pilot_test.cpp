@@ -89,6 +89,10 @@ TEST(ExpertOptions, ValidationNamesTheField) {
   EXPECT_FALSE(o.is_valid(&err));
   EXPECT_NE(err.find("command_levels"), std::string::npos);
   o = {};
+  o.blend_temperature = -0.1;
+  EXPECT_FALSE(o.is_valid(&err));
+  EXPECT_NE(err.find("blend_temperature"), std::string::npos);
+  o = {};
   o.switch_s = 3.0;  // beyond the horizon
   EXPECT_FALSE(o.is_valid(&err));
   EXPECT_NE(err.find("switch_s"), std::string::npos);
@@ -128,6 +132,35 @@ TEST(ExpertPilot, SteersAwayFromATreeAheadOnTheSideWithMoreRoom) {
       EXPECT_LT(r.commands[20] * side, -0.1) << to_string(k) << " side " << side;
     }
   }
+}
+
+// The plan blends the candidates' first commands by cost: it falls between the command levels,
+// and a mirrored situation gives exactly the mirrored commands. blend_temperature = 0 keeps the
+// cheapest candidate's command, always one of the levels.
+TEST(ExpertPilot, BlendedCommandsFallBetweenTheLevelsAndMirrorExactly) {
+  auto commands = [](double side, double temperature) {
+    const sim::World world = test_world({tree(5.0, 0.3 * side, 0.2)});
+    sim::SimVehicle v(world, fast());
+    ExpertOptions o;
+    o.blend_temperature = temperature;
+    ExpertPilot expert(v, o);
+    return fly(v, expert, 40).commands;
+  };
+  auto on_a_level = [](double u) {  // the default 11 levels: multiples of 0.2
+    return std::abs(u * 5.0 - std::round(u * 5.0)) < 1e-9;
+  };
+  const std::vector<double> left = commands(1.0, 0.05), right = commands(-1.0, 0.05);
+  ASSERT_EQ(left.size(), right.size());
+  int between = 0;
+  double strongest = 0.0;
+  for (std::size_t k = 0; k < left.size(); ++k) {
+    EXPECT_EQ(left[k], -right[k]) << "step " << k;
+    between += on_a_level(left[k]) ? 0 : 1;
+    strongest = std::max(strongest, -left[k]);  // away from the tree on the left: negative
+  }
+  EXPECT_GT(between, 10);
+  EXPECT_GT(strongest, 0.3);
+  for (const double u : commands(1.0, 0.0)) EXPECT_TRUE(on_a_level(u)) << u;
 }
 
 TEST(ExpertPilot, NoCollisionOver300mOfDense) {

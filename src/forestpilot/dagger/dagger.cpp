@@ -40,7 +40,9 @@ nlohmann::json expert_json(const ExpertOptions& e) {
           {"memory_s", e.memory_s},
           {"view_range_m", e.view_range_m},
           {"safety_margin_m", e.safety_margin_m},
-          {"weights", {e.w_clearance, e.w_deviation, e.w_effort, e.w_smoothness}},
+          {"room_distance_m", e.room_distance_m},
+          {"weights", {e.w_clearance, e.w_room, e.w_deviation, e.w_effort, e.w_smoothness}},
+          {"blend_temperature", e.blend_temperature},
           {"takeover", {e.takeover_lookahead_s, e.takeover_margin_m}},
           {"imperfections", {e.reaction_delay_s, e.noise_stddev, e.overcorrection_gain}}};
 }

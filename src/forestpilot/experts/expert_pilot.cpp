@@ -53,6 +53,8 @@ bool ExpertOptions::is_valid(std::string* error) const {
   if (!(w_deviation >= 0.0)) return fail(error, "w_deviation must be >= 0");
   if (!(w_effort >= 0.0)) return fail(error, "w_effort must be >= 0");
   if (!(w_smoothness >= 0.0)) return fail(error, "w_smoothness must be >= 0");
+  if (!(blend_temperature >= 0.0 && blend_temperature <= 100.0))
+    return fail(error, "blend_temperature must be in [0, 100]");
   if (!(takeover_lookahead_s >= step_s && takeover_lookahead_s <= horizon_s))
     return fail(error, "takeover_lookahead_s must be in [step_s, horizon_s]");
   if (!(takeover_margin_m >= 0.0 && takeover_margin_m < 5.0))
@@ -75,11 +77,14 @@ ExpertPilot::ExpertPilot(sim::SimVehicle& vehicle, const ExpertOptions& options)
   altitude_m_ = predict_.altitude_m;
   const int n = options.command_levels;
   for (int i = 0; i < n; ++i) levels_.push_back(-1.0 + 2.0 * i / (n - 1));
-  levels_[static_cast<std::size_t>(n / 2)] = 0.0;  // exact zero
+  for (int i = 0; i < n / 2; ++i) levels_[n - 1 - i] = -levels_[i];  // exactly symmetric
+  levels_[static_cast<std::size_t>(n / 2)] = 0.0;                   // exact zero
   mid_states_.resize(levels_.size());
   first_cost_.resize(levels_.size());
   first_clear_.resize(levels_.size());
   first_hit_.resize(levels_.size());
+  candidate_cost_.resize(levels_.size() * levels_.size());
+  level_weight_.resize(levels_.size());
   reset();
 }
 
@@ -282,6 +287,7 @@ double ExpertPilot::plan(double* second, double* cost_out, double* min_clear, bo
       cost += o.w_effort * (u1 * u1 * t1 + u2 * u2 * t2);
       cost +=
           o.w_smoothness * ((u1 - prev_plan_) * (u1 - prev_plan_) + 0.5 * (u2 - u1) * (u2 - u1));
+      candidate_cost_[i * n + j] = cost;
       if (cost < best) {
         best = cost;
         best_u1 = u1;
@@ -289,6 +295,26 @@ double ExpertPilot::plan(double* second, double* cost_out, double* min_clear, bo
         best_clear = minc;
       }
     }
+  }
+  if (o.blend_temperature > 0.0 && best < kCollisionCost) {
+    // The weight of each first command, summed over u2 in mirrored pairs (j, n-1-j), then the
+    // blend over u1 in mirrored pairs too: the levels are symmetric, so a mirror-symmetric
+    // situation blends to exactly 0 and its mirror image to exactly the opposite command.
+    const std::size_t mid = n / 2;
+    auto weight = [&](std::size_t i, std::size_t j) {
+      return std::exp(-(candidate_cost_[i * n + j] - best) / o.blend_temperature);
+    };
+    for (std::size_t i = 0; i < n; ++i) {
+      double w = 0.0;
+      for (std::size_t j = 0; j < mid; ++j) w += weight(i, j) + weight(i, n - 1 - j);
+      level_weight_[i] = w + weight(i, mid);
+    }
+    double weight_sum = level_weight_[mid], command_sum = 0.0;
+    for (std::size_t i = 0; i < mid; ++i) {
+      weight_sum += level_weight_[i] + level_weight_[n - 1 - i];
+      command_sum += level_weight_[i] * levels_[i] + level_weight_[n - 1 - i] * levels_[n - 1 - i];
+    }
+    best_u1 = command_sum / weight_sum;  // the cheapest candidate weighs 1: never 0 / 0
   }
   *second = best_u2;
   *cost_out = best;

@@ -17,8 +17,12 @@
 // preference for the middle of gaps), huber(e) = e^2 for |e| < 1 m, 2|e| - 1 beyond (the yaw
 // drift can take the line far away; it must not dominate), e_k the lateral offset (m) from
 // the reference line (through the flight's start, or the spot of the last reset(), along the
-// vehicle's reference heading), u_prev the previous planned command. The first command of the
-// cheapest candidate is the plan (ties: the lowest index, so decisions are deterministic).
+// vehicle's reference heading), u_prev the previous planned command. The plan is the first
+// command of the candidates blended by their cost, sum_c w_c u1_c / sum_c w_c with
+// w_c = exp(-(cost_c - cost_min) / blend_temperature): a smooth function of the situation that a
+// linear policy can follow better than the jumps of the cheapest candidate between command
+// levels; colliding candidates weigh nothing. With blend_temperature = 0 it is the cheapest
+// candidate's first command (ties: the lowest index). Either way decisions are deterministic.
 //
 // What it knows (ExpertKnowledge):
 //   visible   (default) what a person watching the camera could know: an obstacle becomes known
@@ -88,6 +92,11 @@ struct ExpertOptions {
   double w_deviation = 0.005;  // weight of the squared offset from the reference line (1/(m^2 s))
   double w_effort = 0.02;      // weight of the squared command (1/s)
   double w_smoothness = 0.1;   // weight of the squared command change
+  // 0: the plan is the cheapest candidate's first command. > 0: the first commands of all
+  // candidates averaged with weights exp(-(cost - cheapest) / blend_temperature), so the plan
+  // moves smoothly between the command levels instead of jumping from one to the next; a
+  // candidate that hits something never counts (its weight underflows to 0). See docs/expert.md.
+  double blend_temperature = 0.05;
   // ---- safety takeover (imminent_collision) ----
   double takeover_lookahead_s = 1.0;  // how long the proposed command is held (s)
   double takeover_margin_m = 0.0;     // clearance beyond the body radius that counts as a hit (m)
@@ -181,6 +190,8 @@ class ExpertPilot : public Pilot {
   std::vector<sim::VehicleState> mid_states_;
   std::vector<double> first_cost_, first_clear_;
   std::vector<int> first_hit_;
+  std::vector<double> candidate_cost_;  // n x n, u1 major
+  std::vector<double> level_weight_;    // blend weight of each first command
 };
 
 }  // namespace forestpilot
