@@ -359,8 +359,7 @@ DaggerSummary run_dagger(const DaggerOptions& options, const ProgressFn& progres
       summary.validation.distance_m = cached["distance_m"].get<double>();
       summary.validation.collisions = cached["collisions"].get<int>();
       summary.validation.interventions = cached["interventions"].get<std::int64_t>();
-      summary.validation.flights_with_intervention =
-          cached["flights_with_intervention"].get<int>();
+      summary.validation.flights_with_intervention = cached["flights_with_intervention"].get<int>();
       summary.validation.frames = cached["frames"].get<std::int64_t>();
       summary.validation.imitation_mse = cached["mse"].get<double>();
       continue;

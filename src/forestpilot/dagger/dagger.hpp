@@ -65,7 +65,7 @@ struct DaggerSummary {
   // The last policy's own flights (validation.db, with takeover): its interventions are the
   // paper's "after the last iteration" (the arena: scenarios in which the expert took over).
   IterationSummary validation;
-  int best_policy = 0;                // 1-based
+  int best_policy = 0;  // 1-based
   std::string best_model_path;
   std::int64_t labelled_frames = 0;  // aggregated over all iterations
   double seconds = 0.0;

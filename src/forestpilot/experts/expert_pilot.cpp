@@ -78,7 +78,7 @@ ExpertPilot::ExpertPilot(sim::SimVehicle& vehicle, const ExpertOptions& options)
   const int n = options.command_levels;
   for (int i = 0; i < n; ++i) levels_.push_back(-1.0 + 2.0 * i / (n - 1));
   for (int i = 0; i < n / 2; ++i) levels_[n - 1 - i] = -levels_[i];  // exactly symmetric
-  levels_[static_cast<std::size_t>(n / 2)] = 0.0;                   // exact zero
+  levels_[static_cast<std::size_t>(n / 2)] = 0.0;                    // exact zero
   mid_states_.resize(levels_.size());
   first_cost_.resize(levels_.size());
   first_clear_.resize(levels_.size());
