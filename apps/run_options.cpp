@@ -76,8 +76,25 @@ ExpertOptions ExpertArgs::options() const {
   o.reaction_delay_s = reaction_delay_s;
   o.noise_stddev = noise;
   o.overcorrection_gain = overcorrection;
+  const double shortest = std::max(o.switch_s, o.takeover_lookahead_s);
+  if (!(o.horizon_s >= shortest))
+    throw Error("--expert-horizon must be at least " + std::to_string(shortest).substr(0, 4) +
+                " s (the expert's switch time and takeover lookahead)");
   std::string error;
-  if (!o.is_valid(&error)) throw Error("expert options: " + error);
+  if (!o.is_valid(&error)) {
+    // name the option, not the field: "memory_s must be >= 0" -> "--expert-memory must be >= 0"
+    static const std::pair<const char*, const char*> kOptionOf[] = {
+        {"memory_s", "--expert-memory"},
+        {"safety_margin_m", "--expert-margin"},
+        {"horizon_s", "--expert-horizon"},
+        {"blend_temperature", "--expert-blend"},
+        {"reaction_delay_s", "--expert-delay"},
+        {"noise_stddev", "--expert-noise"},
+        {"overcorrection_gain", "--expert-overcorrection"}};
+    for (const auto& [field, option] : kOptionOf)
+      if (error.rfind(field, 0) == 0) error = option + error.substr(std::string(field).size());
+    throw Error(error);
+  }
   return o;
 }
 

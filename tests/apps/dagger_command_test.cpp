@@ -133,5 +133,15 @@ TEST_F(DaggerCommand, DaggerRejectsABadLambda) {
   EXPECT_NE(r.output.find("--lambda"), std::string::npos) << r.output;
 }
 
+TEST_F(DaggerCommand, BadExpertOptionsNameTheOption) {
+  for (const std::string bad :
+       {"--expert-blend -1", "--expert-memory -2", "--expert-horizon 0.5", "--expert-margin 0"}) {
+    const auto r = run_forestpilot("dagger" + small() + bad + " --out " + path("run"));
+    EXPECT_EQ(r.exit_code, 2) << bad << ": " << r.output;
+    EXPECT_NE(r.output.find(bad.substr(0, bad.find(' '))), std::string::npos) << r.output;
+    EXPECT_FALSE(std::filesystem::exists(path("run") + "/state.json")) << bad;
+  }
+}
+
 }  // namespace
 }  // namespace forestpilot
