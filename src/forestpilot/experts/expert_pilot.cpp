@@ -302,7 +302,8 @@ double ExpertPilot::plan(double* second, double* cost_out, double* min_clear, bo
     // situation blends to exactly 0 and its mirror image to exactly the opposite command.
     const std::size_t mid = n / 2;
     auto weight = [&](std::size_t i, std::size_t j) {
-      return std::exp(-(candidate_cost_[i * n + j] - best) / o.blend_temperature);
+      const double cost = candidate_cost_[i * n + j];
+      return cost >= kCollisionCost ? 0.0 : std::exp(-(cost - best) / o.blend_temperature);
     };
     for (std::size_t i = 0; i < n; ++i) {
       double w = 0.0;

@@ -95,7 +95,7 @@ struct ExpertOptions {
   // 0: the plan is the cheapest candidate's first command. > 0: the first commands of all
   // candidates averaged with weights exp(-(cost - cheapest) / blend_temperature), so the plan
   // moves smoothly between the command levels instead of jumping from one to the next; a
-  // candidate that hits something never counts (its weight underflows to 0). See docs/expert.md.
+  // candidate that hits something weighs 0. See docs/expert.md.
   double blend_temperature = 0.05;
   // ---- safety takeover (imminent_collision) ----
   double takeover_lookahead_s = 1.0;  // how long the proposed command is held (s)
