@@ -350,18 +350,10 @@ DaggerSummary run_dagger(const DaggerOptions& options, const ProgressFn& progres
     }
     // flown before for this very policy (a resume that adds no iteration)
     const auto cached = state.value("validation", nlohmann::json());
-    if (cached.is_object() && cached.value("policy", 0) == n && cached["mse"].is_number() &&
-        cached.contains("flights")) {
-      summary.policy_scores.push_back(cached["mse"].get<double>());
-      summary.validation.iteration = n;
-      summary.validation.pilot = "policy-" + std::to_string(n);
-      summary.validation.flights = cached["flights"].get<int>();
-      summary.validation.distance_m = cached["distance_m"].get<double>();
-      summary.validation.collisions = cached["collisions"].get<int>();
-      summary.validation.interventions = cached["interventions"].get<std::int64_t>();
-      summary.validation.flights_with_intervention = cached["flights_with_intervention"].get<int>();
-      summary.validation.frames = cached["frames"].get<std::int64_t>();
-      summary.validation.imitation_mse = cached["mse"].get<double>();
+    if (cached.is_object() && cached.value("policy", 0) == n && cached.contains("iteration") &&
+        cached["imitation_mse"].is_number()) {
+      summary.validation = iteration_from_json(cached);
+      summary.policy_scores.push_back(summary.validation.imitation_mse);
       continue;
     }
     const double distance = options.validation_distance_m > 0
@@ -381,15 +373,8 @@ DaggerSummary run_dagger(const DaggerOptions& options, const ProgressFn& progres
     v.pilot = "policy-" + std::to_string(n);
     add_results(v, results);
     summary.policy_scores.push_back(v.imitation_mse);
-    state["validation"] = {
-        {"policy", n},
-        {"mse", std::isnan(v.imitation_mse) ? nlohmann::json() : nlohmann::json(v.imitation_mse)},
-        {"flights", v.flights},
-        {"distance_m", v.distance_m},
-        {"collisions", v.collisions},
-        {"interventions", v.interventions},
-        {"flights_with_intervention", v.flights_with_intervention},
-        {"frames", v.frames}};
+    state["validation"] = to_json(v);
+    state["validation"]["policy"] = n;
     summary.validation = std::move(v);
     write_state(options.out_dir, state);
   }

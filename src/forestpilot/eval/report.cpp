@@ -264,16 +264,17 @@ void write_report(const ReproduceResult& result, const std::string& dir,
     md << "| iteration | pilot in control | flights | distance (m) | collisions | interventions "
           "| flights with intervention | frames | imitation loss of pilot | lambda |\n";
     md << "|---|---|---|---|---|---|---|---|---|---|\n";
-    for (const auto& it : ex.dagger.iterations)
-      md << "| " << it.iteration << " | " << it.pilot << " | " << it.flights << " | "
-         << num(it.distance_m) << " | " << it.collisions << " | " << it.interventions << " | "
+    auto iteration_row = [&](const std::string& label, const IterationSummary& it,
+                             const std::string& lambda) {
+      md << "| " << label << " | " << it.pilot << " | " << it.flights << " | " << num(it.distance_m)
+         << " | " << it.collisions << " | " << it.interventions << " | "
          << it.flights_with_intervention << "/" << it.flights << " | " << it.frames << " | "
-         << num(it.imitation_mse, 4) << " | " << num(it.training.lambda, 1) << " |\n";
-    if (const auto& v = ex.dagger.validation; v.flights > 0)
-      md << "| validation | " << v.pilot << " | " << v.flights << " | " << num(v.distance_m)
-         << " | " << v.collisions << " | " << v.interventions << " | "
-         << v.flights_with_intervention << "/" << v.flights << " | " << v.frames << " | "
-         << num(v.imitation_mse, 4) << " | - |\n";
+         << num(it.imitation_mse, 4) << " | " << lambda << " |\n";
+    };
+    for (const auto& it : ex.dagger.iterations)
+      iteration_row(std::to_string(it.iteration), it, num(it.training.lambda, 1));
+    // the last policy's own flights: not trained on, so no lambda
+    if (ex.dagger.validation.flights > 0) iteration_row("validation", ex.dagger.validation, "-");
     md << "\nPolicy selection (imitation loss of each policy on flights it flew itself): ";
     for (std::size_t i = 0; i < ex.dagger.policy_scores.size(); ++i)
       md << (i ? ", " : "") << "policy-" << i + 1 << " " << num(ex.dagger.policy_scores[i], 4);
