@@ -10,12 +10,13 @@
 #include <string_view>
 #include <vector>
 
+#include "forestpilot/core/progress.hpp"
 #include "forestpilot/data/recording.hpp"
 #include "forestpilot/learning/trainer.hpp"
 
 namespace forestpilot {
 
-using ProgressFn = std::function<void(std::string_view)>;
+// ProgressFn: core/progress.hpp
 
 // Trains on the labelled frames (passing `filter`) of every recording in `paths`. All recordings
 // must hold the same feature layout; flights are listed file by file in flight order, which fixes
