@@ -22,6 +22,7 @@ find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(spdlog REQUIRED)
 find_package(Threads REQUIRED)
+find_package(Boost 1.74 REQUIRED)  # header-only: Boost.Math for the Poisson intervals
 
 include(cmake/ForestpilotTargets.cmake)
 
@@ -30,6 +31,7 @@ add_subdirectory(src/forestpilot/core)
 add_subdirectory(src/forestpilot/vision)
 add_subdirectory(src/forestpilot/learning)
 add_subdirectory(src/forestpilot/control)
+add_subdirectory(src/forestpilot/pilots)
 add_subdirectory(src/forestpilot/sim)
 add_subdirectory(src/forestpilot/experts)
 add_subdirectory(src/forestpilot/data)

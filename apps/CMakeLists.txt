@@ -11,6 +11,7 @@ add_executable(forestpilot
 target_include_directories(forestpilot PRIVATE ${PROJECT_SOURCE_DIR})
 target_link_libraries(forestpilot PRIVATE
   forestpilot::control
+  forestpilot::pilots
   forestpilot::dagger
   forestpilot::eval
   forestpilot::data

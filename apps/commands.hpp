@@ -1,12 +1,19 @@
 // The forestpilot command line: one add_*_command() per subcommand, each in its own file.
 //
 // Commands are thin: parse options, call the library, print a summary. A user error is thrown as
-// forestpilot::Error and main() prints it and exits with status 2.
+// forestpilot::Error and main() prints it and exits with status 2. Exit status 4: the command
+// stopped at a stage that waits for somebody (DAgger waiting for labels); --resume continues.
 #pragma once
 
 #include <CLI/CLI.hpp>
 
 namespace forestpilot::app {
+
+// Thrown by a command to end with `code` after it printed why.
+struct CommandExit {
+  int code = 0;
+};
+inline constexpr int kExitWaiting = 4;
 
 void add_features_command(CLI::App& app);
 void add_train_command(CLI::App& app);

@@ -7,6 +7,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <nlohmann/json.hpp>
 #include <opencv2/core/utility.hpp>
 
 #include "apps/commands.hpp"
@@ -20,29 +21,19 @@ namespace {
 struct FlyArgs {
   std::string world = "park";
   std::uint64_t seed = 1;
-  std::string policy;
-  std::string pilot;
+  PilotArgs pilot;
   double distance_m = 500.0;
   int flights = 1;
   int threads = 2;
   std::string out;
   bool takeover = false;
   bool no_label = false;
-  bool frames = false;
+  FrameArgs frames;
   FeatureArgs features;
   ExpertArgs expert;
 };
 
-Controller parse_pilot(const std::string& name) {
-  if (name == "expert") return Controller::expert;
-  if (name == "straight") return Controller::straight;
-  if (name == "flow-balance") return Controller::flow_balance;
-  throw Error("--pilot '" + name + "': use expert, straight or flow-balance (or --policy FILE)");
-}
-
 void run_fly(const FlyArgs& a) {
-  if (a.policy.empty() == a.pilot.empty())
-    throw Error("fly: pass either --policy model.json or --pilot expert|straight|flow-balance");
   if (!(a.distance_m > 0)) throw Error("--distance must be positive (m)");
   if (a.flights < 1) throw Error("--flights must be at least 1");
   if (a.threads < 1) throw Error("--threads must be at least 1");
@@ -59,32 +50,22 @@ void run_fly(const FlyArgs& a) {
   ro.expert = a.expert.options();
   ro.label = !a.no_label;
   ro.safety_takeover = a.takeover;
-  ro.store_frames = a.frames;
-  std::shared_ptr<const LinearModel> model;
-  Controller controller = Controller::policy;
-  if (!a.policy.empty()) {
-    const FeatureLayout layout = ro.features.layout();
-    try {
-      model = std::make_shared<const LinearModel>(LinearModel::load(a.policy, &layout));
-    } catch (const Error& e) {
-      throw Error(std::string("--policy: ") + e.what());
-    }
-  } else {
-    controller = parse_pilot(a.pilot);
-  }
+  const RecorderOptions recording = a.frames.options();
 
   const sim::World world = sim::World::load(a.world, a.seed);
+  const CameraSpec camera = world_camera(world);
+  std::string name;
+  const PilotFactory pilot = a.pilot.factory(ro.features.layout(), camera, &name);
   // the start lines of DAgger's first iteration (the arena: its scenarios)
   DaggerOptions lines;
   lines.seed = a.seed;
   lines.flights_per_iteration = a.flights;
   auto specs = iteration_flights(world, lines, 1, a.distance_m * a.flights);
   for (auto& s : specs) {
-    s.controller = controller;
-    s.model = model;
-    s.pilot_name = model ? std::filesystem::path(a.policy).stem().string() : a.pilot;
+    s.pilot = pilot;
+    s.pilot_name = name;
   }
-  Recorder recorder(a.out, ro.features.layout(), {world.params().name, a.seed});
+  Recorder recorder(a.out, ro.features.layout(), {world.params().name, a.seed, camera}, recording);
   std::mutex mutex;
   const auto results = run_rollouts(
       world, specs, ro, a.threads, {&recorder, &mutex}, {}, [&](const FlightResult& r) {
@@ -135,11 +116,15 @@ struct DaggerArgs {
   double distance_m = 400.0;
   int flights = 4;
   std::vector<double> beta;
+  std::string learner = "ridge";
   std::string lambda = "auto";
+  std::string label_source = "expert";
+  double label_fraction = 1.0;
   int threads = 2;
   std::string out;
   bool resume = false;
   bool no_takeover = false;
+  FrameArgs frames;
   FeatureArgs features;
   ExpertArgs expert;
 };
@@ -152,7 +137,16 @@ DaggerOptions dagger_options(const DaggerArgs& a) {
   o.distance_per_iteration_m = a.distance_m;
   o.flights_per_iteration = a.flights;
   o.beta = a.beta;
-  o.lambda = parse_lambda(a.lambda);
+  nlohmann::json learner_options = nlohmann::json::object();
+  if (const auto lambda = parse_lambda(a.lambda)) learner_options["lambda"] = *lambda;
+  try {
+    o.learner = make_learner(a.learner, learner_options);
+  } catch (const Error& e) {
+    throw Error(std::string("--learner: ") + e.what());
+  }
+  o.label_source = a.label_source;
+  o.label_fraction = a.label_fraction;
+  o.recording = a.frames.options();
   o.threads = a.threads;
   o.rollout.features = a.features.options();
   o.rollout.expert = a.expert.options();
@@ -171,6 +165,10 @@ void run_dagger_command(const DaggerArgs& a) {
                 std::to_string(static_cast<int>(a.distance_m)) + " m, " +
                 std::to_string(a.threads) + " threads, out " + a.out);
   const DaggerSummary s = run_dagger(o, progress_line);
+  if (!s.pending.empty()) {
+    std::printf("waiting: %s\n", s.pending.c_str());
+    throw CommandExit{kExitWaiting};
+  }
   std::fputs(s.brief().c_str(), stdout);
 }
 
@@ -182,8 +180,7 @@ void add_fly_command(CLI::App& app) {
   cmd->add_option("--world", a->world, "Preset (arena, park, park-test, dense) or world .yaml")
       ->capture_default_str();
   cmd->add_option("--seed", a->seed, "World and flight seed")->capture_default_str();
-  cmd->add_option("--policy", a->policy, "Model file (JSON) to fly");
-  cmd->add_option("--pilot", a->pilot, "expert, straight or flow-balance");
+  a->pilot.add_to(*cmd);
   cmd->add_option("--distance", a->distance_m, "Distance per flight (m)")->capture_default_str();
   cmd->add_option("--flights", a->flights, "Number of flights (from separate start lines)")
       ->capture_default_str();
@@ -191,7 +188,7 @@ void add_fly_command(CLI::App& app) {
   cmd->add_option("--out", a->out, "Recording to write (SQLite)")->required();
   cmd->add_flag("--takeover", a->takeover, "Let the expert take over before collisions");
   cmd->add_flag("--no-label", a->no_label, "Do not ask the expert for labels");
-  cmd->add_flag("--frames", a->frames, "Store camera frames (PNG) in the recording");
+  a->frames.add_to(*cmd, "none");
   a->features.add_to(*cmd);
   a->expert.add_to(*cmd);
   cmd->callback([a] { run_fly(*a); });
@@ -208,12 +205,22 @@ void add_dagger_command(CLI::App& app) {
   cmd->add_option("--flights", a->flights, "Flights per iteration (outdoors)")
       ->capture_default_str();
   cmd->add_option("--beta", a->beta, "beta_n for iterations 2, 3, ... (default 0)")->delimiter(',');
+  cmd->add_option("--learner", a->learner, "The train stage's learner: ridge")
+      ->capture_default_str();
   cmd->add_option("--lambda", a->lambda, "Ridge lambda: auto (held-out flights) or a value")
+      ->capture_default_str();
+  cmd->add_option("--label-source", a->label_source,
+                  "Labels to learn from: expert (the simulated expert, written while flying) or "
+                  "a source that labels the recordings later, e.g. human")
+      ->capture_default_str();
+  cmd->add_option("--label-fraction", a->label_fraction,
+                  "Share of an iteration's frames that must be labelled before it trains")
       ->capture_default_str();
   cmd->add_option("--threads", a->threads, "Rollouts in parallel")->capture_default_str();
   cmd->add_option("--out", a->out, "Run directory")->required();
   cmd->add_flag("--resume", a->resume, "Continue the run in --out");
   cmd->add_flag("--no-takeover", a->no_takeover, "No safety takeover by the expert");
+  a->frames.add_to(*cmd, "jpeg");
   a->features.add_to(*cmd);
   a->expert.add_to(*cmd);
   cmd->callback([a] { run_dagger_command(*a); });

@@ -50,8 +50,7 @@ std::vector<std::uint64_t> parse_seeds(const std::string& text) {
 struct EvaluateArgs {
   std::string world = "park";
   std::uint64_t world_seed = 1;
-  std::string policy;
-  std::string pilot;
+  PilotArgs pilot;
   double distance_m = 1000.0;
   std::string seeds = "1-5";
   int threads = 2;
@@ -62,9 +61,6 @@ struct EvaluateArgs {
 
 void run_evaluate(const EvaluateArgs& a) {
   cv::setNumThreads(0);
-  if (a.policy.empty() == a.pilot.empty())
-    throw Error(
-        "evaluate: pass either --policy model.json or --pilot expert|straight|flow-balance");
   if (!(a.distance_m > 0)) throw Error("--distance must be positive (m)");
   if (a.threads < 1) throw Error("--threads must be at least 1");
   EvaluationOptions eo;
@@ -75,30 +71,11 @@ void run_evaluate(const EvaluateArgs& a) {
   eo.rollout.expert = a.expert.options();
   std::string error;
   if (!eo.is_valid(&error)) throw Error("evaluate: " + error);
-  std::shared_ptr<const LinearModel> model;
-  Controller c = Controller::policy;
-  std::string name;
-  if (!a.policy.empty()) {
-    const FeatureLayout layout = eo.rollout.features.layout();
-    try {
-      model = std::make_shared<const LinearModel>(LinearModel::load(a.policy, &layout));
-    } catch (const Error& e) {
-      throw Error(std::string("--policy: ") + e.what());
-    }
-    name = std::filesystem::path(a.policy).stem().string();
-  } else {
-    name = a.pilot;
-    if (a.pilot == "expert")
-      c = Controller::expert;
-    else if (a.pilot == "straight")
-      c = Controller::straight;
-    else if (a.pilot == "flow-balance")
-      c = Controller::flow_balance;
-    else
-      throw Error("--pilot '" + a.pilot + "': use expert, straight or flow-balance");
-  }
   const sim::World world = sim::World::load(a.world, a.world_seed);
-  const EvaluationResult r = evaluate(world, c, model, name, eo, progress_line);
+  std::string name;
+  const PilotFactory pilot =
+      a.pilot.factory(eo.rollout.features.layout(), world_camera(world), &name);
+  const EvaluationResult r = evaluate(world, pilot, name, eo, progress_line);
   if (!a.out.empty()) {
     std::ofstream out(a.out);
     out << r.to_json().dump(2) << "\n";
@@ -154,8 +131,7 @@ void add_evaluate_command(CLI::App& app) {
   cmd->add_option("--world", a->world, "Preset or world .yaml")->capture_default_str();
   cmd->add_option("--world-seed", a->world_seed, "World seed (the training forest: 1)")
       ->capture_default_str();
-  cmd->add_option("--policy", a->policy, "Model file (JSON)");
-  cmd->add_option("--pilot", a->pilot, "expert, straight or flow-balance");
+  a->pilot.add_to(*cmd);
   cmd->add_option("--distance", a->distance_m, "Distance per seed (m)")->capture_default_str();
   cmd->add_option("--seeds", a->seeds, "Test lines: range A-B or list A,B")->capture_default_str();
   cmd->add_option("--threads", a->threads, "Flights in parallel")->capture_default_str();

@@ -25,6 +25,8 @@ int main(int argc, char** argv) {
     // --help and --version end here too (exit 0); a bad command line is a user error (exit 2)
     const int code = app.exit(e);
     return code == 0 ? 0 : 2;
+  } catch (const forestpilot::app::CommandExit& e) {
+    return e.code;
   } catch (const forestpilot::Error& e) {
     std::cerr << "error: " << e.what() << "\n";
     return 2;

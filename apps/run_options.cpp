@@ -3,8 +3,10 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 
 #include "forestpilot/core/error.hpp"
+#include "forestpilot/pilots/policy_pilot.hpp"
 #include "forestpilot/vision/windows.hpp"
 
 namespace forestpilot::app {
@@ -110,6 +112,64 @@ std::optional<double> parse_lambda(const std::string& text) {
   if (used != text.size() || !(v >= 0) || !std::isfinite(v))
     throw Error("--lambda '" + text + "': expected 'auto' or a number >= 0");
   return v;
+}
+
+void PilotArgs::add_to(CLI::App& cmd) {
+  cmd.add_option("--policy", policy, "Policy file to fly (written by train or dagger)");
+  cmd.add_option("--pilot", pilot, "expert, straight or flow-balance");
+  cmd.add_flag("--allow-camera-mismatch", allow_camera_mismatch,
+               "Fly a policy with another camera than it was trained with (says so)");
+}
+
+PilotFactory PilotArgs::factory(const FeatureLayout& layout, const CameraSpec& camera,
+                                std::string* name) const {
+  if (policy.empty() == pilot.empty())
+    throw Error("pass either --policy FILE or --pilot expert|straight|flow-balance");
+  if (!pilot.empty()) {
+    *name = pilot;
+    if (pilot == "expert") return {};
+    try {
+      return baseline_pilot_factory(pilot);
+    } catch (const Error&) {
+      throw Error("--pilot '" + pilot +
+                  "': use expert, straight or flow-balance (or --policy FILE)");
+    }
+  }
+  *name = std::filesystem::path(policy).stem().string();
+  try {
+    auto p = load_policy(policy);
+    const std::string note = check_policy(*p, layout, camera, allow_camera_mismatch, policy);
+    if (!note.empty()) progress_line("warning: " + note);
+    return policy_pilot_factory(std::move(p), allow_camera_mismatch, *name);
+  } catch (const Error& e) {
+    throw Error(std::string("--policy: ") + e.what());
+  }
+}
+
+CameraSpec world_camera(const sim::World& world) {
+  const auto& c = world.params().camera;
+  return {c.width, c.height, c.rate_hz, c.hfov_deg};
+}
+
+void FrameArgs::add_to(CLI::App& cmd, const std::string& default_frames) {
+  frames = default_frames;
+  cmd.add_option("--frames", frames, "Camera frames in the recording: none, png or jpeg")
+      ->capture_default_str();
+  cmd.add_option("--jpeg-quality", jpeg_quality, "JPEG quality of the frames (1-100)")
+      ->capture_default_str();
+}
+
+RecorderOptions FrameArgs::options() const {
+  RecorderOptions o;
+  try {
+    o.frames = parse_frame_encoding(frames);
+  } catch (const Error& e) {
+    throw Error(std::string("--frames: ") + e.what());
+  }
+  o.jpeg_quality = jpeg_quality;
+  std::string error;
+  if (!o.is_valid(&error)) throw Error("--jpeg-quality: " + error);
+  return o;
 }
 
 void progress_line(std::string_view line) {

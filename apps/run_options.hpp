@@ -7,7 +7,10 @@
 #include <string>
 #include <vector>
 
+#include "forestpilot/data/recording.hpp"
 #include "forestpilot/experts/expert_pilot.hpp"
+#include "forestpilot/pilots/pilot_factory.hpp"
+#include "forestpilot/sim/world.hpp"
 #include "forestpilot/vision/feature_extractor.hpp"
 
 namespace forestpilot::app {
@@ -28,6 +31,31 @@ struct ExpertArgs {
   ExpertOptions planner;  // the planner's defaults; --expert-memory etc. override them
   void add_to(CLI::App& cmd);
   ExpertOptions options() const;  // throws Error naming the option
+};
+
+// The pilot of fly and evaluate: --policy FILE (any format load_policy() knows) or --pilot
+// expert|straight|flow-balance, and --allow-camera-mismatch.
+struct PilotArgs {
+  std::string policy;
+  std::string pilot;
+  bool allow_camera_mismatch = false;
+  void add_to(CLI::App& cmd);
+  // The pilot's factory (empty: the simulated expert) and its name. Checks a policy against the
+  // run's layout and camera now, before anything flies: Error (exit 2) naming the option, or, when
+  // the camera differs and the override is on, a warning on the progress line.
+  PilotFactory factory(const FeatureLayout& layout, const CameraSpec& camera,
+                       std::string* name) const;
+};
+
+// The camera a world's vehicle flies with.
+CameraSpec world_camera(const sim::World& world);
+
+// --frames none|png|jpeg (+ --jpeg-quality) for the recording.
+struct FrameArgs {
+  std::string frames;
+  int jpeg_quality = 90;
+  void add_to(CLI::App& cmd, const std::string& default_frames);
+  RecorderOptions options() const;  // throws Error naming the option
 };
 
 // "--lambda": "auto" (empty: choose on held-out flights) or a finite number >= 0; throws Error.

@@ -1,8 +1,9 @@
 // forestpilot train --data a.db [b.db ...] --out model.json [--lambda auto|VALUE]
 // forestpilot train --csv features.csv --out model.json [--grid 15x7]
 //
-// Grouped ridge regression (spec/learning.md) on recorded or CSV feature vectors, streamed through
-// sufficient statistics: memory depends on the feature dimension, not on the number of frames.
+// Grouped ridge regression (docs/spec/learning.md) on recorded or CSV feature vectors, streamed
+// through sufficient statistics: memory depends on the feature dimension, not on the number of
+// frames.
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 
@@ -31,6 +32,7 @@ struct TrainArgs {
   std::string lambda = "auto";
   std::string grid;  // "NXxNY"; empty = the data's own (recordings) or 15x7 (CSV)
   std::vector<int> iterations;
+  std::string label_source = "expert";
   double heldout_fraction = 0.2;
   std::string precision = "float32";
   bool quiet = false;
@@ -79,6 +81,7 @@ void run_train(const TrainArgs& a) {
     }
     SampleFilter filter;
     filter.iterations = a.iterations;
+    filter.label_source = a.label_source;
     return train_on_recordings(a.data, filter, options, progress);
   }();
   result.model.save(a.out);
@@ -109,6 +112,9 @@ void add_train_command(CLI::App& app) {
   cmd->add_option("--iterations", args->iterations,
                   "Train only on frames of these DAgger iterations (default: all)")
       ->delimiter(',');
+  cmd->add_option("--label-source", args->label_source,
+                  "Train on the labels of this source (expert, human, ...)")
+      ->capture_default_str();
   cmd->add_option("--heldout-fraction", args->heldout_fraction,
                   "Share of flights held out to choose lambda (every round(1/f)-th flight)")
       ->capture_default_str();

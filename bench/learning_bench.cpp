@@ -105,7 +105,7 @@ void BM_TrainRecording(benchmark::State& state) {
           rec.begin_segment({.flight_id = i / per_flight + 1, .iteration = 1, .pilot = "expert"});
         }
         const double label = f.make(i);
-        rec.add_frame({.frame_index = i, .features = f.x, .expert_label = label});
+        rec.add_frame({.frame_index = i, .features = f.x, .label = label});
       }
       rec.commit_segment();
     }

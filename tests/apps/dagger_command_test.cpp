@@ -127,6 +127,52 @@ TEST_F(DaggerCommand, DaggerRunsResumesAndRefusesOtherOptions) {
   EXPECT_NE(same.output.find("best policy: policy-1"), std::string::npos) << same.output;
 }
 
+// A policy trained with another camera than the vehicle's: exit 2 naming both cameras, and with
+// the explicit override the flight goes on and says so.
+TEST_F(DaggerCommand, FlyRefusesAPolicyOfAnotherCameraUnlessTold) {
+  LinearModel m = testing::constant_model(testing::small_features().layout(), 0.0);
+  m.camera = CameraSpec{640, 360, 30.0, 93.0};
+  m.save(path("dense-camera.json"));
+  const std::string fly = "fly" + small() + "--policy " + path("dense-camera.json") +
+                          " --distance 3 --out " + path("f.db");
+  const auto r = run_forestpilot(fly);
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("640x360 at 30 Hz"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("160x120 at 10 Hz"), std::string::npos) << r.output;  // the tiny world
+  EXPECT_NE(r.output.find("--allow-camera-mismatch"), std::string::npos) << r.output;
+  EXPECT_FALSE(std::filesystem::exists(path("f.db")));
+  const auto anyway = run_forestpilot(fly + " --allow-camera-mismatch");
+  EXPECT_EQ(anyway.exit_code, 0) << anyway.output;
+  EXPECT_NE(anyway.output.find("flown anyway"), std::string::npos) << anyway.output;
+}
+
+// DAgger on labels that nobody has written yet: it collects, then stops at the label stage with
+// exit status 4 and says what it waits for; --resume says where it goes on.
+TEST_F(DaggerCommand, DaggerWaitsForLabelsWithExitStatus4) {
+  const std::string run =
+      " --iterations 1 --distance-per-iteration 5 --flights 1 --lambda 100 "
+      "--label-source human --frames png --out " +
+      path("run");
+  const auto r = run_forestpilot("dagger" + small() + run);
+  EXPECT_EQ(r.exit_code, 4) << r.output;
+  EXPECT_NE(r.output.find("waiting: iteration 1/1 waits for labels"), std::string::npos)
+      << r.output;
+  EXPECT_TRUE(std::filesystem::exists(path("run/iteration-1.db")));
+  const auto again = run_forestpilot("dagger" + small() + run + " --resume");
+  EXPECT_EQ(again.exit_code, 4) << again.output;
+  EXPECT_NE(again.output.find("at iteration 1, stage label"), std::string::npos) << again.output;
+}
+
+TEST_F(DaggerCommand, DaggerRejectsAnUnknownLearnerOrFrameFormat) {
+  const auto learner = run_forestpilot("dagger" + small() + "--learner magic --out " + path("a"));
+  EXPECT_EQ(learner.exit_code, 2) << learner.output;
+  EXPECT_NE(learner.output.find("--learner"), std::string::npos) << learner.output;
+  EXPECT_NE(learner.output.find("ridge"), std::string::npos) << learner.output;
+  const auto frames = run_forestpilot("dagger" + small() + "--frames gif --out " + path("b"));
+  EXPECT_EQ(frames.exit_code, 2) << frames.output;
+  EXPECT_NE(frames.output.find("--frames"), std::string::npos) << frames.output;
+}
+
 TEST_F(DaggerCommand, DaggerRejectsABadLambda) {
   const auto r = run_forestpilot("dagger" + small() + "--lambda fast --out " + path("run"));
   EXPECT_EQ(r.exit_code, 2) << r.output;

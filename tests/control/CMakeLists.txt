@@ -2,7 +2,6 @@ forestpilot_test(control_tests
   SOURCES
     flight_features_test.cpp
     controller_test.cpp
-    pilots_test.cpp
   DEPS
     forestpilot::control
     opencv_imgproc

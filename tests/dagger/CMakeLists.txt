@@ -8,3 +8,13 @@ forestpilot_test(dagger_tests
     SQLite::SQLite3
   LABELS dagger
 )
+
+# its own executable: it replaces the global operator new to count allocations
+forestpilot_test(loop_allocation_tests
+  SOURCES
+    loop_allocation_test.cpp
+  DEPS
+    forestpilot::dagger
+    opencv_video
+  LABELS dagger
+)

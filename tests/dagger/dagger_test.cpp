@@ -10,7 +10,10 @@
 #include <filesystem>
 
 #include "forestpilot/core/error.hpp"
+#include "forestpilot/dagger/lines.hpp"
+#include "forestpilot/data/recording.hpp"
 #include "forestpilot/eval/evaluate.hpp"
+#include "forestpilot/learning/linear_model.hpp"
 #include "query.hpp"
 #include "test_worlds.hpp"
 
@@ -20,6 +23,12 @@ namespace {
 namespace fs = std::filesystem;
 using testing::read_bytes;
 using testing::TempDir;
+
+std::shared_ptr<const Learner> ridge(std::optional<double> lambda) {
+  TrainerOptions t;
+  t.lambda = lambda;
+  return std::make_shared<RidgeLearner>(t);
+}
 
 // A short DAgger run in a small forest written to `dir`/world.yaml.
 DaggerOptions small_run(const TempDir& dir, const std::string& out, double trees_per_m2 = 0.1) {
@@ -32,7 +41,7 @@ DaggerOptions small_run(const TempDir& dir, const std::string& out, double trees
   o.distance_per_iteration_m = 30.0;
   o.flights_per_iteration = 2;
   o.validation_distance_m = 10.0;
-  o.lambda = 100.0;
+  o.learner = ridge(100.0);
   o.threads = 2;
   o.rollout.features = testing::small_features();
   o.out_dir = dir.path(out);
@@ -45,52 +54,60 @@ std::string policy_bytes(const DaggerOptions& o, int n) {
   return read_bytes(p);
 }
 
-// Compounding errors (issue 4). With 0.25 s of command latency the expert's flights show only
-// early, smooth avoidance; a policy cloned from them reacts late, drifts close to trees, and is
-// then in states the expert never visited. DAgger labels those states. Both learners get the
-// same number of labelled frames (about 3000) and fly the same test lines (160 m); the verdict is
-// distance per failure. Run seed 1: DAgger 1 failure, cloning 10. Over run seeds 1-5 of this
-// exact setting DAgger had 1/2/2/5/0 failures against cloning's 10/4/10/2/10. The imitation loss
-// on the pilot's own flights is not asserted: it favoured DAgger on only 2 of those 5 seeds
-// (seed 1: 0.237 against 0.312).
+// Compounding errors. With 0.25 s of command latency the expert's flights show only early,
+// smooth avoidance; a policy cloned from them reacts late, drifts close to trees, and is then in
+// states the expert never visited. DAgger labels those states. Both learners get the same number
+// of labelled frames (about 3000) and fly the same test lines (160 m per run seed); the verdict is
+// distance per failure summed over three run seeds, since one seed alone can go either way. The
+// imitation loss on the pilot's own flights is not asserted: it does not rank them reliably.
 TEST(Dagger, BeatsBehaviourCloningWhenLatencyCompoundsErrors) {
   TempDir dir("dagger_vs_cloning");
   const std::string world = dir.path("world.yaml");
   testing::write_text(world, testing::forest_yaml(0.1, "latency-forest", 0.25));
-  DaggerOptions o;
-  o.world = world;
-  o.seed = 1;
-  o.iterations = 3;
-  o.distance_per_iteration_m = 100.0;
-  o.flights_per_iteration = 2;
-  o.validation_distance_m = 20.0;
-  o.threads = 2;
-  o.rollout.features = testing::small_features();
-  o.out_dir = dir.path("dagger");
-  const DaggerSummary dagger = run_dagger(o);
-  DaggerOptions b = o;
-  b.out_dir = dir.path("cloning");
-  const DaggerSummary cloning = run_behaviour_cloning(b, dagger.labelled_frames);
-  EXPECT_NEAR(static_cast<double>(cloning.labelled_frames),
-              static_cast<double>(dagger.labelled_frames), 0.02 * dagger.labelled_frames);
+  MetricsTotals dagger_total, cloning_total, expert_total;
+  for (std::uint64_t seed : {1, 2, 3}) {
+    DaggerOptions o;
+    o.world = world;
+    o.seed = seed;
+    o.iterations = 3;
+    o.distance_per_iteration_m = 100.0;
+    o.flights_per_iteration = 2;
+    o.validation_distance_m = 20.0;
+    o.threads = 2;
+    o.rollout.features = testing::small_features();
+    o.recording.frames = FrameEncoding::none;
+    o.out_dir = dir.path("dagger-" + std::to_string(seed));
+    const DaggerSummary dagger = run_dagger(o);
+    DaggerOptions b = o;
+    b.out_dir = dir.path("cloning-" + std::to_string(seed));
+    const DaggerSummary cloning = run_behaviour_cloning(b, dagger.labelled_frames);
+    EXPECT_NEAR(static_cast<double>(cloning.labelled_frames),
+                static_cast<double>(dagger.labelled_frames), 0.02 * dagger.labelled_frames);
 
-  const auto w = sim::World::load(world, o.seed);
-  EvaluationOptions eo;
-  eo.distance_m = 40.0;
-  eo.seeds = {1, 2, 3, 4};
-  eo.rollout.features = o.rollout.features;
-  eo.rollout.expert = o.rollout.expert;
-  auto load = [](const std::string& p) {
-    return std::make_shared<const LinearModel>(LinearModel::load(p));
-  };
-  const auto d = evaluate(w, Controller::policy, load(dagger.best_model_path), "dagger", eo);
-  const auto c = evaluate(w, Controller::policy, load(cloning.best_model_path), "cloning", eo);
-  const auto e = evaluate(w, Controller::expert, nullptr, "expert", eo);
-  const std::string table = metrics_table({d, c, e});
-  std::printf("%s", table.c_str());  // the numbers behind the verdict, in the test log
-  EXPECT_GT(d.totals.distance_per_failure(), c.totals.distance_per_failure()) << table;
-  EXPECT_GT(e.totals.distance_per_failure(), d.totals.distance_per_failure()) << table;
-  EXPECT_GE(c.totals.failure_count(), 2) << "cloning should suffer here\n" << table;
+    const auto w = sim::World::load(world, o.seed);
+    EvaluationOptions eo;
+    eo.distance_m = 40.0;
+    eo.seeds = {1, 2, 3, 4};
+    eo.rollout.features = o.rollout.features;
+    eo.rollout.expert = o.rollout.expert;
+    auto policy = [](const std::string& p, const std::string& name) {
+      return policy_pilot_factory(load_policy(p), false, name);
+    };
+    const auto d = evaluate(w, policy(dagger.best_model_path, "dagger"), "dagger", eo);
+    const auto c = evaluate(w, policy(cloning.best_model_path, "cloning"), "cloning", eo);
+    const auto e = evaluate(w, {}, "expert", eo);
+    std::printf("run seed %d\n%s", static_cast<int>(seed), metrics_table({d, c, e}).c_str());
+    dagger_total += d.totals;
+    cloning_total += c.totals;
+    expert_total += e.totals;
+  }
+  const std::string sums = "DAgger " + dagger_total.per_failure().str() + ", cloning " +
+                           cloning_total.per_failure().str() + ", expert " +
+                           expert_total.per_failure().str();
+  std::printf("over the three seeds: %s\n", sums.c_str());  // the numbers behind the verdict
+  EXPECT_GT(dagger_total.distance_per_failure(), cloning_total.distance_per_failure()) << sums;
+  EXPECT_GT(expert_total.distance_per_failure(), dagger_total.distance_per_failure()) << sums;
+  EXPECT_GE(cloning_total.failure_count(), 6) << "cloning should suffer here: " << sums;
 }
 
 // Iteration 1 is the expert's, iteration n is policy-(n-1)'s; recordings and policies are named
@@ -203,7 +220,7 @@ TEST(Dagger, ARunDirectoryIsNotReusedWithoutResumeNorResumedWithOtherOptions) {
   EXPECT_NE(message(other_seed).find("other options"), std::string::npos);
   DaggerOptions other_lambda = o;
   other_lambda.resume = true;
-  other_lambda.lambda = 10.0;
+  other_lambda.learner = ridge(10.0);
   EXPECT_NE(message(other_lambda).find("other options"), std::string::npos);
   DaggerOptions other_grid = o;
   other_grid.resume = true;
@@ -243,10 +260,15 @@ TEST(Dagger, ResumeRedoesAnInterruptedIterationAndChecksFinishedOnes) {
   EXPECT_TRUE(fs::exists(run / "iteration-2.db"));
   EXPECT_TRUE(fs::exists(run / "policy-2.json"));
 
+  // a lost policy file is trained again (its stage is pending); a lost recording is an error
+  const std::string policy1 = read_bytes((run / "policy-1.json").string());
   fs::remove(run / "policy-1.json");
+  run_dagger(more);
+  EXPECT_EQ(read_bytes((run / "policy-1.json").string()), policy1);
+  fs::remove(run / "iteration-1.db");
   try {
     run_dagger(more);
-    ADD_FAILURE() << "a finished iteration without its policy file was accepted";
+    ADD_FAILURE() << "a finished iteration without its recording was accepted";
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("missing"), std::string::npos) << e.what();
   }
@@ -262,9 +284,9 @@ TEST(Dagger, BetaOneExecutesTheExpertsLabels) {
   run_dagger(o);
   const std::string db1 = (fs::path(o.out_dir) / "iteration-2.db").string();
   const auto mixed = testing::query_row(
-      db1,
-      "SELECT COUNT(*), SUM(command = expert_label), SUM(policy_command <> expert_label), "
-      "SUM(intervention) FROM frames");
+      db1, std::string("SELECT COUNT(*), SUM(command = expert_label), "
+                       "SUM(policy_command <> expert_label), SUM(intervention) FROM ") +
+               testing::kFramesWithExpertLabel);
   ASSERT_EQ(mixed.size(), 4u);
   EXPECT_GT(mixed[0], 250.0);
   EXPECT_EQ(mixed[1], mixed[0]);
@@ -286,7 +308,7 @@ TEST(Dagger, ThreadCountDoesNotChangeThePolicies) {
   DaggerOptions one = small_run(dir, "run");
   one.threads = 1;
   one.flights_per_iteration = 3;
-  one.lambda.reset();  // the lambda search too
+  one.learner = ridge(std::nullopt);  // the lambda search too
   const DaggerSummary a = run_dagger(one);
   std::vector<std::string> policies;
   for (int n = 1; n <= 2; ++n) policies.push_back(policy_bytes(one, n));
@@ -311,6 +333,102 @@ TEST(Dagger, BehaviourCloningFliesTheExpertForAboutTheFrames) {
   EXPECT_NEAR(static_cast<double>(s.labelled_frames), 400.0, 20.0);
   EXPECT_TRUE(fs::exists(fs::path(o.out_dir) / "policy-1.json"));
   EXPECT_THROW(run_behaviour_cloning(o, 0), Error);
+}
+
+// Labels every frame of iteration `it` of the run with `value`, as a person relabelling in the
+// browser would (source "human").
+void label_iteration(const DaggerOptions& o, int it, double value) {
+  const std::string db =
+      (fs::path(o.out_dir) / ("iteration-" + std::to_string(it) + ".db")).string();
+  std::vector<LabelRecord> labels;
+  {
+    const RecordingReader reader(db);
+    reader.for_each_sample({.require_label = false}, [&](const Sample& s) {
+      labels.push_back({{s.segment_id, s.frame_index}, value});
+    });
+  }
+  Recorder rec(db, RecordingReader(db).layout(), {});
+  rec.write_labels("human", "test pilot", labels);
+}
+
+// The three stages: with labels of a source that is not written while flying, every iteration
+// stops at its label stage until the labels are there, then trains on them alone; --resume goes
+// on at the pending stage and never flies a collected iteration again.
+TEST(Dagger, WaitsForLabelsOfItsSourceThenTrainsOnThem) {
+  TempDir dir("dagger_stages");
+  DaggerOptions o = small_run(dir, "run");
+  o.label_source = "human";
+  o.recording.frames = FrameEncoding::jpeg;
+  const DaggerSummary first = run_dagger(o);
+  ASSERT_FALSE(first.pending.empty());
+  EXPECT_NE(first.pending.find("iteration 1/2 waits for labels: 0 of"), std::string::npos)
+      << first.pending;
+  EXPECT_NE(first.pending.find("'human'"), std::string::npos) << first.pending;
+  EXPECT_FALSE(fs::exists(fs::path(o.out_dir) / "policy-1.json"));
+  const std::string db1 = (fs::path(o.out_dir) / "iteration-1.db").string();
+  ASSERT_TRUE(fs::exists(db1));
+  // the frames are there to relabel, and the simulated expert's labels too
+  EXPECT_GT(testing::query_row(db1, "SELECT COUNT(*) FROM frame_images")[0], 100.0);
+  EXPECT_EQ(testing::query_row(db1, "SELECT COUNT(*) FROM labels WHERE source = 'expert'")[0],
+            testing::query_row(db1, "SELECT COUNT(*) FROM frames")[0]);
+
+  // resumed without labels: still waiting, nothing flown again
+  DaggerOptions again = o;
+  again.resume = true;
+  std::vector<std::string> lines;
+  const DaggerSummary waiting =
+      run_dagger(again, [&](std::string_view l) { lines.emplace_back(l); });
+  EXPECT_FALSE(waiting.pending.empty());
+  EXPECT_TRUE(waiting.iterations[0].results.empty()) << "iteration 1 was flown again";
+  ASSERT_FALSE(lines.empty());
+  EXPECT_NE(lines.front().find("iteration 1, stage label"), std::string::npos) << lines.front();
+
+  // a person labels iteration 1 (a constant command, to see it in the policy): it trains on
+  // those labels, iteration 2 is flown by policy-1, then waits in turn
+  label_iteration(o, 1, 0.3);
+  const DaggerSummary second = run_dagger(again);
+  EXPECT_NE(second.pending.find("iteration 2/2 waits"), std::string::npos) << second.pending;
+  const auto p1 = load_policy((fs::path(o.out_dir) / "policy-1.json").string());
+  std::vector<float> x(o.rollout.features.layout().dim(), 0.0f);
+  const auto* linear = dynamic_cast<const LinearPolicy*>(p1.get());
+  ASSERT_NE(linear, nullptr);
+  EXPECT_NEAR(linear->offset(), 0.3, 1e-6);    // the mean label: the person's, not the expert's
+  ASSERT_TRUE(p1->info().camera.has_value());  // the world's camera
+  const auto& camera = sim::World::load(o.world, o.seed).params().camera;
+  EXPECT_EQ(p1->info().camera->width, camera.width);
+  EXPECT_EQ(p1->info().camera->rate_hz, camera.rate_hz);
+
+  label_iteration(o, 2, 0.3);
+  const DaggerSummary done = run_dagger(again);
+  EXPECT_TRUE(done.pending.empty()) << done.pending;
+  EXPECT_TRUE(done.iterations[0].results.empty());
+  EXPECT_TRUE(done.iterations[1].results.empty());
+  EXPECT_TRUE(fs::exists(fs::path(o.out_dir) / "policy-2.json"));
+  EXPECT_EQ(done.iterations[1].training.samples,
+            done.iterations[0].frames + done.iterations[1].frames);
+}
+
+// Training lines are in the training area by construction: more lines than it holds is an error
+// before anything flies, not a training flight over the test lines.
+TEST(Dagger, TrainingLinesNeverReachTheTestArea) {
+  TempDir dir("dagger_lines");
+  DaggerOptions o = small_run(dir, "run");
+  o.iterations = 41;
+  o.flights_per_iteration = 5;  // 205 lines of 100 m: past y = 20 km
+  try {
+    run_dagger(o);
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("training area"), std::string::npos) << m;
+    EXPECT_NE(m.find("41 iterations of 5 flights"), std::string::npos) << m;
+  }
+  EXPECT_FALSE(fs::exists(fs::path(o.out_dir) / "iteration-1.db"));
+  o.iterations = 40;  // 200 lines: the whole training area, accepted
+  const auto world = sim::World::load(o.world, o.seed);
+  const auto last = iteration_flights(world, o, 40, 100.0);
+  EXPECT_LT(last.back().start_y_m, kTestAreaStart_m);
+  for (const auto& spec : last) EXPECT_GE(spec.start_y_m, 0.0);
 }
 
 TEST(Dagger, InvalidOptionsNameTheField) {

@@ -9,6 +9,11 @@
 
 namespace forestpilot::testing {
 
+// The frames with their expert label as a column, as schema 1 had it: use in place of "frames".
+inline constexpr const char* kFramesWithExpertLabel =
+    "(SELECT f.*, l.value AS expert_label FROM frames f LEFT JOIN labels l ON "
+    "l.segment_id = f.segment_id AND l.frame_index = f.frame_index AND l.source = 'expert')";
+
 inline std::vector<double> query_row(const std::string& db, const std::string& sql) {
   sqlite3* h = nullptr;
   EXPECT_EQ(sqlite3_open_v2(db.c_str(), &h, SQLITE_OPEN_READONLY, nullptr), SQLITE_OK) << db;

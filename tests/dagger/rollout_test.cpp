@@ -8,6 +8,7 @@
 #include <set>
 
 #include "forestpilot/core/error.hpp"
+#include "forestpilot/pilots/policy_pilot.hpp"
 #include "query.hpp"
 #include "test_worlds.hpp"
 
@@ -42,7 +43,7 @@ TEST(Rollout, RecordingOfAPilotWithLabelsMatchesTheFlightResult) {
   RolloutOptions o = options();
   o.safety_takeover = true;
   RolloutSpec spec = outdoor(30.0, 11);
-  spec.controller = Controller::flow_balance;
+  spec.pilot = baseline_pilot_factory("flow-balance");
   spec.pilot_name = "flow-balance";
   const std::string db = dir.path("flight.db");
   FlightResult r;
@@ -60,9 +61,10 @@ TEST(Rollout, RecordingOfAPilotWithLabelsMatchesTheFlightResult) {
 
   const auto frames = query_row(
       db,
-      "SELECT COUNT(*), COUNT(expert_label), COUNT(policy_command), SUM(intervention), "
-      "COUNT(collision_obstacle), SUM((policy_command - expert_label) * (policy_command - "
-      "expert_label)) FROM frames");
+      std::string("SELECT COUNT(*), COUNT(expert_label), COUNT(policy_command), SUM(intervention), "
+                  "COUNT(collision_obstacle), SUM((policy_command - expert_label) * "
+                  "(policy_command - expert_label)) FROM ") +
+          testing::kFramesWithExpertLabel);
   ASSERT_EQ(frames.size(), 6u);
   EXPECT_EQ(frames[0], static_cast<double>(r.steps));
   EXPECT_EQ(frames[1], static_cast<double>(r.steps));
@@ -91,10 +93,12 @@ TEST(Rollout, RecordingOfAPilotWithLabelsMatchesTheFlightResult) {
                       "SELECT COUNT(*) FROM frames WHERE intervention = 0 AND command <> "
                       "policy_command")[0],
             0.0);
-  EXPECT_EQ(query_row(db,
-                      "SELECT COUNT(*) FROM frames WHERE intervention = 1 AND command <> "
-                      "expert_label")[0],
+  EXPECT_EQ(query_row(db, std::string("SELECT COUNT(*) FROM ") + testing::kFramesWithExpertLabel +
+                              " WHERE intervention = 1 AND command <> expert_label")[0],
             0.0);
+  // the simulator's ground truth is in every frame
+  EXPECT_EQ(query_row(db, "SELECT COUNT(x_m), COUNT(roll_rad) FROM frames")[0],
+            static_cast<double>(r.steps));
 }
 
 // When the expert flies, its commands are its labels; there is no policy command, no
@@ -114,9 +118,10 @@ TEST(Rollout, ExpertFlightRecordsItsCommandsAsLabels) {
   EXPECT_EQ(r.interventions, 0);
   EXPECT_EQ(r.labelled, 0);
   EXPECT_TRUE(std::isnan(r.imitation_mse()));
-  const auto f = query_row(db,
-                           "SELECT COUNT(*), COUNT(expert_label), COUNT(policy_command), "
-                           "SUM(intervention), SUM(expert_label = command) FROM frames");
+  const auto f = query_row(db, std::string("SELECT COUNT(*), COUNT(expert_label), "
+                                           "COUNT(policy_command), SUM(intervention), "
+                                           "SUM(expert_label = command) FROM ") +
+                                   testing::kFramesWithExpertLabel);
   ASSERT_EQ(f.size(), 5u);
   EXPECT_EQ(f[0], static_cast<double>(r.steps));
   EXPECT_EQ(f[1], static_cast<double>(r.steps));
@@ -133,11 +138,8 @@ TEST(Rollout, ExpertFlightRecordsItsCommandsAsLabels) {
 TEST(Rollout, SafetyTakeoverIntervenesAndPreventsCollisions) {
   const auto world = sim::World::from_yaml_string(testing::left_wall_yaml(), 1);
   RolloutOptions o = options();
-  auto left =
-      std::make_shared<const LinearModel>(testing::constant_model(o.features.layout(), 1.0));
   RolloutSpec spec = outdoor(30.0, 2);
-  spec.controller = Controller::policy;
-  spec.model = left;
+  spec.pilot = testing::constant_pilot(o.features.layout(), 1.0, "left");
   spec.pilot_name = "left";
 
   o.safety_takeover = false;
@@ -194,18 +196,23 @@ TEST(Rollout, ParallelRolloutsAreIndependentOfTheThreadCount) {
   EXPECT_NE(one[0].trajectory.back().y_m, one[1].trajectory.back().y_m);
 }
 
-TEST(Rollout, RejectsAModelOfAnotherLayoutAndAPolicyWithoutModel) {
+TEST(Rollout, RejectsAPolicyOfAnotherLayoutOrCamera) {
   const auto world = sim::World::from_yaml_string(testing::left_wall_yaml(), 1);
   FeatureOptions other = testing::small_features();
   other.grid_x = 4;
   RolloutSpec spec = outdoor(5.0, 1);
-  spec.controller = Controller::policy;
+  spec.pilot = testing::constant_pilot(other.layout(), 0.0);
   EXPECT_THROW(run_rollout(world, nullptr, spec, options()), Error);
-  spec.model = std::make_shared<const LinearModel>(testing::constant_model(other.layout(), 0.0));
-  EXPECT_THROW(run_rollout(world, nullptr, spec, options()), Error);
+  // the right layout, but trained with another camera than this world's
+  LinearModel m = testing::constant_model(options().features.layout(), 0.0);
+  m.camera = CameraSpec{640, 360, 30.0, 93.0};
+  spec.pilot = policy_pilot_factory(std::make_shared<const LinearPolicy>(m), false, "p");
+  EXPECT_THROW(run_rollout(world, nullptr, spec, options()), CameraMismatch);
+  spec.pilot = policy_pilot_factory(std::make_shared<const LinearPolicy>(m), true, "p");
+  EXPECT_NO_THROW(run_rollout(world, nullptr, spec, options()));
   RolloutOptions bad = options();
   bad.label = false;  // takeover without the expert's labels
-  spec.controller = Controller::straight;
+  spec.pilot = baseline_pilot_factory("straight");
   EXPECT_THROW(run_rollout(world, nullptr, spec, bad), Error);
 }
 

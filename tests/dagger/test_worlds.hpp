@@ -64,13 +64,20 @@ inline FeatureOptions small_features() {
 
 // A policy that always commands `command` (zero weights, bias = command).
 inline LinearModel constant_model(const FeatureLayout& layout, double command) {
-  LinearModel m{layout, {}, {}, 0.0, 0.0, {}};
+  LinearModel m{layout, {}, {}, 0.0, 0.0, {}, {}};
   m.normalization.mean = Eigen::VectorXd::Zero(layout.dim());
   m.normalization.scale = Eigen::VectorXd::Ones(layout.dim());
   m.weights = Eigen::VectorXd::Zero(layout.dim());
   m.bias = command;
   m.lambda = 1.0;
   return m;
+}
+
+// A pilot factory flying constant_model(layout, command).
+inline PilotFactory constant_pilot(const FeatureLayout& layout, double command,
+                                   const std::string& name = "constant") {
+  return policy_pilot_factory(std::make_shared<const LinearPolicy>(constant_model(layout, command)),
+                              false, name);
 }
 
 // A fresh directory under the temp dir, removed with the object.

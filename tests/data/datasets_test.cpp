@@ -71,7 +71,7 @@ void write_recording(const std::string& path, const FeatureLayout& layout,
     for (std::size_t i = 0; i < flights[f].size(); ++i) {
       rec.add_frame({.frame_index = static_cast<std::int64_t>(i),
                      .features = flights[f][i].x,
-                     .expert_label = flights[f][i].y});
+                     .label = flights[f][i].y});
       // an unlabelled frame between labelled ones is skipped by training
       rec.add_frame(
           {.frame_index = static_cast<std::int64_t>(i) + 100000, .features = flights[f][i].x});
@@ -125,12 +125,12 @@ TEST(Datasets, EvaluatesAPolicyOnRecordedFramesByPilot) {
       for (std::size_t i = 0; i < flights[f].size(); ++i)
         rec.add_frame({.frame_index = static_cast<std::int64_t>(i),
                        .features = flights[f][i].x,
-                       .expert_label = flights[f][i].y});
+                       .label = flights[f][i].y});
       rec.commit_segment();
     }
   }
   // a policy predicting u = x[0] (clipped to [-1, 1])
-  LinearModel model{small_layout(), {}, Eigen::VectorXd::Zero(8), 0.0, 1.0, {}};
+  LinearModel model{small_layout(), {}, Eigen::VectorXd::Zero(8), 0.0, 1.0, {}, {}};
   model.normalization.mean = Eigen::VectorXd::Zero(8);
   model.normalization.scale = Eigen::VectorXd::Ones(8);
   model.weights[0] = 1.0;

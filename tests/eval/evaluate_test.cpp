@@ -46,7 +46,7 @@ TEST(Evaluate, TestLinesAreFarFromTrainingAndDistinctPerSeed) {
   o.rollout.render_ids = false;
   EXPECT_FALSE(o.is_valid(&why));
   EXPECT_NE(why.find("render_ids"), std::string::npos) << why;
-  EXPECT_THROW(evaluate(world, Controller::straight, nullptr, "straight", o), Error);
+  EXPECT_THROW(evaluate(world, baseline_pilot_factory("straight"), "straight", o), Error);
 }
 
 // In the arena every scenario is flown once per seed, to its goal.
@@ -68,7 +68,7 @@ TEST(Evaluate, ArenaFliesEveryScenarioPerSeedToItsGoal) {
   EXPECT_NE(specs[0].seed, specs[2].seed);
   o.seeds = {1};
   o.rollout.expert.knowledge = ExpertKnowledge::full_map;
-  const auto r = evaluate(world, Controller::expert, nullptr, "expert", o);
+  const auto r = evaluate(world, {}, "expert", o);
   ASSERT_EQ(r.flights.size(), 2u);
   for (const auto& f : r.flights) {
     EXPECT_TRUE(f.goal_reached) << "scenario " << f.spec.scenario;
@@ -80,10 +80,11 @@ TEST(Evaluate, ArenaFliesEveryScenarioPerSeedToItsGoal) {
 TEST(Evaluate, SamePilotOnSameLinesGivesIdenticalMetrics) {
   const auto world = sim::World::from_yaml_string(testing::forest_yaml(0.12), 2);
   const EvaluationOptions o = small_options(25.0, {1, 2});
-  auto a = evaluate(world, Controller::flow_balance, nullptr, "flow-balance", o).to_json();
+  auto a = evaluate(world, baseline_pilot_factory("flow-balance"), "flow-balance", o).to_json();
   EvaluationOptions one_thread = o;
   one_thread.threads = 1;
-  auto b = evaluate(world, Controller::flow_balance, nullptr, "flow-balance", one_thread).to_json();
+  auto b =
+      evaluate(world, baseline_pilot_factory("flow-balance"), "flow-balance", one_thread).to_json();
   a.erase("seconds");
   b.erase("seconds");
   EXPECT_EQ(a, b);
@@ -96,8 +97,8 @@ TEST(Evaluate, StraightFlightFailsAndTheFullMapExpertFailsLess) {
   const auto world = sim::World::from_yaml_string(testing::forest_yaml(0.2), 5);
   EvaluationOptions o = small_options(40.0, {1, 2});
   o.rollout.expert.knowledge = ExpertKnowledge::full_map;
-  const auto straight = evaluate(world, Controller::straight, nullptr, "straight", o);
-  const auto expert = evaluate(world, Controller::expert, nullptr, "expert", o);
+  const auto straight = evaluate(world, baseline_pilot_factory("straight"), "straight", o);
+  const auto expert = evaluate(world, {}, "expert", o);
   EXPECT_GE(straight.totals.failure_count(), 3);
   EXPECT_LT(expert.totals.failure_count(), straight.totals.failure_count());
   EXPECT_GT(expert.totals.distance_per_failure(), straight.totals.distance_per_failure());
@@ -122,7 +123,7 @@ TEST(Evaluate, StraightFlightFailsAndTheFullMapExpertFailsLess) {
 TEST(Evaluate, JsonHasTheDocumentedKeysAndAgreesWithTheTotals) {
   const auto world = sim::World::from_yaml_string(testing::forest_yaml(0.2), 5);
   const auto r =
-      evaluate(world, Controller::straight, nullptr, "straight", small_options(20.0, {3}));
+      evaluate(world, baseline_pilot_factory("straight"), "straight", small_options(20.0, {3}));
   const auto j = r.to_json();
   for (const char* key :
        {"pilot", "world", "flights", "distance_m", "failures", "failure_count",

@@ -120,5 +120,37 @@ TEST(Metrics, TotalsAddUpAndInterventionsCountFlights) {
   EXPECT_DOUBLE_EQ(t.intervention_share(), 0.5);
 }
 
+// The exact Poisson interval, against chi-square quantiles from a statistics table:
+// chi2(0.025; 20) = 9.591, chi2(0.975; 22) = 36.781, chi2(0.975; 2) = 7.378.
+TEST(Metrics, DistancePerFailureHasItsPoissonInterval) {
+  const DistancePerFailure d = distance_per_failure(360.0, 10);
+  EXPECT_DOUBLE_EQ(d.value_m, 36.0);
+  EXPECT_NEAR(d.low_m, 360.0 / (36.781 / 2), 0.01);  // 19.6
+  EXPECT_NEAR(d.high_m, 360.0 / (9.591 / 2), 0.01);  // 75.1
+  EXPECT_EQ(d.str(), "36.0 [19.6, 75.1]");
+  const DistancePerFailure none = distance_per_failure(400.0, 0);
+  EXPECT_TRUE(std::isinf(none.value_m));
+  EXPECT_TRUE(std::isinf(none.high_m));
+  EXPECT_NEAR(none.low_m, 400.0 / (7.378 / 2), 0.01);  // 108.4
+  EXPECT_EQ(none.str(), "none in 400 m [>= 108.4]");
+  // 1 failure in 100 m: chi2(0.975; 4) = 11.143; chi2(0.025; 2) / 2 = -ln(0.975) exactly
+  const DistancePerFailure one = distance_per_failure(100.0, 1);
+  EXPECT_NEAR(one.low_m, 100.0 / (11.143 / 2), 0.01);
+  EXPECT_NEAR(one.high_m, 100.0 / -std::log(0.975), 1e-6);
+}
+
+TEST(Metrics, OverlappingIntervalsDoNotRank) {
+  // 36.4 vs 18.2 m per failure over 400 m (the README's dense DAgger and cloning)
+  const auto dagger = distance_per_failure(400.0, 11), cloning = distance_per_failure(400.0, 22);
+  EXPECT_TRUE(dagger.overlaps(cloning));
+  EXPECT_TRUE(cloning.overlaps(dagger));
+  // 5 against 60 failures over 1 km do not overlap
+  EXPECT_FALSE(distance_per_failure(1000.0, 5).overlaps(distance_per_failure(1000.0, 60)));
+  MetricsTotals t;
+  t.distance_m = 360.0;
+  t.failures[0] = 10;
+  EXPECT_NEAR(t.per_failure().high_m, 75.07, 0.01);
+}
+
 }  // namespace
 }  // namespace forestpilot

@@ -32,7 +32,8 @@ TEST(Report, WindowContributionsSumToTheNormalizedPrediction) {
     x[i] = static_cast<float>(0.01 * (i % 17));
   }
   m.normalization.scale[3] = 0.0;  // a constant feature contributes nothing
-  const auto c = window_contributions(m, x);
+  const LinearPolicy policy(m);
+  const auto c = window_contributions(policy, layout, x);
   const auto groups = layout.groups().size();
   ASSERT_EQ(c.size(), (static_cast<std::size_t>(layout.window_count()) + 1) * groups);
   double sum = 0.0;
@@ -42,6 +43,8 @@ TEST(Report, WindowContributionsSumToTheNormalizedPrediction) {
     if (m.normalization.scale[i] > 0)
       expected += m.weights[i] * (x[i] - m.normalization.mean[i]) / m.normalization.scale[i];
   EXPECT_NEAR(sum, expected, 1e-9);
+  // with the offset, the shares add up to the command the policy flies
+  EXPECT_NEAR(sum + policy.offset(), policy.predict_raw(x), 1e-9);
   // feature 0 is window 0's first group
   EXPECT_NE(c[0], 0.0);
 }
@@ -94,7 +97,11 @@ TEST(Report, SmallRunProducesEveryTableAndFigure) {
   d.distance_per_iteration_m = 30.0;
   d.flights_per_iteration = 2;
   d.validation_distance_m = 10.0;
-  d.lambda = 100.0;
+  {
+    TrainerOptions t;
+    t.lambda = 100.0;
+    d.learner = std::make_shared<RidgeLearner>(t);
+  }
   d.rollout.features = testing::small_features();
   d.out_dir = dir.path("dagger");
   ex.dagger = run_dagger(d);
@@ -107,19 +114,17 @@ TEST(Report, SmallRunProducesEveryTableAndFigure) {
   eo.distance_m = 20.0;
   eo.seeds = {1};
   eo.rollout.features = d.rollout.features;
-  auto load = [](const std::string& p) {
-    return std::make_shared<const LinearModel>(LinearModel::load(p));
+  auto policy = [](const std::string& p, const std::string& name) {
+    return policy_pilot_factory(load_policy(p), false, name);
   };
   for (const auto& it : ex.dagger.iterations)
-    ex.per_iteration.push_back(evaluate(world, Controller::policy, load(it.model_path),
+    ex.per_iteration.push_back(evaluate(world, policy(it.model_path, "dagger"),
                                         "dagger-" + std::to_string(it.iteration), eo));
-  ex.test.push_back(
-      evaluate(world, Controller::policy, load(ex.dagger.best_model_path), "dagger", eo));
-  ex.test.push_back(
-      evaluate(world, Controller::policy, load(ex.cloning.best_model_path), "cloning", eo));
-  ex.test.push_back(evaluate(world, Controller::expert, nullptr, "expert", eo));
-  ex.test.push_back(evaluate(world, Controller::flow_balance, nullptr, "flow-balance", eo));
-  ex.test.push_back(evaluate(world, Controller::straight, nullptr, "straight", eo));
+  ex.test.push_back(evaluate(world, policy(ex.dagger.best_model_path, "dagger"), "dagger", eo));
+  ex.test.push_back(evaluate(world, policy(ex.cloning.best_model_path, "cloning"), "cloning", eo));
+  ex.test.push_back(evaluate(world, {}, "expert", eo));
+  ex.test.push_back(evaluate(world, baseline_pilot_factory("flow-balance"), "flow-balance", eo));
+  ex.test.push_back(evaluate(world, baseline_pilot_factory("straight"), "straight", eo));
   result.experiments.push_back(ex);
   std::vector<std::string> dbs;
   for (int it = 1; it <= 2; ++it)

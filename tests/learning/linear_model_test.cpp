@@ -18,7 +18,7 @@ namespace {
 LinearModel random_model(std::uint64_t seed) {
   const FeatureLayout layout = testing::small_layout();
   Rng rng(seed, "model");
-  LinearModel m{layout, {}, Eigen::VectorXd(15), rng.normal(), 3.5, {}};
+  LinearModel m{layout, {}, Eigen::VectorXd(15), rng.normal(), 3.5, {}, {}};
   m.normalization.mean = Eigen::VectorXd(15);
   m.normalization.scale = Eigen::VectorXd(15);
   for (int i = 0; i < 15; ++i) {

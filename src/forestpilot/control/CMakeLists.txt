@@ -2,8 +2,6 @@ forestpilot_layer(control
   SOURCES
     flight_features.cpp
     controller.cpp
-    pilots.cpp
   PUBLIC_DEPS
     forestpilot::vision
-    forestpilot::learning
 )

@@ -1,5 +1,7 @@
 #include "forestpilot/control/controller.hpp"
 
+#include <algorithm>
+
 #include "forestpilot/core/error.hpp"
 #include "forestpilot/core/stopwatch.hpp"
 
@@ -12,22 +14,26 @@ bool FlightOptions::is_valid(std::string* error) const {
   };
   if (!(max_time_s > 0)) return fail("max_time_s must be positive");
   if (!(beta >= 0 && beta <= 1)) return fail("beta must be in [0, 1]");
+  if (!(stall_timeout_s > 0)) return fail("stall_timeout_s must be positive");
   return true;
 }
 
-FlightSummary fly(Vehicle& vehicle, FeatureExtractor& extractor, Pilot& pilot, Pilot* labeller,
-                  SafetyMonitor* monitor, FlightObserver* observer, const FlightOptions& options) {
-  std::string error;
-  if (!options.is_valid(&error)) throw Error("flight options: " + error);
+namespace {
+
+// The loop itself; fly() wraps it in the fail-safe.
+FlightSummary run_loop(Vehicle& vehicle, FeatureExtractor& extractor, Pilot& pilot, Pilot* labeller,
+                       SafetyMonitor* monitor, FlightObserver* observer,
+                       const FlightOptions& options) {
   const FeatureLayout& layout = extractor.layout();
   FlightFeatures flight(layout);
   std::vector<float> features(layout.dim(), 0.0f);
   Rng mix_rng(options.mix_seed, "beta-mixing");
-  const double dt = vehicle.control_period_s();
+  const bool self_labelled = labeller == &pilot;
 
   FlightSummary summary;
   Observation obs;
   double executed = 0.0;
+  double previous_time_s = 0.0;
   std::int64_t segment = -1;
   Stopwatch watch;
   while (true) {
@@ -47,9 +53,13 @@ FlightSummary fly(Vehicle& vehicle, FeatureExtractor& extractor, Pilot& pilot, P
       extractor.reset();
       flight.reset();
       pilot.reset();
-      if (labeller) labeller->reset();
+      if (labeller && !self_labelled) labeller->reset();
       executed = 0.0;
+    } else {
+      // the last command held from the previous observation to this one (measured, not nominal)
+      flight.update(executed, std::max(0.0, obs.time_s - previous_time_s));
     }
+    previous_time_s = obs.time_s;
 
     // 2. the feature vector
     extractor.compute(obs.frame, features);
@@ -60,10 +70,13 @@ FlightSummary fly(Vehicle& vehicle, FeatureExtractor& extractor, Pilot& pilot, P
     const PilotInput input{obs, features, executed};
     const double proposed = clamp_command(pilot.decide(input));
     std::optional<double> label;
-    if (labeller) label = clamp_command(labeller->decide(input));
+    if (self_labelled)
+      label = proposed;
+    else if (labeller)
+      label = clamp_command(labeller->decide(input));
     double command = proposed;
     bool mixed = false, intervention = false;
-    if (label && options.beta > 0.0 && mix_rng.bernoulli(options.beta)) {
+    if (label && !self_labelled && options.beta > 0.0 && mix_rng.bernoulli(options.beta)) {
       command = *label;
       mixed = true;
     }
@@ -74,9 +87,13 @@ FlightSummary fly(Vehicle& vehicle, FeatureExtractor& extractor, Pilot& pilot, P
     }
     summary.total.pilot_s += watch.lap();
 
-    // 5. the command, and its place in the history
+    // 5. the command (stale after a stall: hover instead)
+    const bool stalled = vehicle.now_s() - obs.time_s > options.stall_timeout_s;
+    if (stalled) {
+      command = 0.0;
+      ++summary.stalled_steps;
+    }
     vehicle.send_command(command);
-    flight.update(command, dt);
     executed = command;
     summary.total.vehicle_s += watch.lap();
     ++summary.steps;
@@ -84,11 +101,32 @@ FlightSummary fly(Vehicle& vehicle, FeatureExtractor& extractor, Pilot& pilot, P
 
     // 6. the observer
     if (observer) {
-      observer->on_step(
-          {summary.steps - 1, obs, features, command, proposed, label, intervention, mixed});
+      observer->on_step({summary.steps - 1, obs, features, command, proposed, label, self_labelled,
+                         intervention, mixed, stalled, vehicle.ground_truth()});
       if (observer->done()) break;
     }
   }
+  return summary;
+}
+
+}  // namespace
+
+FlightSummary fly(Vehicle& vehicle, FeatureExtractor& extractor, Pilot& pilot, Pilot* labeller,
+                  SafetyMonitor* monitor, FlightObserver* observer, const FlightOptions& options) {
+  std::string error;
+  if (!options.is_valid(&error)) throw Error("flight options: " + error);
+  FlightSummary summary;
+  try {
+    summary = run_loop(vehicle, extractor, pilot, labeller, monitor, observer, options);
+  } catch (...) {
+    // whatever failed, the vehicle's last command is a hover; then the error goes on
+    try {
+      vehicle.send_command(0.0);
+    } catch (...) {  // the vehicle itself failed: the original error says more
+    }
+    throw;
+  }
+  vehicle.send_command(0.0);
   return summary;
 }
 

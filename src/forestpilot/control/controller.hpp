@@ -11,9 +11,14 @@
 //   3. asks the pilot in control for its command, and a labelling pilot (the expert, in DAgger)
 //      for what it would have done,
 //   4. lets a safety monitor take over when it judges a collision imminent (an intervention),
-//   5. sends the executed command and updates the command history,
+//   5. sends the executed command (a hover instead when the step stalled),
 //   6. reports the step to an observer (recording, metrics) and stops when it says so.
-// After the first step the loop allocates nothing of its own.
+// The command history advances by the measured time between observations, not the nominal period
+// (frames jitter on real links).
+//
+// Fail-safe: whatever ends the flight (the vehicle, the time limit, the observer, an exception of
+// the extractor, a pilot or the observer), the last command the vehicle receives is a hover (0);
+// an exception is rethrown after it. After the first step the loop allocates nothing of its own.
 #pragma once
 
 #include <cstdint>
@@ -43,12 +48,15 @@ class SafetyMonitor {
 struct FlightStep {
   std::int64_t step = 0;
   const Observation& observation;
-  std::span<const float> features;  // the full vector of this frame
-  double command = 0.0;             // executed lateral command
-  double pilot_command = 0.0;       // what the pilot in control proposed
-  std::optional<double> label;      // the labelling pilot's command, if there is one
-  bool intervention = false;        // the safety monitor executed its own command
-  bool mixed = false;               // the label was executed by the beta mixing rule
+  std::span<const float> features;     // the full vector of this frame
+  double command = 0.0;                // executed lateral command
+  double pilot_command = 0.0;          // what the pilot in control proposed
+  std::optional<double> label;         // the labelling pilot's command, if there is one
+  bool self_labelled = false;          // the labeller is the pilot in control (a demonstration)
+  bool intervention = false;           // the safety monitor executed its own command
+  bool mixed = false;                  // the label was executed by the beta mixing rule
+  bool stalled = false;                // the step took longer than the stall timeout: hovered
+  const GroundTruth* truth = nullptr;  // the vehicle's ground truth after the step (or null)
 };
 
 class FlightObserver {
@@ -65,6 +73,9 @@ struct FlightOptions {
   // (DAgger's beta_n; 0 = the pilot in control always flies). Drawn from Rng(mix_seed).
   double beta = 0.0;
   std::uint64_t mix_seed = 0;
+  // A command ready later than this after its observation (on the vehicle's clock) is stale: the
+  // vehicle hovers instead. Never happens in the simulator, whose clock waits for the loop.
+  double stall_timeout_s = 0.25;
   bool is_valid(std::string* error) const;
 };
 
@@ -79,15 +90,18 @@ struct FlightSummary {
   std::int64_t steps = 0;
   double flight_time_s = 0.0;
   std::int64_t interventions = 0;
-  std::int64_t segments = 1;   // 1 + the vehicle's segment changes (respawns)
-  StageTimes total;            // summed over the steps
-  bool vehicle_ended = false;  // the vehicle reported the end (goal reached, recording over)
+  std::int64_t stalled_steps = 0;  // steps that hovered because they were late
+  std::int64_t segments = 1;       // 1 + the vehicle's segment changes (respawns)
+  StageTimes total;                // summed over the steps
+  bool vehicle_ended = false;      // the vehicle reported the end (goal reached, recording over)
 };
 
 // Runs the spine until the vehicle ends, the time limit, or the observer says done. `labeller`,
-// `monitor` and `observer` may be null. The extractor's layout fixes the vector (its flight groups
-// are written by this loop). Throws forestpilot::Error on invalid options, or what the vehicle or
-// extractor throw (a NaN frame, an unreachable drone).
+// `monitor` and `observer` may be null; `labeller` may be `&pilot` (the pilot labels its own
+// flight: a demonstration, asked once per step). The extractor's layout fixes the vector (its
+// flight groups are written by this loop). Throws forestpilot::Error on invalid options, or
+// rethrows, after the hover, what the vehicle, extractor, pilots or observer throw (a NaN frame,
+// an unreachable drone, a full disk).
 FlightSummary fly(Vehicle& vehicle, FeatureExtractor& extractor, Pilot& pilot, Pilot* labeller,
                   SafetyMonitor* monitor, FlightObserver* observer, const FlightOptions& options);
 

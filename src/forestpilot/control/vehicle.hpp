@@ -7,6 +7,8 @@
 // flights replayed are others. The controller code cannot tell which one it flies.
 #pragma once
 
+#include "forestpilot/control/ground_truth.hpp"
+#include "forestpilot/core/camera.hpp"
 #include "forestpilot/core/types.hpp"
 
 namespace forestpilot {
@@ -25,8 +27,20 @@ class Vehicle {
   // effect after the vehicle's own latency; it holds until the next command.
   virtual void send_command(double lateral) = 0;
 
-  // Period of the control loop (s): the time between two next_observation() steps.
+  // Nominal period of the control loop (s): the time between two next_observation() steps. The
+  // loop uses the measured times of the observations; this is the first step's and the plan's.
   virtual double control_period_s() const = 0;
+
+  // The camera the frames come from; a policy flies only the camera it was trained with.
+  virtual CameraSpec camera() const = 0;
+
+  // The vehicle's clock now (s), the clock of Observation::time_s. The simulator's stands still
+  // between steps (simulated time: a slow step is never late); a real drone's is the wall clock,
+  // so a step that took too long shows here (FlightOptions::stall_timeout_s).
+  virtual double now_s() const = 0;
+
+  // Ground truth when the vehicle has it (the simulator); null for a real drone.
+  virtual const GroundTruth* ground_truth() const { return nullptr; }
 };
 
 }  // namespace forestpilot

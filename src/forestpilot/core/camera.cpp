@@ -7,7 +7,8 @@
 namespace forestpilot {
 
 nlohmann::json camera_to_json(const CameraSpec& c) {
-  return {{"width", c.width}, {"height", c.height}, {"rate_hz", c.rate_hz}, {"hfov_deg", c.hfov_deg}};
+  return {
+      {"width", c.width}, {"height", c.height}, {"rate_hz", c.rate_hz}, {"hfov_deg", c.hfov_deg}};
 }
 
 CameraSpec camera_from_json(const nlohmann::json& j, const std::string& what) {

@@ -22,8 +22,8 @@ struct CameraSpec {
   // "640x360 at 30 Hz, 93 deg field of view"
   std::string str() const {
     char buf[96];
-    std::snprintf(buf, sizeof(buf), "%dx%d at %g Hz, %g deg field of view", width, height,
-                  rate_hz, hfov_deg);
+    std::snprintf(buf, sizeof(buf), "%dx%d at %g Hz, %g deg field of view", width, height, rate_hz,
+                  hfov_deg);
     return buf;
   }
   bool is_valid() const {

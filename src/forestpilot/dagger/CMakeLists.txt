@@ -1,9 +1,11 @@
 forestpilot_layer(dagger
   SOURCES
+    lines.cpp
     rollout.cpp
     dagger.cpp
   PUBLIC_DEPS
     forestpilot::control
+    forestpilot::pilots
     forestpilot::sim
     forestpilot::experts
     forestpilot::data

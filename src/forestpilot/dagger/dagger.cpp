@@ -8,6 +8,7 @@
 
 #include "forestpilot/core/error.hpp"
 #include "forestpilot/core/stopwatch.hpp"
+#include "forestpilot/dagger/lines.hpp"
 #include "forestpilot/data/datasets.hpp"
 
 namespace forestpilot {
@@ -15,10 +16,6 @@ namespace forestpilot {
 namespace fs = std::filesystem;
 
 namespace {
-
-// Training area: start lines 100 m apart across the forest, one block of lines per iteration.
-constexpr double kLineSpacing_m = 100.0;
-constexpr double kValidationOffset_m = -40000.0;
 
 std::string iteration_db(const std::string& dir, int n) {
   return (fs::path(dir) / ("iteration-" + std::to_string(n) + ".db")).string();
@@ -54,7 +51,10 @@ nlohmann::json fingerprint(const DaggerOptions& o) {
           {"distance_per_iteration_m", o.distance_per_iteration_m},
           {"flights_per_iteration", o.flights_per_iteration},
           {"beta", o.beta},
-          {"lambda", o.lambda ? nlohmann::json(*o.lambda) : nlohmann::json()},
+          {"learner", o.learner->fingerprint()},
+          {"label_source", o.label_source},
+          {"label_fraction", o.label_fraction},
+          {"frames", to_string(o.recording.frames)},
           {"layout", o.rollout.features.layout().to_json()},
           {"flow", to_string(o.rollout.features.flow_method)},
           {"expert", expert_json(o.rollout.expert)},
@@ -62,23 +62,42 @@ nlohmann::json fingerprint(const DaggerOptions& o) {
 }
 
 nlohmann::json to_json(const IterationSummary& s) {
+  return {{"iteration", s.iteration},
+          {"pilot", s.pilot},
+          {"flights", s.flights},
+          {"distance_m", s.distance_m},
+          {"collisions", s.collisions},
+          {"interventions", s.interventions},
+          {"flights_with_intervention", s.flights_with_intervention},
+          {"frames", s.frames},
+          {"imitation_mse",
+           std::isnan(s.imitation_mse) ? nlohmann::json() : nlohmann::json(s.imitation_mse)},
+          {"seconds", s.seconds},
+          {"labelled", s.labelled}};
+}
+
+nlohmann::json to_json(const FitSummary& f) {
   return {
-      {"iteration", s.iteration},
-      {"pilot", s.pilot},
-      {"flights", s.flights},
-      {"distance_m", s.distance_m},
-      {"collisions", s.collisions},
-      {"interventions", s.interventions},
-      {"flights_with_intervention", s.flights_with_intervention},
-      {"frames", s.frames},
-      {"imitation_mse",
-       std::isnan(s.imitation_mse) ? nlohmann::json() : nlohmann::json(s.imitation_mse)},
-      {"seconds", s.seconds},
-      {"model", s.model_path},
-      {"lambda", s.training.lambda},
-      {"heldout_mse", std::isnan(s.training.heldout_mse) ? nlohmann::json()
-                                                         : nlohmann::json(s.training.heldout_mse)},
-      {"samples", s.training.samples}};
+      {"learner", f.learner},
+      {"policy", f.policy_path},
+      {"samples", f.samples},
+      {"heldout_mse", std::isnan(f.heldout_mse) ? nlohmann::json() : nlohmann::json(f.heldout_mse)},
+      {"train_mse", std::isnan(f.train_mse) ? nlohmann::json() : nlohmann::json(f.train_mse)},
+      {"details", f.details}};
+}
+
+FitSummary fit_from_json(const nlohmann::json& j) {
+  auto number = [&](const char* key) {
+    return j.at(key).is_null() ? std::nan("") : j.at(key).get<double>();
+  };
+  FitSummary f;
+  f.learner = j.at("learner");
+  f.policy_path = j.at("policy");
+  f.samples = j.at("samples");
+  f.heldout_mse = number("heldout_mse");
+  f.train_mse = number("train_mse");
+  f.details = j.at("details");
+  return f;
 }
 
 IterationSummary iteration_from_json(const nlohmann::json& j) {
@@ -94,11 +113,7 @@ IterationSummary iteration_from_json(const nlohmann::json& j) {
   s.imitation_mse =
       j.at("imitation_mse").is_null() ? std::nan("") : j.at("imitation_mse").get<double>();
   s.seconds = j.at("seconds");
-  s.model_path = j.at("model");
-  s.training.lambda = j.at("lambda");
-  s.training.heldout_mse =
-      j.at("heldout_mse").is_null() ? std::nan("") : j.at("heldout_mse").get<double>();
-  s.training.samples = j.at("samples");
+  s.labelled = j.value("labelled", std::int64_t{0});
   return s;
 }
 
@@ -152,8 +167,11 @@ std::vector<FlightResult> fly_and_record(const sim::World& world,
   ro.beta = beta;
   std::vector<FlightResult> results;
   {
-    Recorder recorder(partial, options.rollout.features.layout(),
-                      {world.params().name, options.seed});
+    const auto& c = world.params().camera;
+    Recorder recorder(
+        partial, options.rollout.features.layout(),
+        {world.params().name, options.seed, CameraSpec{c.width, c.height, c.rate_hz, c.hfov_deg}},
+        options.recording);
     std::mutex mutex;
     std::size_t done = 0;
     results = run_rollouts(
@@ -173,13 +191,18 @@ std::vector<FlightResult> fly_and_record(const sim::World& world,
   return results;
 }
 
-// Trains on `dbs`; `near` (> 0) narrows the lambda search to around it.
-TrainingResult train(const std::vector<std::string>& dbs, const DaggerOptions& options,
-                     const ProgressFn& progress, double near = 0.0) {
-  TrainerOptions to;
-  to.lambda = options.lambda;
-  if (near > 0) to.lambda_near = near;
-  return train_on_recordings(dbs, SampleFilter{}, to, progress);
+// The train stage: the learner on the labelled frames of `dbs`, into `policy`.
+FitSummary train(const std::vector<std::string>& dbs, const DaggerOptions& options,
+                 const std::string& policy, const ProgressFn& progress) {
+  SampleFilter filter;
+  filter.label_source = options.label_source;
+  const RecordingDataset data(dbs, filter);
+  return options.learner->fit(data, policy, progress);
+}
+
+// The label stage: how many of the frames of `db` have a label of the run's source.
+LabelCoverage label_coverage(const std::string& db, const DaggerOptions& options) {
+  return RecordingReader(db).label_coverage(options.label_source);
 }
 
 }  // namespace
@@ -195,12 +218,21 @@ bool DaggerOptions::is_valid(std::string* error) const {
   if (validation_distance_m < 0) return fail("validation_distance_m must be >= 0");
   for (double b : beta)
     if (!(b >= 0 && b <= 1)) return fail("every beta must be in [0, 1]");
-  if (lambda && !(*lambda >= 0)) return fail("lambda must be >= 0");
   if (threads < 1) return fail("threads must be at least 1");
   if (out_dir.empty()) return fail("out_dir must be given");
+  if (label_source.empty()) return fail("label_source must not be empty");
+  if (!(label_fraction > 0 && label_fraction <= 1)) return fail("label_fraction must be in (0, 1]");
   std::string why;
   if (!rollout.is_valid(&why)) return fail("rollout: " + why);
+  if (!recording.is_valid(&why)) return fail("recording: " + why);
   return true;
+}
+
+RecorderOptions DaggerOptions::default_recording() {
+  RecorderOptions r;
+  r.frames = FrameEncoding::jpeg;
+  r.jpeg_quality = 90;
+  return r;
 }
 
 std::vector<RolloutSpec> iteration_flights(const sim::World& world, const DaggerOptions& options,
@@ -230,7 +262,9 @@ std::vector<RolloutSpec> iteration_flights(const sim::World& world, const Dagger
     spec.seed = derive_seed(options.seed, "flight", static_cast<std::uint64_t>(iteration),
                             static_cast<std::uint64_t>(k));
     spec.start_x_m = 0.0;
-    spec.start_y_m = kLineSpacing_m * ((iteration - 1) * n + k);
+    spec.start_y_m = start_line_y(
+        LineArea::training, static_cast<std::int64_t>(iteration - 1) * n + k,
+        std::to_string(iteration) + " iterations of " + std::to_string(n) + " flights");
     spec.distance_m = distance_m / n;
     specs.push_back(spec);
   }
@@ -247,137 +281,197 @@ std::vector<RolloutSpec> validation_flights(const sim::World& world, const Dagge
     specs[k].flight_id = 900000 + static_cast<std::int64_t>(k) + 1;
     specs[k].iteration = 0;
     specs[k].seed = derive_seed(options.seed, "validation", k);
-    if (specs[k].scenario < 0) specs[k].start_y_m = kValidationOffset_m - kLineSpacing_m * k;
+    if (specs[k].scenario < 0)
+      specs[k].start_y_m =
+          start_line_y(LineArea::validation, static_cast<std::int64_t>(k), "validation");
   }
   return specs;
 }
 
 }  // namespace
 
-DaggerSummary run_dagger(const DaggerOptions& options, const ProgressFn& progress) {
-  std::string error;
-  if (!options.is_valid(&error)) throw Error("dagger options: " + error);
-  Stopwatch total;
-  fs::create_directories(options.out_dir);
-  const auto state_path = fs::path(options.out_dir) / "state.json";
+namespace {
 
-  // what an earlier run of this directory did
+// What an earlier run of this directory did (or a fresh state).
+nlohmann::json load_state(const DaggerOptions& options) {
+  const auto state_path = fs::path(options.out_dir) / "state.json";
   nlohmann::json state = {{"format", "forestpilot-dagger-run"},
-                          {"version", 1},
+                          {"version", 2},
                           {"options", fingerprint(options)},
                           {"iterations", nlohmann::json::array()}};
-  if (fs::exists(state_path)) {
-    if (!options.resume)
-      throw Error(options.out_dir +
-                  " already holds a run (state.json); pass --resume to continue "
-                  "it or choose another --out");
-    std::ifstream in(state_path);
-    nlohmann::json old;
-    try {
-      old = nlohmann::json::parse(in);
-    } catch (const std::exception& e) {
-      throw Error(state_path.string() + ": corrupt run state (" + e.what() +
-                  "); remove the directory to start over");
-    }
-    if (old.value("options", nlohmann::json()) != state["options"])
-      throw Error(options.out_dir +
-                  ": --resume with other options than the run was started with (" +
-                  old.value("options", nlohmann::json()).dump() + "); use the same options");
-    state["iterations"] = old.value("iterations", nlohmann::json::array());
-    if (old.contains("validation")) state["validation"] = old["validation"];
+  if (!fs::exists(state_path)) return state;
+  if (!options.resume)
+    throw Error(options.out_dir +
+                " already holds a run (state.json); pass --resume to continue it or choose "
+                "another --out");
+  std::ifstream in(state_path);
+  nlohmann::json old;
+  try {
+    old = nlohmann::json::parse(in);
+  } catch (const std::exception& e) {
+    throw Error(state_path.string() + ": corrupt run state (" + e.what() +
+                "); remove the directory to start over");
+  }
+  if (old.value("version", 0) != 2)
+    throw Error(state_path.string() + ": a run of an older forestpilot (state version " +
+                std::to_string(old.value("version", 0)) +
+                "); start a new run in another --out directory");
+  if (old.value("options", nlohmann::json()) != state["options"])
+    throw Error(options.out_dir + ": --resume with other options than the run was started with (" +
+                old.value("options", nlohmann::json()).dump() + "); use the same options");
+  return old;
+}
+
+// The stage of iteration `it` (1-based) that is pending in `state`.
+std::string pending_stage(const nlohmann::json& state, int it) {
+  const auto& its = state["iterations"];
+  if (it > static_cast<int>(its.size())) return "collect";
+  const auto& s = its[it - 1];
+  if (!s.contains("label")) return "label";
+  if (!s.contains("train")) return "train";
+  return "";
+}
+
+}  // namespace
+
+DaggerSummary run_dagger(const DaggerOptions& given, const ProgressFn& progress) {
+  std::string error;
+  if (!given.is_valid(&error)) throw Error("dagger options: " + error);
+  DaggerOptions options = given;
+  if (!options.learner) options.learner = std::make_shared<RidgeLearner>();
+  Stopwatch total;
+  const sim::World world = sim::World::load(options.world, options.seed);
+  // every training line is in the training area, before anything is flown
+  if (!world.params().arena)
+    iteration_flights(world, options, options.iterations, options.distance_per_iteration_m);
+  fs::create_directories(options.out_dir);
+  nlohmann::json state = load_state(options);
+  if (options.resume && progress) {
+    int it = 1;
+    while (it <= options.iterations && pending_stage(state, it).empty()) ++it;
+    progress(it > options.iterations
+                 ? "resuming " + options.out_dir + ": every iteration is done"
+                 : "resuming " + options.out_dir + " at iteration " + std::to_string(it) +
+                       ", stage " + pending_stage(state, it));
   }
 
-  const sim::World world = sim::World::load(options.world, options.seed);
   DaggerSummary summary;
   std::vector<std::string> dbs;
-  std::shared_ptr<const LinearModel> previous;
+  std::string previous;  // pi_{n-1}'s policy file
   for (int it = 1; it <= options.iterations; ++it) {
     dbs.push_back(iteration_db(options.out_dir, it));
-    if (it <= static_cast<int>(state["iterations"].size())) {
-      // done before: reuse its recording and policy
-      IterationSummary s = iteration_from_json(state["iterations"][it - 1]);
-      if (!fs::exists(dbs.back()) || !fs::exists(s.model_path))
-        throw Error(options.out_dir + ": iteration " + std::to_string(it) +
-                    " is recorded as done but its files are missing; remove the directory to "
-                    "start over");
-      previous = std::make_shared<const LinearModel>(LinearModel::load(s.model_path, nullptr));
-      if (progress) progress("iteration " + std::to_string(it) + ": done before, resumed");
-      summary.iterations.push_back(std::move(s));
-      continue;
-    }
+    const std::string what =
+        "iteration " + std::to_string(it) + "/" + std::to_string(options.iterations);
     Stopwatch watch;
     IterationSummary s;
-    s.iteration = it;
-    auto specs = iteration_flights(world, options, it, options.distance_per_iteration_m);
-    for (auto& spec : specs) {
-      spec.controller = it == 1 ? Controller::expert : Controller::policy;
-      spec.model = previous;
-      spec.pilot_name = it == 1 ? "expert" : "policy-" + std::to_string(it - 1);
-    }
-    s.pilot = specs.front().pilot_name;
-    const double beta =
-        it >= 2 && it - 2 < static_cast<int>(options.beta.size()) ? options.beta[it - 2] : 0.0;
-    const std::string what = "iteration " + std::to_string(it) + "/" +
-                             std::to_string(options.iterations) + " (" + s.pilot + " flies)";
-    s.results = fly_and_record(world, specs, options, beta, dbs.back(), progress, what);
-    add_results(s, s.results);
 
-    // aggregate everything so far and train pi_it
-    // the first iteration searches the whole lambda grid, later ones near the last choice
-    const double near =
-        summary.iterations.empty() ? 0.0 : summary.iterations.back().training.lambda;
-    const TrainingResult trained = train(dbs, options, progress, near);
-    s.training = trained.summary;
+    // 1. collect
+    if (it <= static_cast<int>(state["iterations"].size())) {
+      s = iteration_from_json(state["iterations"][it - 1]["collect"]);
+      if (!fs::exists(dbs.back()))
+        throw Error(options.out_dir + ": iteration " + std::to_string(it) +
+                    " is recorded as collected but " + dbs.back() +
+                    " is missing; remove the directory to start over");
+    } else {
+      s.iteration = it;
+      auto specs = iteration_flights(world, options, it, options.distance_per_iteration_m);
+      s.pilot = it == 1 ? "expert" : "policy-" + std::to_string(it - 1);
+      PilotFactory pilot;
+      if (it > 1) pilot = policy_pilot_factory(load_policy(previous), false, s.pilot);
+      for (auto& spec : specs) {
+        spec.pilot = pilot;
+        spec.pilot_name = s.pilot;
+      }
+      const double beta =
+          it >= 2 && it - 2 < static_cast<int>(options.beta.size()) ? options.beta[it - 2] : 0.0;
+      s.results = fly_and_record(world, specs, options, beta, dbs.back(), progress,
+                                 what + " (" + s.pilot + " flies)");
+      add_results(s, s.results);
+      s.seconds = watch.elapsed();
+      state["iterations"].push_back({{"iteration", it}, {"collect", to_json(s)}});
+      write_state(options.out_dir, state);
+    }
+    auto& entry = state["iterations"][it - 1];
+
+    // 2. label: every frame (or label_fraction of them) labelled by the run's source
+    const LabelCoverage coverage = label_coverage(dbs.back(), options);
+    s.labelled = coverage.labelled;
+    if (static_cast<double>(coverage.labelled) <
+        options.label_fraction * static_cast<double>(coverage.frames)) {
+      entry.erase("label");
+      entry.erase("train");
+      write_state(options.out_dir, state);
+      summary.pending = what + " waits for labels: " + std::to_string(coverage.labelled) + " of " +
+                        std::to_string(coverage.frames) + " frames of " + dbs.back() +
+                        " are labelled by '" + options.label_source + "' (" +
+                        fmt(100 * options.label_fraction, 0) +
+                        "% needed); add them to its labels table, then run again with --resume";
+      if (progress) progress(summary.pending);
+      summary.iterations.push_back(std::move(s));
+      summary.seconds = total.elapsed();
+      return summary;
+    }
+    if (!entry.contains("label")) {
+      entry["label"] = {{"source", options.label_source},
+                        {"frames", coverage.frames},
+                        {"labelled", coverage.labelled}};
+      write_state(options.out_dir, state);
+    }
+
+    // 3. train pi_it on everything so far
     s.model_path = policy_path(options.out_dir, it);
-    trained.model.save(s.model_path);
-    previous = std::make_shared<const LinearModel>(trained.model);
-    s.seconds = watch.elapsed();
-    if (progress)
-      progress(what + ": " + fmt(s.distance_m) + " m, " + std::to_string(s.collisions) +
-               " collisions, " + std::to_string(s.interventions) + " interventions; trained " +
-               s.model_path + " on " + std::to_string(s.training.samples) + " frames (lambda " +
-               fmt(s.training.lambda, 3) + ")");
-    state["iterations"].push_back(to_json(s));
-    write_state(options.out_dir, state);
+    if (entry.contains("train") && fs::exists(s.model_path)) {
+      s.training = fit_from_json(entry["train"]);
+      if (progress) progress(what + ": done before, resumed");
+    } else {
+      s.training = train(dbs, options, s.model_path, progress);
+      s.seconds += watch.elapsed();
+      entry["collect"]["seconds"] = s.seconds;
+      entry["train"] = to_json(s.training);
+      write_state(options.out_dir, state);
+      if (progress)
+        progress(what + ": " + fmt(s.distance_m) + " m, " + std::to_string(s.collisions) +
+                 " collisions, " + std::to_string(s.interventions) + " interventions; trained " +
+                 s.model_path + " on " + std::to_string(s.training.samples) + " frames (" +
+                 s.training.learner + ")");
+    }
+    previous = s.model_path;
     summary.iterations.push_back(std::move(s));
   }
 
   // every policy on flights it flew itself: pi_n on iteration n + 1, the last on validation
-  for (int n = 1; n <= options.iterations; ++n) {
-    if (n < options.iterations) {
-      summary.policy_scores.push_back(summary.iterations[n].imitation_mse);
-      continue;
-    }
+  const int last = options.iterations;
+  for (int n = 1; n < last; ++n)
+    summary.policy_scores.push_back(summary.iterations[n].imitation_mse);
+  const auto cached = state.value("validation", nlohmann::json());
+  if (cached.is_object() && cached.value("policy", 0) == last && cached.contains("iteration") &&
+      cached["imitation_mse"].is_number()) {
     // flown before for this very policy (a resume that adds no iteration)
-    const auto cached = state.value("validation", nlohmann::json());
-    if (cached.is_object() && cached.value("policy", 0) == n && cached.contains("iteration") &&
-        cached["imitation_mse"].is_number()) {
-      summary.validation = iteration_from_json(cached);
-      summary.policy_scores.push_back(summary.validation.imitation_mse);
-      continue;
-    }
+    summary.validation = iteration_from_json(cached);
+  } else {
     const double distance = options.validation_distance_m > 0
                                 ? options.validation_distance_m
                                 : options.distance_per_iteration_m / 2;
+    const std::string name = "policy-" + std::to_string(last);
     auto specs = validation_flights(world, options, distance);
+    const PilotFactory pilot = policy_pilot_factory(load_policy(previous), false, name);
     for (auto& spec : specs) {
-      spec.controller = Controller::policy;
-      spec.model = previous;
-      spec.pilot_name = "policy-" + std::to_string(n);
+      spec.pilot = pilot;
+      spec.pilot_name = name;
     }
     const auto results = fly_and_record(world, specs, options, 0.0,
                                         (fs::path(options.out_dir) / "validation.db").string(),
-                                        progress, "validation of policy-" + std::to_string(n));
+                                        progress, "validation of " + name);
     IterationSummary v;
-    v.iteration = n;
-    v.pilot = "policy-" + std::to_string(n);
+    v.iteration = last;
+    v.pilot = name;
     add_results(v, results);
-    summary.policy_scores.push_back(v.imitation_mse);
     state["validation"] = to_json(v);
-    state["validation"]["policy"] = n;
+    state["validation"]["policy"] = last;
     summary.validation = std::move(v);
     write_state(options.out_dir, state);
   }
+  summary.policy_scores.push_back(summary.validation.imitation_mse);
   summary.best_policy = 1;
   for (int n = 1; n <= static_cast<int>(summary.policy_scores.size()); ++n)
     if (summary.policy_scores[n - 1] < summary.policy_scores[summary.best_policy - 1])
@@ -388,11 +482,13 @@ DaggerSummary run_dagger(const DaggerOptions& options, const ProgressFn& progres
   return summary;
 }
 
-DaggerSummary run_behaviour_cloning(const DaggerOptions& options, std::int64_t frames,
+DaggerSummary run_behaviour_cloning(const DaggerOptions& given, std::int64_t frames,
                                     const ProgressFn& progress) {
   std::string error;
-  if (!options.is_valid(&error)) throw Error("behaviour cloning options: " + error);
+  if (!given.is_valid(&error)) throw Error("behaviour cloning options: " + error);
   if (frames < 1) throw Error("behaviour cloning needs a positive number of frames");
+  DaggerOptions options = given;
+  if (!options.learner) options.learner = std::make_shared<RidgeLearner>();
   Stopwatch total;
   fs::create_directories(options.out_dir);
   const sim::World world = sim::World::load(options.world, options.seed);
@@ -412,21 +508,16 @@ DaggerSummary run_behaviour_cloning(const DaggerOptions& options, std::int64_t f
       for (auto spec : iteration_flights(world, options, it, distance / rounds))
         specs.push_back(spec);
   }
-  for (auto& spec : specs) {
-    spec.controller = Controller::expert;
-    spec.iteration = 1;
-    spec.pilot_name = "expert";
-  }
+  for (auto& spec : specs) spec.iteration = 1;  // the expert flies: an empty PilotFactory
   IterationSummary s;
   s.iteration = 1;
   s.pilot = "expert";
   const std::string db = iteration_db(options.out_dir, 1);
   s.results = fly_and_record(world, specs, options, 0.0, db, progress, "behaviour cloning");
   add_results(s, s.results);
-  const TrainingResult trained = train({db}, options, progress);
-  s.training = trained.summary;
+  s.labelled = label_coverage(db, options).labelled;
   s.model_path = policy_path(options.out_dir, 1);
-  trained.model.save(s.model_path);
+  s.training = train({db}, options, s.model_path, progress);
   s.seconds = total.elapsed();
 
   DaggerSummary summary;

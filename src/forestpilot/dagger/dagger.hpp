@@ -1,16 +1,23 @@
-// DAgger (Ross, Gordon and Bagnell 2011) as spec/learning.md describes it, and behaviour cloning.
+// DAgger (Ross, Gordon and Bagnell 2011) as docs/spec/learning.md describes it, and behaviour
+// cloning, as three stages per iteration over recordings:
 //
-//   iteration 1:   the expert flies; its commands are recorded; train pi_1 on them.
-//   iteration n:   pi_{n-1} flies while the expert labels every frame (executed with probability
-//                  beta_n; 0 by default) and takes over when a collision is imminent; aggregate
-//                  with all earlier data; train pi_n on everything.
-//   selection:     every policy is scored on flights it flew itself and never trained on (pi_n on
-//                  iteration n + 1's flights, the last one on validation flights); the one that
-//                  mimics the expert best on its own distribution is returned.
+//   collect   iteration 1: the expert flies; iteration n: pi_{n-1} flies while the expert labels
+//             every frame (executed with probability beta_n; 0 by default) and takes over when a
+//             collision is imminent. Frames, features, commands, the simulator's ground truth and
+//             the expert's labels (source "expert") go into iteration-N.db, complete once renamed
+//             from iteration-N.db.partial.
+//   label     the iteration's frames need labels of the run's label source: the simulated
+//             expert's are written while collecting; any other source (a person relabelling in
+//             the browser, another program) writes them into the recording's labels table later.
+//             Until label_fraction of the frames have one, the run stops here and says so.
+//   train     the Learner (ridge regression unless told otherwise) fits pi_n to the labelled
+//             frames of iterations 1..n and writes policy-N.json.
+//   selection every policy is scored on flights it flew itself and never trained on (pi_n on
+//             iteration n + 1's flights, the last one on validation flights); the one that
+//             mimics the expert best on its own distribution is returned.
 //
-// Files (out_dir): iteration-N.db (the recording of iteration N, complete once renamed from
-// iteration-N.db.partial), policy-N.json (pi_N), state.json (what is done, for --resume),
-// validation.db. A resumed run repeats no finished iteration and gives the same policies as an
+// state.json records each finished stage. --resume continues at whichever stage is pending and
+// says which; a resumed run repeats no finished stage and gives the same policies as an
 // uninterrupted one; the thread count changes nothing either.
 #pragma once
 
@@ -20,9 +27,10 @@
 #include <string_view>
 #include <vector>
 
+#include "forestpilot/core/progress.hpp"
 #include "forestpilot/dagger/rollout.hpp"
-#include "forestpilot/data/datasets.hpp"  // ProgressFn
-#include "forestpilot/learning/trainer.hpp"
+#include "forestpilot/data/recording.hpp"
+#include "forestpilot/learning/learner.hpp"
 
 namespace forestpilot {
 
@@ -34,13 +42,19 @@ struct DaggerOptions {
   int flights_per_iteration = 4;            // outdoors; the arena flies its scenarios
   double validation_distance_m = 0.0;       // flights of the last policy for selection; 0 = 1/2 of
                                             // an iteration's distance
-  std::vector<double> beta;      // beta_n for n = 2, 3, ...; missing entries are 0 (the paper)
-  std::optional<double> lambda;  // fixed ridge lambda; empty: chosen on held-out flights
-  int threads = 2;               // rollouts in parallel
-  RolloutOptions rollout;        // features, expert, takeover
+  std::vector<double> beta;  // beta_n for n = 2, 3, ...; missing entries are 0 (the paper)
+  int threads = 2;           // rollouts in parallel
+  RolloutOptions rollout;    // features, expert, takeover
+  // the train stage: null = grouped ridge regression with lambda chosen on held-out flights
+  std::shared_ptr<const Learner> learner;
+  std::string label_source = "expert";  // whose labels the policies learn from
+  double label_fraction = 1.0;  // share of an iteration's frames that must be labelled to train
+  RecorderOptions recording = default_recording();  // camera frames kept for relabelling
   std::string out_dir;
   bool resume = false;
   bool is_valid(std::string* error) const;
+  // JPEG frames (quality 90) at the camera size: what a person needs to relabel a flight.
+  static RecorderOptions default_recording();
 };
 
 struct IterationSummary {
@@ -54,8 +68,9 @@ struct IterationSummary {
   std::int64_t frames = 0;
   double imitation_mse = 0.0;  // of the pilot in control vs the expert (NaN for the expert)
   double seconds = 0.0;        // wall time of the rollouts and training
+  std::int64_t labelled = 0;   // frames with a label of the run's source (label stage)
   std::string model_path;      // policy-N.json trained after this iteration
-  TrainingSummary training;
+  FitSummary training;
   std::vector<FlightResult> results;  // this run only (empty for iterations resumed from disk)
 };
 
@@ -68,6 +83,9 @@ struct DaggerSummary {
   int best_policy = 0;  // 1-based
   std::string best_model_path;
   std::int64_t labelled_frames = 0;  // aggregated over all iterations
+  // Not empty when the run stopped at a pending stage (labels missing): what it waits for. The
+  // policies and scores above are then those of the finished iterations only.
+  std::string pending;
   double seconds = 0.0;
   std::string brief() const;  // a table for the terminal
 };

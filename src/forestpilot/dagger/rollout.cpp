@@ -5,24 +5,9 @@
 #include <exception>
 #include <thread>
 
-#include "forestpilot/control/pilots.hpp"
 #include "forestpilot/core/error.hpp"
 
 namespace forestpilot {
-
-std::string to_string(Controller c) {
-  switch (c) {
-    case Controller::expert:
-      return "expert";
-    case Controller::policy:
-      return "policy";
-    case Controller::straight:
-      return "straight";
-    case Controller::flow_balance:
-      return "flow-balance";
-  }
-  return "?";
-}
 
 bool RolloutOptions::is_valid(std::string* error) const {
   auto fail = [&](const std::string& m) {
@@ -34,6 +19,7 @@ bool RolloutOptions::is_valid(std::string* error) const {
   if (!expert.is_valid(&why)) return fail("expert: " + why);
   if (!(beta >= 0 && beta <= 1)) return fail("beta must be in [0, 1]");
   if (safety_takeover && !label) return fail("safety_takeover needs label (the expert's command)");
+  if (label_source.empty()) return fail("label_source must not be empty");
   return true;
 }
 
@@ -64,57 +50,25 @@ class ExpertSupervisor : public Pilot, public SafetyMonitor {
   double last_ = 0.0;
 };
 
-// Records the flight segment by segment, tracks distance, collisions and imitation, and ends the
-// flight at the requested distance.
+// What the simulator tells about a rollout: distance, collisions, imitation, the trajectory; ends
+// the flight at the requested distance. The recording is RecordingObserver's.
 class RolloutObserver : public FlightObserver {
  public:
   RolloutObserver(const sim::SimVehicle& vehicle, const RolloutSpec& spec, FlightResult& result,
-                  SharedRecorder recorder, const FeatureLayout& layout, bool store_frames,
-                  FlightObserver* extra)
-      : vehicle_(vehicle),
-        spec_(spec),
-        result_(result),
-        recorder_(recorder),
-        dim_(layout.dim()),
-        store_frames_(store_frames),
-        extra_(extra) {}
+                  RecordingObserver& recording, FlightObserver* extra)
+      : vehicle_(vehicle), spec_(spec), result_(result), recording_(recording), extra_(extra) {}
 
   void on_step(const FlightStep& step) override {
-    const auto& state = vehicle_.state();
-    const bool expert_flies = spec_.controller == Controller::expert;
-    const std::optional<double> label =
-        expert_flies ? std::optional(step.pilot_command) : step.label;
     for (const auto& c : vehicle_.collisions_last_step()) result_.collisions.push_back(c);
-    if (label && !expert_flies) {
-      const double e = step.pilot_command - *label;
+    if (step.label && !step.self_labelled) {
+      const double e = step.pilot_command - *step.label;
       result_.imitation_sse += e * e;
       ++result_.labelled;
     }
+    const auto& state = vehicle_.state();
     result_.trajectory.push_back(
         {step.observation.time_s, state.x_m, state.y_m, step.command, step.intervention});
-
-    if (recorder_.recorder) {
-      if (step.observation.segment != segment_) {
-        flush();
-        segment_ = step.observation.segment;
-        segment_start_s_ = step.observation.time_s;
-      }
-      FrameRecord b;  // features are placed at flush, once the buffer no longer moves
-      b.frame_index = step.observation.frame_index;
-      b.time_s = step.observation.time_s;
-      b.command = step.command;
-      b.expert_label = label;
-      if (!expert_flies) b.policy_command = step.pilot_command;
-      b.intervention = step.intervention;
-      b.state = {state.x_m, state.y_m, state.yaw_rad, state.lateral_velocity_mps, state.roll_rad};
-      if (!vehicle_.collisions_last_step().empty()) {
-        const auto& c = vehicle_.collisions_last_step().front();
-        b.collision = CollisionRecord{c.obstacle_id, std::string(sim::to_string(c.kind))};
-      }
-      if (store_frames_) b.frame = step.observation.frame.clone();
-      features_.insert(features_.end(), step.features.begin(), step.features.end());
-      frames_.push_back(std::move(b));
-    }
+    recording_.on_step(step);
     if (extra_) extra_->on_step(step);
   }
 
@@ -123,39 +77,12 @@ class RolloutObserver : public FlightObserver {
     return spec_.scenario < 0 && vehicle_.distance_flown_m() >= spec_.distance_m;
   }
 
-  // Writes the buffered segment as one transaction.
-  void flush() {
-    if (!recorder_.recorder || frames_.empty()) return;
-    std::lock_guard<std::mutex> lock(*recorder_.mutex);
-    SegmentInfo info;
-    info.flight_id = spec_.flight_id;
-    info.iteration = spec_.iteration;
-    info.pilot = spec_.pilot_name;
-    info.world = vehicle_.world().params().name;
-    info.seed = spec_.seed;
-    info.start_time_s = segment_start_s_;
-    recorder_.recorder->begin_segment(info);
-    for (std::size_t i = 0; i < frames_.size(); ++i) {
-      frames_[i].features = std::span<const float>(features_.data() + i * dim_, dim_);
-      recorder_.recorder->add_frame(frames_[i]);
-    }
-    recorder_.recorder->commit_segment();
-    frames_.clear();
-    features_.clear();
-  }
-
  private:
   const sim::SimVehicle& vehicle_;
   const RolloutSpec& spec_;
   FlightResult& result_;
-  SharedRecorder recorder_;
-  std::size_t dim_;
-  bool store_frames_;
+  RecordingObserver& recording_;
   FlightObserver* extra_;
-  std::int64_t segment_ = -1;
-  double segment_start_s_ = 0.0;
-  std::vector<FrameRecord> frames_;
-  std::vector<float> features_;
 };
 
 }  // namespace
@@ -166,8 +93,6 @@ FlightResult run_rollout(const sim::World& world, std::shared_ptr<const sim::Ren
                          const ObserverFactory& make_extra, std::size_t index) {
   std::string error;
   if (!options.is_valid(&error)) throw Error("rollout options: " + error);
-  if (spec.controller == Controller::policy && !spec.model)
-    throw Error("rollout of flight " + std::to_string(spec.flight_id) + ": a policy needs a model");
 
   // the vehicle, the features, the pilots
   sim::SimOptions sim_options;
@@ -185,22 +110,12 @@ FlightResult run_rollout(const sim::World& world, std::shared_ptr<const sim::Ren
   expert_options.seed = derive_seed(spec.seed, "expert");
   ExpertPilot expert(vehicle, expert_options);
   ExpertSupervisor supervisor(expert);
+  const CameraSpec camera = vehicle.camera();
   std::unique_ptr<Pilot> flier;
-  switch (spec.controller) {
-    case Controller::expert:
-      break;
-    case Controller::policy:
-      flier = std::make_unique<PolicyPilot>(*spec.model, extractor.layout(), spec.pilot_name);
-      break;
-    case Controller::straight:
-      flier = std::make_unique<StraightPilot>();
-      break;
-    case Controller::flow_balance:
-      flier = std::make_unique<FlowBalancePilot>(extractor.layout());
-      break;
-  }
+  if (spec.pilot) flier = spec.pilot(PilotContext{extractor.layout(), camera});
   Pilot& pilot = flier ? *flier : static_cast<Pilot&>(expert);
-  Pilot* labeller = flier && options.label ? &supervisor : nullptr;
+  // the expert labels the frames; flying itself, its commands are its labels
+  Pilot* labeller = options.label ? (flier ? static_cast<Pilot*>(&supervisor) : &pilot) : nullptr;
   SafetyMonitor* monitor = flier && options.safety_takeover ? &supervisor : nullptr;
 
   FlightOptions flight;
@@ -212,11 +127,14 @@ FlightResult run_rollout(const sim::World& world, std::shared_ptr<const sim::Ren
   FlightResult result;
   result.spec = spec;
   if (make_extra) extra = make_extra(index, vehicle);
-  RolloutObserver observer(vehicle, spec, result, recorder, extractor.layout(),
-                           options.store_frames, extra);
+  RecordingObserver recording(recorder,
+                              {spec.flight_id, spec.iteration, spec.pilot_name, world.params().name,
+                               spec.seed, options.label_source, "simulator"},
+                              extractor.layout());
+  RolloutObserver observer(vehicle, spec, result, recording, extra);
   const FlightSummary summary =
       fly(vehicle, extractor, pilot, labeller, monitor, &observer, flight);
-  observer.flush();
+  recording.flush();
 
   result.distance_m = vehicle.distance_flown_m();
   result.flight_time_s = summary.flight_time_s;

@@ -2,10 +2,12 @@
 //
 // A rollout builds its own SimVehicle, feature extractor and pilots from the immutable World, so
 // rollouts run in parallel threads and give the same result whatever the thread count: every
-// random draw comes from the flight's seed. The pilot in control is the expert (DAgger's first
-// iteration, behaviour cloning, the expert baseline), a learned policy, or any other pilot; the
-// expert labels every frame and, while another pilot flies, takes over when it judges a collision
-// imminent (an intervention, spec/learning.md "Safety").
+// random draw comes from the flight's seed. The pilot in control comes from the spec's
+// PilotFactory (pilots/pilot_factory.hpp: a policy of any format, a baseline, anything), or is
+// the simulated expert when the spec has none (DAgger's first iteration, behaviour cloning, the
+// expert baseline). The expert labels every frame and, while another pilot flies, takes over when
+// it judges a collision imminent (an intervention, docs/spec/learning.md "Safety"). The flight is
+// recorded by data/'s RecordingObserver, the one recorder of every vehicle.
 #pragma once
 
 #include <cstdint>
@@ -17,22 +19,13 @@
 #include <vector>
 
 #include "forestpilot/control/controller.hpp"
-#include "forestpilot/data/recording.hpp"
+#include "forestpilot/data/recording_observer.hpp"
 #include "forestpilot/experts/expert_pilot.hpp"
-#include "forestpilot/learning/linear_model.hpp"
+#include "forestpilot/pilots/pilot_factory.hpp"
 #include "forestpilot/sim/sim_vehicle.hpp"
 #include "forestpilot/vision/feature_extractor.hpp"
 
 namespace forestpilot {
-
-// Which pilot flies a rollout.
-enum class Controller {
-  expert,        // the simulated expert (its commands are also its labels)
-  policy,        // a learned linear policy (RolloutSpec::model)
-  straight,      // always 0 (lower bound)
-  flow_balance,  // steer away from the side with more optical flow
-};
-std::string to_string(Controller c);
 
 // One flight: where, how far, with what.
 struct RolloutSpec {
@@ -44,9 +37,8 @@ struct RolloutSpec {
   double start_y_m = 0.0;
   double distance_m = 100.0;  // outdoors: fly until this distance along the reference direction
   double max_time_s = 0.0;    // time limit (s); 0 = 3 x distance / forward speed + 10 s
-  Controller controller = Controller::expert;
-  std::shared_ptr<const LinearModel> model;  // for Controller::policy
-  std::string pilot_name;  // recorded name of the pilot in control ("expert", "policy-2")
+  PilotFactory pilot;         // the pilot in control; empty: the simulated expert
+  std::string pilot_name = "expert";  // recorded name of the pilot in control ("policy-2")
 };
 
 struct RolloutOptions {
@@ -56,7 +48,7 @@ struct RolloutOptions {
   bool safety_takeover = true;  // the expert may take over from a non-expert pilot
   double beta = 0.0;            // probability the expert's label is executed (DAgger's beta)
   bool render_ids = false;      // obstacle-id buffers (evaluation's visibility metrics)
-  bool store_frames = false;    // PNG frames in the recording
+  std::string label_source = "expert";  // the source the expert's labels are recorded under
   bool is_valid(std::string* error) const;
 };
 
@@ -83,20 +75,14 @@ struct FlightResult {
   double imitation_mse() const;  // NaN without labels
 };
 
-// A Recorder shared by rollouts: each flight segment is written whole, under the lock.
-struct SharedRecorder {
-  Recorder* recorder = nullptr;
-  std::mutex* mutex = nullptr;
-};
-
 // Gives flight `index` an extra observer of every step, with read access to the vehicle's ground
 // truth (evaluation metrics); the caller owns it. May return null.
 using ObserverFactory =
     std::function<FlightObserver*(std::size_t index, const sim::SimVehicle& vehicle)>;
 
 // Flies one rollout. `recorder` (optional) receives every segment; `extra` (optional) observes
-// every step. Throws forestpilot::Error on invalid options or a model whose layout does not match
-// the features.
+// every step. Throws forestpilot::Error on invalid options, or what the pilot factory throws (a
+// policy for another layout or camera: CameraMismatch).
 FlightResult run_rollout(const sim::World& world, std::shared_ptr<const sim::Renderer> renderer,
                          const RolloutSpec& spec, const RolloutOptions& options,
                          SharedRecorder recorder = {}, FlightObserver* extra = nullptr,

@@ -1,5 +1,6 @@
 #include "forestpilot/data/datasets.hpp"
 
+#include <algorithm>
 #include <charconv>
 #include <fstream>
 #include <limits>
@@ -36,75 +37,100 @@ void split(std::string_view line, std::vector<std::string_view>& out) {
 
 }  // namespace
 
+RecordingDataset::RecordingDataset(std::vector<std::string> paths, SampleFilter filter)
+    : paths_(std::move(paths)), filter_(std::move(filter)) {
+  if (paths_.empty()) throw Error("no recording given; pass --data FILE.db");
+  for (const auto& p : paths_) {
+    readers_.push_back(std::make_unique<RecordingReader>(p));
+    const RecordingReader& r = *readers_.back();
+    if (!(r.layout() == readers_.front()->layout()))
+      throw Error(p + ": its features have the layout '" + r.layout().describe() + "' but " +
+                  paths_.front() + " has '" + readers_.front()->layout().describe() +
+                  "'; train on recordings of one layout only");
+    const auto camera = r.run().camera;
+    if (readers_.size() == 1) {
+      camera_ = camera;
+    } else if (camera_.has_value() != camera.has_value() ||
+               (camera && !same_camera(*camera, *camera_))) {
+      auto name = [](const std::optional<CameraSpec>& c) {
+        return c ? c->str() : std::string("an unknown camera");
+      };
+      throw Error(p + ": recorded with " + name(camera) + " but " + paths_.front() + " with " +
+                  name(camera_) + "; train on recordings of one camera only");
+    }
+  }
+  // the flights, file by file: this order fixes the held-out split
+  index_.resize(readers_.size());
+  for (std::size_t r = 0; r < readers_.size(); ++r)
+    for (const FlightRecord& f : readers_[r]->flights(filter_)) {
+      index_[r][f.flight_id] = static_cast<int>(flights_.size());
+      flights_.push_back({paths_[r] + "#" + std::to_string(f.flight_id), f.samples});
+      samples_ += f.samples;
+    }
+}
+
+RecordingDataset::~RecordingDataset() = default;
+
+const FeatureLayout& RecordingDataset::layout() const {
+  return readers_.front()->layout();
+}
+
+std::vector<int> RecordingDataset::iterations() const {
+  std::set<int> all;
+  for (const auto& r : readers_)
+    for (int it : r->iterations())
+      if (filter_.iterations.empty() ||
+          std::find(filter_.iterations.begin(), filter_.iterations.end(), it) !=
+              filter_.iterations.end())
+        all.insert(it);
+  return {all.begin(), all.end()};
+}
+
+void RecordingDataset::for_each(const Visit& visit) const {
+  for (std::size_t r = 0; r < readers_.size(); ++r)
+    readers_[r]->for_each_sample(
+        filter_, [&](const Sample& s) { visit(index_[r].at(s.flight_id), s.features, s.label); });
+}
+
 TrainingResult train_on_recordings(const std::vector<std::string>& paths,
                                    const SampleFilter& filter, const TrainerOptions& options,
                                    const ProgressFn& progress) {
-  if (paths.empty()) throw Error("no recording given; pass --data FILE.db");
-  std::vector<std::unique_ptr<RecordingReader>> readers;
-  for (const auto& p : paths) {
-    readers.push_back(std::make_unique<RecordingReader>(p));
-    if (!(readers.back()->layout() == readers.front()->layout()))
-      throw Error(p + ": its features have the layout '" + readers.back()->layout().describe() +
-                  "' but " + paths.front() + " has '" + readers.front()->layout().describe() +
-                  "'; train on recordings of one layout only");
-  }
-  // the flights, file by file: this order fixes the held-out split
-  std::vector<FlightInfo> flights;
-  std::vector<std::unordered_map<std::int64_t, int>> index(readers.size());
-  std::int64_t total = 0;
-  for (std::size_t r = 0; r < readers.size(); ++r)
-    for (const FlightRecord& f : readers[r]->flights(filter)) {
-      index[r][f.flight_id] = static_cast<int>(flights.size());
-      flights.push_back({paths[r] + "#" + std::to_string(f.flight_id), f.samples});
-      total += f.samples;
-    }
-  if (progress)
-    progress(std::to_string(total) + " labelled frames in " + std::to_string(flights.size()) +
-             " flight(s) of " + std::to_string(paths.size()) + " file(s)");
-  if (total == 0)
-    throw Error("the recordings hold no labelled frame" +
+  const RecordingDataset data(paths, filter);
+  if (data.samples() == 0)
+    throw Error("the recordings hold no frame labelled by '" + filter.label_source + "'" +
                 std::string(filter.iterations.empty() ? "" : " in the selected iterations") +
-                "; record expert-labelled flights first");
-
-  RidgeTrainer trainer(readers.front()->layout(), flights, options);
-  std::set<int> iterations;
-  std::int64_t done = 0;
-  for (std::size_t r = 0; r < readers.size(); ++r)
-    readers[r]->for_each_sample(filter, [&](const Sample& s) {
-      trainer.add(index[r].at(s.flight_id), s.features, s.label);
-      iterations.insert(s.iteration);
-      if (++done % kProgressEvery == 0 && progress)
-        progress("read " + std::to_string(done) + " / " + std::to_string(total) + " frames");
-    });
-  TrainingResult result = trainer.finish(progress);
-  result.model.training.sources = paths;
-  result.model.training.iterations.assign(iterations.begin(), iterations.end());
-  return result;
+                "; record labelled flights first");
+  return RidgeLearner(options).fit_model(data, progress);
 }
 
-PolicyEvaluation evaluate_policy(const LinearPolicy& policy, const std::vector<std::string>& paths,
+PolicyEvaluation evaluate_policy(const Policy& policy, const std::vector<std::string>& paths,
                                  const SampleFilter& filter) {
   SampleFilter labelled = filter;
   labelled.require_label = true;
+  const auto* linear = dynamic_cast<const LinearPolicy*>(&policy);  // the unclipped error
+  const FeatureLayout& layout = policy.info().layout;
   PolicyEvaluation out;
   double sse = 0.0, sse_unclipped = 0.0;
   for (const auto& p : paths) {
     const RecordingReader reader(p);
-    if (!(reader.layout() == policy.layout()))
+    if (!(reader.layout() == layout))
       throw Error(p + ": its features have the layout '" + reader.layout().describe() +
-                  "' but the policy was trained for '" + policy.layout().describe() +
+                  "' but the policy was trained for '" + layout.describe() +
                   "'; evaluate on recordings of the policy's layout");
     out.flights += static_cast<int>(reader.flights(labelled).size());
     out.samples += reader.for_each_sample(labelled, [&](const Sample& s) {
-      const double raw = policy.predict_raw(s.features);
       const double clipped = policy.predict(s.features);
       sse += (clipped - s.label) * (clipped - s.label);
-      sse_unclipped += (raw - s.label) * (raw - s.label);
+      if (linear) {
+        const double raw = linear->predict_raw(s.features);
+        sse_unclipped += (raw - s.label) * (raw - s.label);
+      }
     });
   }
   const double n = static_cast<double>(out.samples);
-  out.mse = out.samples ? sse / n : std::numeric_limits<double>::quiet_NaN();
-  out.mse_unclipped = out.samples ? sse_unclipped / n : std::numeric_limits<double>::quiet_NaN();
+  constexpr double nan = std::numeric_limits<double>::quiet_NaN();
+  out.mse = out.samples ? sse / n : nan;
+  out.mse_unclipped = out.samples && linear ? sse_unclipped / n : nan;
   return out;
 }
 

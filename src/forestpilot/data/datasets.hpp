@@ -5,18 +5,47 @@
 #pragma once
 
 #include <functional>
+#include <memory>
 #include <optional>
 #include <string>
 #include <string_view>
+#include <unordered_map>
 #include <vector>
 
 #include "forestpilot/core/progress.hpp"
 #include "forestpilot/data/recording.hpp"
+#include "forestpilot/learning/learner.hpp"
 #include "forestpilot/learning/trainer.hpp"
 
 namespace forestpilot {
 
 // ProgressFn: core/progress.hpp
+
+// Recordings as a learner's Dataset (learning/learner.hpp): the labelled frames passing `filter`
+// (labels of filter.label_source) of every file, flights listed file by file in flight order,
+// which fixes the held-out split. Errors (forestpilot::Error): a missing or foreign file, layouts
+// or cameras that differ between files (naming both), a NaN feature (naming file, flight, frame).
+class RecordingDataset : public Dataset {
+ public:
+  RecordingDataset(std::vector<std::string> paths, SampleFilter filter);
+  ~RecordingDataset() override;
+  const FeatureLayout& layout() const override;
+  std::optional<CameraSpec> camera() const override { return camera_; }
+  std::vector<FlightInfo> flights() const override { return flights_; }
+  std::vector<std::string> sources() const override { return paths_; }
+  std::vector<int> iterations() const override;
+  void for_each(const Visit& visit) const override;
+  std::int64_t samples() const { return samples_; }
+
+ private:
+  std::vector<std::string> paths_;
+  SampleFilter filter_;
+  std::vector<std::unique_ptr<RecordingReader>> readers_;
+  std::vector<FlightInfo> flights_;
+  std::vector<std::unordered_map<std::int64_t, int>> index_;  // per file: flight id -> flight
+  std::optional<CameraSpec> camera_;
+  std::int64_t samples_ = 0;
+};
 
 // Trains on the labelled frames (passing `filter`) of every recording in `paths`. All recordings
 // must hold the same feature layout; flights are listed file by file in flight order, which fixes
@@ -31,13 +60,14 @@ struct PolicyEvaluation {
   std::int64_t samples = 0;
   int flights = 0;
   double mse = 0.0;            // mean (clamp(w'^T x + b') - label)^2: the imitation loss
-  double mse_unclipped = 0.0;  // mean (w'^T x + b' - label)^2, what lambda selection minimizes
+  double mse_unclipped = 0.0;  // linear policies: mean (w'^T x + b' - label)^2, what lambda
+                               // selection minimizes; NaN for other formats
 };
 
 // Evaluates `policy` on every labelled frame (passing `filter`) of `paths`, streaming. Errors as
 // train_on_recordings(), and a recording of another layout than the policy's. With no frame,
 // samples = 0 and both errors are NaN.
-PolicyEvaluation evaluate_policy(const LinearPolicy& policy, const std::vector<std::string>& paths,
+PolicyEvaluation evaluate_policy(const Policy& policy, const std::vector<std::string>& paths,
                                  const SampleFilter& filter = {});
 
 // A CSV of feature vectors and labels: a header row names each feature column as

@@ -2,6 +2,7 @@
 
 #include <sqlite3.h>
 
+#include <algorithm>
 #include <bit>
 #include <cassert>
 #include <cmath>
@@ -9,7 +10,9 @@
 #include <filesystem>
 #include <limits>
 #include <nlohmann/json.hpp>
+#include <opencv2/core/check.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <utility>
 
 #include "forestpilot/core/error.hpp"
 
@@ -21,12 +24,14 @@ static_assert(std::endian::native == std::endian::little,
 
 constexpr const char* kFormat = "forestpilot-recording";
 
+// Schema of version 2 (docs/recordings.md). In frames, the feature BLOB comes last so that
+// reading the small columns never walks the BLOB's overflow pages.
 constexpr const char* kSchema = R"sql(
-CREATE TABLE IF NOT EXISTS meta (
+CREATE TABLE meta (
   key   TEXT PRIMARY KEY,
   value TEXT NOT NULL
 );
-CREATE TABLE IF NOT EXISTS segments (
+CREATE TABLE segments (
   segment_id    INTEGER PRIMARY KEY,
   flight_id     INTEGER NOT NULL,
   segment_index INTEGER NOT NULL,
@@ -38,31 +43,41 @@ CREATE TABLE IF NOT EXISTS segments (
   frame_count   INTEGER NOT NULL,
   UNIQUE (flight_id, segment_index)
 );
-CREATE TABLE IF NOT EXISTS frames (
+CREATE TABLE frames (
   segment_id           INTEGER NOT NULL REFERENCES segments (segment_id),
   frame_index          INTEGER NOT NULL,
   time_s               REAL NOT NULL,
-  features             BLOB NOT NULL,
   command              REAL NOT NULL,
-  expert_label         REAL,
   policy_command       REAL,
   intervention         INTEGER NOT NULL,
-  x_m                  REAL NOT NULL,
-  y_m                  REAL NOT NULL,
-  yaw_rad              REAL NOT NULL,
-  lateral_velocity_mps REAL NOT NULL,
-  roll_rad             REAL NOT NULL,
+  x_m                  REAL,
+  y_m                  REAL,
+  yaw_rad              REAL,
+  lateral_velocity_mps REAL,
+  roll_rad             REAL,
   collision_obstacle   INTEGER,
   collision_kind       TEXT,
+  features             BLOB NOT NULL,
   UNIQUE (segment_id, frame_index)
 );
-CREATE TABLE IF NOT EXISTS frame_images (
-  segment_id  INTEGER NOT NULL REFERENCES segments (segment_id),
+CREATE TABLE labels (
+  segment_id  INTEGER NOT NULL,
   frame_index INTEGER NOT NULL,
-  png         BLOB NOT NULL,
-  PRIMARY KEY (segment_id, frame_index)
+  source      TEXT NOT NULL,
+  value       REAL NOT NULL,
+  labeller    TEXT NOT NULL DEFAULT '',
+  PRIMARY KEY (segment_id, frame_index, source),
+  FOREIGN KEY (segment_id, frame_index) REFERENCES frames (segment_id, frame_index)
+) WITHOUT ROWID;
+CREATE TABLE frame_images (
+  segment_id  INTEGER NOT NULL,
+  frame_index INTEGER NOT NULL,
+  encoding    TEXT NOT NULL,
+  data        BLOB NOT NULL,
+  PRIMARY KEY (segment_id, frame_index),
+  FOREIGN KEY (segment_id, frame_index) REFERENCES frames (segment_id, frame_index)
 );
-CREATE VIEW IF NOT EXISTS flights AS
+CREATE VIEW flights AS
   SELECT flight_id, MIN(iteration) AS iteration, MIN(world) AS world, MIN(seed) AS seed,
          COUNT(*) AS segments, SUM(frame_count) AS frames
   FROM segments GROUP BY flight_id;
@@ -126,30 +141,76 @@ bool has_table(sqlite3* db, const std::string& path, const char* name) {
   return sqlite3_step(s.get()) == SQLITE_ROW;
 }
 
-// Checks that `db` is a forestpilot recording of a supported version; returns its layout.
-FeatureLayout read_layout(sqlite3* db, const std::string& path) {
+// Throws the error for a file that is not an SQLite database.
+[[noreturn]] void not_a_database(const std::string& path) {
+  throw Error(path +
+              ": not an SQLite database, so not a forestpilot recording; pass a database "
+              "written by forestpilot");
+}
+
+// True when `db` holds no table, view or index at all (a file just created, or empty).
+bool is_empty_database(sqlite3* db, const std::string& path) {
+  Stmt s;
+  try {
+    s = Stmt(db, path, "SELECT COUNT(*) FROM sqlite_master");
+  } catch (const Error&) {
+    if (sqlite3_errcode(db) == SQLITE_NOTADB) not_a_database(path);
+    throw;
+  }
+  if (sqlite3_step(s.get()) != SQLITE_ROW) fail(db, path, "cannot read the database's schema");
+  return sqlite3_column_int64(s.get(), 0) == 0;
+}
+
+// Checks that `db` is a forestpilot recording of a version this forestpilot reads; returns the
+// version.
+int read_schema_version(sqlite3* db, const std::string& path) {
   std::optional<std::string> format;
   try {
     format = has_table(db, path, "meta") ? read_meta(db, path, "format") : std::nullopt;
   } catch (const Error&) {
-    throw Error(path +
-                ": not an SQLite database, so not a forestpilot recording; pass a database "
-                "written by forestpilot");
+    not_a_database(path);
   }
   if (format != kFormat)
     throw Error(path + ": not a forestpilot recording (no meta table with format = '" +
                 std::string(kFormat) + "'); pass a database written by forestpilot");
-  const std::string version = read_meta(db, path, "schema_version").value_or("?");
-  if (version != std::to_string(kRecordingSchemaVersion))
-    throw Error(path + ": recording schema version " + version +
-                " is not supported (this forestpilot reads version " +
-                std::to_string(kRecordingSchemaVersion) + ")");
+  const std::string text = read_meta(db, path, "schema_version").value_or("?");
+  int version = -1;
+  try {
+    std::size_t used = 0;
+    version = std::stoi(text, &used);
+    if (used != text.size()) version = -1;
+  } catch (const std::exception&) {
+    version = -1;
+  }
+  if (version < kOldestRecordingSchemaVersion || version > kRecordingSchemaVersion)
+    throw Error(path + ": recording schema version " + text +
+                " is not supported (this forestpilot reads versions " +
+                std::to_string(kOldestRecordingSchemaVersion) + " to " +
+                std::to_string(kRecordingSchemaVersion) +
+                "); read it with the forestpilot that wrote it");
+  return version;
+}
+
+// The recording's feature layout (meta key layout).
+FeatureLayout read_layout(sqlite3* db, const std::string& path) {
   const auto layout = read_meta(db, path, "layout");
   if (!layout) throw Error(path + ": the recording has no feature layout; the file is corrupt");
   try {
     return FeatureLayout::from_json(nlohmann::json::parse(*layout), path + ": layout");
   } catch (const nlohmann::json::exception& e) {
     throw Error(path + ": the recording's layout is not valid JSON (" + e.what() + ")");
+  }
+}
+
+// The recording's camera (meta key camera), nullopt when it has none.
+std::optional<CameraSpec> read_camera(sqlite3* db, const std::string& path) {
+  const auto text = read_meta(db, path, "camera");
+  if (!text) return std::nullopt;
+  try {
+    return camera_from_json(nlohmann::json::parse(*text), path + ": meta camera");
+  } catch (const nlohmann::json::exception& e) {
+    throw Error(path + ": the recording's camera is not valid JSON (" + e.what() +
+                "); the file is corrupt");
   }
 }
 
@@ -174,19 +235,100 @@ sqlite3_int64 from_seed(std::uint64_t v) {
   return static_cast<sqlite3_int64>(v);
 }
 
+void bind_optional(sqlite3_stmt* s, int col, const std::optional<double>& v) {
+  if (v)
+    sqlite3_bind_double(s, col, *v);
+  else
+    sqlite3_bind_null(s, col);
+}
+
+// True when `image` starts with the signature of `encoding` (PNG or JPEG).
+bool has_signature(std::span<const unsigned char> image, FrameEncoding encoding) {
+  static constexpr unsigned char kPng[] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
+  static constexpr unsigned char kJpeg[] = {0xff, 0xd8, 0xff};
+  const auto starts_with = [&](std::span<const unsigned char> magic) {
+    return image.size() >= magic.size() && std::equal(magic.begin(), magic.end(), image.begin());
+  };
+  switch (encoding) {
+    case FrameEncoding::png:
+      return starts_with(kPng);
+    case FrameEncoding::jpeg:
+      return starts_with(kJpeg);
+    case FrameEncoding::none:
+      break;
+  }
+  return false;
+}
+
+std::string frame_name(std::int64_t segment_id, std::int64_t frame_index) {
+  return "segment " + std::to_string(segment_id) + " frame " + std::to_string(frame_index);
+}
+
 }  // namespace
 
-bool RecorderOptions::is_valid(std::string* error) const {
-  if (png_compression < 0 || png_compression > 9) {
-    if (error)
-      *error = "png_compression must be in 0..9 (got " + std::to_string(png_compression) + ")";
-    return false;
+std::string to_string(FrameEncoding e) {
+  switch (e) {
+    case FrameEncoding::none:
+      return "none";
+    case FrameEncoding::png:
+      return "png";
+    case FrameEncoding::jpeg:
+      return "jpeg";
   }
+  return "?";
+}
+
+FrameEncoding parse_frame_encoding(const std::string& name, const std::string& field) {
+  if (name == "none") return FrameEncoding::none;
+  if (name == "png") return FrameEncoding::png;
+  if (name == "jpeg") return FrameEncoding::jpeg;
+  throw Error(field + ": unknown frame encoding '" + name + "'; use none, png or jpeg");
+}
+
+bool RecorderOptions::is_valid(std::string* error) const {
+  auto invalid = [&](const std::string& m) {
+    if (error) *error = m;
+    return false;
+  };
+  if (frames != FrameEncoding::none && frames != FrameEncoding::png &&
+      frames != FrameEncoding::jpeg)
+    return invalid("frames must be none, png or jpeg");
+  if (jpeg_quality < 0 || jpeg_quality > 100)
+    return invalid("jpeg_quality must be in 0..100 (got " + std::to_string(jpeg_quality) + ")");
+  if (png_compression < 0 || png_compression > 9)
+    return invalid("png_compression must be in 0..9 (got " + std::to_string(png_compression) + ")");
   return true;
 }
 
+void encode_frame(const cv::Mat& bgr, const RecorderOptions& options,
+                  std::vector<unsigned char>& out) {
+  std::string why;
+  if (!options.is_valid(&why)) throw Error("recorder options: " + why);
+  out.clear();
+  if (options.frames == FrameEncoding::none || bgr.empty()) return;
+  if (bgr.depth() != CV_8U || (bgr.channels() != 3 && bgr.channels() != 1))
+    throw Error(
+        "encode_frame: the camera frame must be 8-bit BGR or grey (CV_8UC3, CV_8UC1), not " +
+        cv::typeToString(bgr.type()) + "; convert it first (cv::Mat::convertTo)");
+  const bool png = options.frames == FrameEncoding::png;
+  const std::vector<int> params =
+      png ? std::vector<int>{cv::IMWRITE_PNG_COMPRESSION, options.png_compression}
+          : std::vector<int>{cv::IMWRITE_JPEG_QUALITY, options.jpeg_quality};
+  bool ok = false;
+  try {
+    ok = cv::imencode(png ? ".png" : ".jpg", bgr, out, params);
+  } catch (const cv::Exception& e) {
+    throw Error("encode_frame: OpenCV cannot encode the " + std::to_string(bgr.cols) + "x" +
+                std::to_string(bgr.rows) + " frame as " + to_string(options.frames) + " (" +
+                e.what() + ")");
+  }
+  if (!ok)
+    throw Error("encode_frame: OpenCV cannot encode the " + std::to_string(bgr.cols) + "x" +
+                std::to_string(bgr.rows) + " frame as " + to_string(options.frames));
+}
+
 struct Recorder::Statements {
-  Stmt segment, frame, image, segment_count;
+  Stmt segment, frame, label, image, segment_count, frame_exists;
 };
 
 Recorder::Recorder(const std::string& path, const FeatureLayout& layout, const RunInfo& run,
@@ -194,20 +336,39 @@ Recorder::Recorder(const std::string& path, const FeatureLayout& layout, const R
     : path_(path), layout_(layout), options_(options) {
   std::string why;
   if (!options_.is_valid(&why)) throw Error("recorder options: " + why);
+  if (run.camera && !run.camera->is_valid())
+    throw Error(path_ + ": the run's camera " + run.camera->str() +
+                " is invalid; pass a camera with a positive size, rate and field of view, or "
+                "none");
   db_ = open_database(path, true);
   try {
-    // WAL: readers see committed segments while a flight is recorded; FULL: a commit is on disk
-    exec(db_, path_, "PRAGMA journal_mode = WAL");
-    exec(db_, path_, "PRAGMA synchronous = FULL");
-    exec(db_, path_, "PRAGMA foreign_keys = ON");
-    const bool existing = has_table(db_, path_, "meta");
+    // an existing file is checked before anything is written to it
+    const bool existing = !is_empty_database(db_, path_);
     if (existing) {
+      const int version = read_schema_version(db_, path_);
+      if (version != kRecordingSchemaVersion)
+        throw Error(path_ + ": a recording of schema version " + std::to_string(version) +
+                    "; version-" + std::to_string(version) +
+                    " recordings are read-only (this forestpilot appends to version " +
+                    std::to_string(kRecordingSchemaVersion) +
+                    " only): record into a new file, and read this one as it is (train, "
+                    "evaluate) or convert it by reading it and re-recording its frames");
       const FeatureLayout stored = read_layout(db_, path_);
       if (!(stored == layout_))
         throw Error(path_ + ": the recording holds features of layout '" + stored.describe() +
                     "' but this run makes '" + layout_.describe() +
                     "'; record into a new database or use the recording's extractor settings");
-    } else {
+      const auto camera = read_camera(db_, path_);
+      if (camera && run.camera && !same_camera(*camera, *run.camera))
+        throw Error(path_ + ": the recording's features come from a camera of " + camera->str() +
+                    " but this run's from " + run.camera->str() +
+                    "; record into a new database or fly with the recording's camera");
+    }
+    // WAL: readers see committed segments while a flight is recorded; FULL: a commit is on disk
+    exec(db_, path_, "PRAGMA journal_mode = WAL");
+    exec(db_, path_, "PRAGMA synchronous = FULL");
+    exec(db_, path_, "PRAGMA foreign_keys = ON");
+    if (!existing) {
       exec(db_, path_, "BEGIN");
       exec(db_, path_, kSchema);
       write_meta(db_, path_, "format", kFormat);
@@ -216,6 +377,7 @@ Recorder::Recorder(const std::string& path, const FeatureLayout& layout, const R
       write_meta(db_, path_, "feature_dim", std::to_string(layout_.dim()));
       write_meta(db_, path_, "world", run.world);
       write_meta(db_, path_, "seed", std::to_string(run.seed));
+      if (run.camera) write_meta(db_, path_, "camera", camera_to_json(*run.camera).dump());
       exec(db_, path_, "COMMIT");
     }
     stmt_ = std::make_unique<Statements>();
@@ -226,14 +388,20 @@ Recorder::Recorder(const std::string& path, const FeatureLayout& layout, const R
              "segments WHERE flight_id = ?1), ?2, ?3, ?4, ?5, ?6, 0)");
     stmt_->frame =
         Stmt(db_, path_,
-             "INSERT INTO frames (segment_id, frame_index, time_s, features, command, "
-             "expert_label, policy_command, intervention, x_m, y_m, yaw_rad, "
-             "lateral_velocity_mps, roll_rad, collision_obstacle, collision_kind) "
-             "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15)");
-    stmt_->image = Stmt(
-        db_, path_, "INSERT INTO frame_images (segment_id, frame_index, png) VALUES (?1, ?2, ?3)");
+             "INSERT INTO frames (segment_id, frame_index, time_s, command, policy_command, "
+             "intervention, x_m, y_m, yaw_rad, lateral_velocity_mps, roll_rad, "
+             "collision_obstacle, collision_kind, features) "
+             "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14)");
+    stmt_->label = Stmt(db_, path_,
+                        "INSERT OR REPLACE INTO labels (segment_id, frame_index, source, value, "
+                        "labeller) VALUES (?1, ?2, ?3, ?4, ?5)");
+    stmt_->image = Stmt(db_, path_,
+                        "INSERT INTO frame_images (segment_id, frame_index, encoding, data) "
+                        "VALUES (?1, ?2, ?3, ?4)");
     stmt_->segment_count =
         Stmt(db_, path_, "UPDATE segments SET frame_count = ?2 WHERE segment_id = ?1");
+    stmt_->frame_exists =
+        Stmt(db_, path_, "SELECT 1 FROM frames WHERE segment_id = ?1 AND frame_index = ?2");
   } catch (...) {
     stmt_.reset();
     sqlite3_close(db_);
@@ -255,6 +423,9 @@ std::int64_t Recorder::next_flight_id() const {
 
 void Recorder::begin_segment(const SegmentInfo& info) {
   assert(!segment_open_);
+  if (info.label_source.empty())
+    throw Error(path_ + ": a segment of flight " + std::to_string(info.flight_id) +
+                " with an empty label_source; name the labels' source (\"expert\", \"human\")");
   exec(db_, path_, "BEGIN IMMEDIATE");
   segment_open_ = true;
   sqlite3_stmt* s = stmt_->segment.get();
@@ -272,61 +443,87 @@ void Recorder::begin_segment(const SegmentInfo& info) {
   segment_id_ = sqlite3_last_insert_rowid(db_);
   flight_id_ = info.flight_id;
   frames_ = 0;
+  label_source_ = info.label_source;
+  labeller_ = info.labeller;
 }
 
 void Recorder::add_frame(const FrameRecord& f) {
   assert(segment_open_);
+  // check everything before writing anything
+  const auto where = [&] {
+    return path_ + ": flight " + std::to_string(flight_id_) + " frame " +
+           std::to_string(f.frame_index);
+  };
   if (static_cast<int>(f.features.size()) != layout_.dim())
-    throw Error(path_ + ": flight " + std::to_string(flight_id_) + " frame " +
-                std::to_string(f.frame_index) + " has " + std::to_string(f.features.size()) +
+    throw Error(where() + " has " + std::to_string(f.features.size()) +
                 " features but the recording's layout has " + std::to_string(layout_.dim()));
   for (std::size_t i = 0; i < f.features.size(); ++i)
     if (!std::isfinite(f.features[i]))
-      throw Error(path_ + ": flight " + std::to_string(flight_id_) + " frame " +
-                  std::to_string(f.frame_index) + ": feature " +
-                  layout_.feature_name(static_cast<int>(i)) + " is not finite");
+      throw Error(where() + ": feature " + layout_.feature_name(static_cast<int>(i)) +
+                  " is not finite");
+  if (f.label && !std::isfinite(*f.label))
+    throw Error(where() + ": the " + label_source_ +
+                " label is not finite; pass no label (std::nullopt) instead");
+  if (!f.image.empty() && options_.frames == FrameEncoding::none)
+    throw Error(where() +
+                " carries an image but the recorder stores none; open the Recorder with "
+                "RecorderOptions::frames = png or jpeg, or pass no image");
+  if (!f.image.empty() && !has_signature(f.image, options_.frames))
+    throw Error(where() + ": the image is not " + to_string(options_.frames) +
+                " (the recorder's encoding); encode it with encode_frame(frame, "
+                "recorder.options(), bytes)");
+
+  // the frame
   sqlite3_stmt* s = stmt_->frame.get();
   sqlite3_reset(s);
   sqlite3_bind_int64(s, 1, segment_id_);
   sqlite3_bind_int64(s, 2, f.frame_index);
   sqlite3_bind_double(s, 3, f.time_s);
-  sqlite3_bind_blob(s, 4, f.features.data(), static_cast<int>(f.features.size_bytes()),
-                    SQLITE_STATIC);
-  sqlite3_bind_double(s, 5, f.command);
-  if (f.expert_label)
-    sqlite3_bind_double(s, 6, *f.expert_label);
-  else
-    sqlite3_bind_null(s, 6);
-  if (f.policy_command)
-    sqlite3_bind_double(s, 7, *f.policy_command);
-  else
-    sqlite3_bind_null(s, 7);
-  sqlite3_bind_int(s, 8, f.intervention ? 1 : 0);
-  sqlite3_bind_double(s, 9, f.state.x_m);
-  sqlite3_bind_double(s, 10, f.state.y_m);
-  sqlite3_bind_double(s, 11, f.state.yaw_rad);
-  sqlite3_bind_double(s, 12, f.state.lateral_velocity_mps);
-  sqlite3_bind_double(s, 13, f.state.roll_rad);
+  sqlite3_bind_double(s, 4, f.command);
+  bind_optional(s, 5, f.policy_command);
+  sqlite3_bind_int(s, 6, f.intervention ? 1 : 0);
+  const auto& st = f.state;
+  bind_optional(s, 7, st ? std::optional(st->x_m) : std::nullopt);
+  bind_optional(s, 8, st ? std::optional(st->y_m) : std::nullopt);
+  bind_optional(s, 9, st ? std::optional(st->yaw_rad) : std::nullopt);
+  bind_optional(s, 10, st ? std::optional(st->lateral_velocity_mps) : std::nullopt);
+  bind_optional(s, 11, st ? std::optional(st->roll_rad) : std::nullopt);
   if (f.collision) {
-    sqlite3_bind_int64(s, 14, f.collision->obstacle_id);
-    sqlite3_bind_text(s, 15, f.collision->kind.c_str(), -1, SQLITE_TRANSIENT);
+    sqlite3_bind_int64(s, 12, f.collision->obstacle_id);
+    sqlite3_bind_text(s, 13, f.collision->kind.c_str(), -1, SQLITE_TRANSIENT);
   } else {
-    sqlite3_bind_null(s, 14);
-    sqlite3_bind_null(s, 15);
+    sqlite3_bind_null(s, 12);
+    sqlite3_bind_null(s, 13);
   }
+  sqlite3_bind_blob(s, 14, f.features.data(), static_cast<int>(f.features.size_bytes()),
+                    SQLITE_STATIC);
   if (sqlite3_step(s) != SQLITE_DONE)
     fail(db_, path_,
          "cannot store frame " + std::to_string(f.frame_index) + " of flight " +
              std::to_string(flight_id_));
-  if (options_.store_frames && !f.frame.empty()) {
-    if (!cv::imencode(".png", f.frame, png_,
-                      {cv::IMWRITE_PNG_COMPRESSION, options_.png_compression}))
-      throw Error(path_ + ": cannot encode frame " + std::to_string(f.frame_index) + " as PNG");
+
+  // its label
+  if (f.label) {
+    sqlite3_stmt* l = stmt_->label.get();
+    sqlite3_reset(l);
+    sqlite3_bind_int64(l, 1, segment_id_);
+    sqlite3_bind_int64(l, 2, f.frame_index);
+    sqlite3_bind_text(l, 3, label_source_.c_str(), -1, SQLITE_STATIC);
+    sqlite3_bind_double(l, 4, *f.label);
+    sqlite3_bind_text(l, 5, labeller_.c_str(), -1, SQLITE_STATIC);
+    if (sqlite3_step(l) != SQLITE_DONE)
+      fail(db_, path_, "cannot store the label of frame " + std::to_string(f.frame_index));
+  }
+
+  // its image
+  if (!f.image.empty()) {
     sqlite3_stmt* im = stmt_->image.get();
     sqlite3_reset(im);
     sqlite3_bind_int64(im, 1, segment_id_);
     sqlite3_bind_int64(im, 2, f.frame_index);
-    sqlite3_bind_blob(im, 3, png_.data(), static_cast<int>(png_.size()), SQLITE_STATIC);
+    const std::string encoding = to_string(options_.frames);
+    sqlite3_bind_text(im, 3, encoding.c_str(), -1, SQLITE_TRANSIENT);
+    sqlite3_bind_blob(im, 4, f.image.data(), static_cast<int>(f.image.size()), SQLITE_STATIC);
     if (sqlite3_step(im) != SQLITE_DONE)
       fail(db_, path_, "cannot store the image of frame " + std::to_string(f.frame_index));
   }
@@ -351,8 +548,68 @@ void Recorder::rollback_segment() {
   segment_open_ = false;
 }
 
+std::int64_t Recorder::write_labels(const std::string& source, const std::string& labeller,
+                                    std::span<const LabelRecord> labels) {
+  const auto where = [&](const LabelRecord& l) {
+    return path_ + ": label of source '" + source + "' for " +
+           frame_name(l.frame.segment_id, l.frame.frame_index);
+  };
+  if (segment_open_)
+    throw Error(path_ + ": cannot write labels of source '" + source + "' while segment " +
+                std::to_string(segment_id_) + " (flight " + std::to_string(flight_id_) +
+                ") is open; commit or roll back the segment first");
+  if (source.empty())
+    throw Error(path_ + ": labels with an empty source; name their source (\"human\", ...)");
+  for (const LabelRecord& l : labels)
+    if (!std::isfinite(l.value))
+      throw Error(where(l) + " is not finite; leave the frame unlabelled instead");
+  if (labels.empty()) return 0;
+
+  // one transaction: every label or none
+  exec(db_, path_, "BEGIN IMMEDIATE");
+  try {
+    for (const LabelRecord& l : labels) {
+      sqlite3_stmt* e = stmt_->frame_exists.get();
+      sqlite3_reset(e);
+      sqlite3_bind_int64(e, 1, l.frame.segment_id);
+      sqlite3_bind_int64(e, 2, l.frame.frame_index);
+      const int rc = sqlite3_step(e);
+      if (rc == SQLITE_DONE)
+        throw Error(where(l) +
+                    ": no such frame in the recording; label committed frames only "
+                    "(RecordingReader::for_each_sample gives their segment_id and frame_index)");
+      if (rc != SQLITE_ROW) fail(db_, path_, "cannot look up " + where(l));
+      sqlite3_stmt* s = stmt_->label.get();
+      sqlite3_reset(s);
+      sqlite3_bind_int64(s, 1, l.frame.segment_id);
+      sqlite3_bind_int64(s, 2, l.frame.frame_index);
+      sqlite3_bind_text(s, 3, source.c_str(), -1, SQLITE_STATIC);
+      sqlite3_bind_double(s, 4, l.value);
+      sqlite3_bind_text(s, 5, labeller.c_str(), -1, SQLITE_STATIC);
+      if (sqlite3_step(s) != SQLITE_DONE) fail(db_, path_, "cannot store the " + where(l));
+    }
+    sqlite3_reset(stmt_->frame_exists.get());
+    exec(db_, path_, "COMMIT");
+  } catch (...) {
+    sqlite3_reset(stmt_->frame_exists.get());
+    sqlite3_exec(db_, "ROLLBACK", nullptr, nullptr, nullptr);
+    throw;
+  }
+  return static_cast<std::int64_t>(labels.size());
+}
+
 RecordingReader::RecordingReader(const std::string& path)
-    : path_(path), db_(open_database(path, false)), layout_([&] {
+    : path_(path),
+      db_(open_database(path, false)),
+      version_([&] {
+        try {
+          return read_schema_version(db_, path_);
+        } catch (...) {
+          sqlite3_close(db_);
+          throw;
+        }
+      }()),
+      layout_([&] {
         try {
           return read_layout(db_, path_);
         } catch (...) {
@@ -369,6 +626,7 @@ RunInfo RecordingReader::run() const {
   RunInfo r;
   r.world = read_meta(db_, path_, "world").value_or("");
   r.seed = std::stoull(read_meta(db_, path_, "seed").value_or("0"));
+  r.camera = read_camera(db_, path_);
   return r;
 }
 
@@ -390,10 +648,34 @@ std::vector<SegmentRecord> RecordingReader::segments() const {
 
 namespace {
 
-// the WHERE clause of a sample filter over frames f joined with segments s
-std::string filter_sql(const SampleFilter& filter) {
-  std::string where = "WHERE 1";
-  if (filter.require_label) where += " AND f.expert_label IS NOT NULL";
+// The frames f (joined with their segments s) passing a sample filter, and the label of the
+// filter's source: "FROM ... WHERE ..." and the label's SQL expression. Version 2 joins the labels
+// l of the source bound to ?1 (on their primary key); version 1 has the expert's labels only, in
+// the frames' expert_label column, and uses no parameter.
+struct FramesSql {
+  std::string from_where;
+  std::string label;
+  bool binds_source = false;
+};
+
+FramesSql frames_sql(int version, const SampleFilter& filter) {
+  FramesSql q;
+  // CROSS JOIN fixes the loop order (SQLite never reorders it): segments in (flight, segment)
+  // order, their frames by index, each frame's label by primary key; so rows come out in the
+  // order asked for, one at a time, without sorting (a sort would hold every feature vector)
+  q.from_where = "FROM segments s CROSS JOIN frames f ON f.segment_id = s.segment_id";
+  std::string where = " WHERE 1";
+  if (version >= 2) {
+    q.from_where += filter.require_label ? " CROSS JOIN" : " LEFT JOIN";
+    q.from_where +=
+        " labels l ON l.segment_id = f.segment_id AND l.frame_index = f.frame_index AND "
+        "l.source = ?1";
+    q.label = "l.value";
+    q.binds_source = true;
+  } else {
+    q.label = filter.label_source == "expert" ? "f.expert_label" : "NULL";
+    if (filter.require_label) where += " AND " + q.label + " IS NOT NULL";
+  }
   if (!filter.iterations.empty()) {
     where += " AND s.iteration IN (";
     for (std::size_t i = 0; i < filter.iterations.size(); ++i) {
@@ -412,25 +694,38 @@ std::string filter_sql(const SampleFilter& filter) {
     }
     where += ")";
   }
-  return where;
+  q.from_where += where;
+  return q;
+}
+
+// Prepares `sql` over frames_sql() and binds the label source when it takes one.
+Stmt prepare(sqlite3* db, const std::string& path, const std::string& sql, const FramesSql& q,
+             const SampleFilter& filter) {
+  Stmt s(db, path, sql.c_str());
+  if (q.binds_source)
+    sqlite3_bind_text(s.get(), 1, filter.label_source.c_str(), -1, SQLITE_TRANSIENT);
+  return s;
 }
 
 }  // namespace
 
 std::vector<FlightRecord> RecordingReader::flights(const SampleFilter& filter) const {
+  const FramesSql q = frames_sql(version_, filter);
   const std::string sql =
       "SELECT s.flight_id, MIN(s.iteration), MIN(s.world), MIN(s.seed), COUNT(DISTINCT "
       "s.segment_id), (SELECT SUM(frame_count) FROM segments WHERE flight_id = s.flight_id), "
-      "COUNT(*) FROM frames f JOIN segments s ON f.segment_id = s.segment_id " +
-      filter_sql(filter) + " GROUP BY s.flight_id ORDER BY s.flight_id";
-  Stmt s(db_, path_, sql.c_str());
+      "COUNT(*) " +
+      q.from_where + " GROUP BY s.flight_id ORDER BY s.flight_id";
+  Stmt s = prepare(db_, path_, sql, q, filter);
   std::vector<FlightRecord> out;
-  while (sqlite3_step(s.get()) == SQLITE_ROW) {
+  int rc = 0;
+  while ((rc = sqlite3_step(s.get())) == SQLITE_ROW) {
     sqlite3_stmt* r = s.get();
     out.push_back({sqlite3_column_int64(r, 0), sqlite3_column_int(r, 1), column_text(r, 2),
                    to_seed(sqlite3_column_int64(r, 3)), sqlite3_column_int(r, 4),
                    sqlite3_column_int64(r, 5), sqlite3_column_int64(r, 6)});
   }
+  if (rc != SQLITE_DONE) fail(db_, path_, "reading the flights failed");
   return out;
 }
 
@@ -443,11 +738,12 @@ std::vector<int> RecordingReader::iterations() const {
 
 std::int64_t RecordingReader::for_each_sample(
     const SampleFilter& filter, const std::function<void(const Sample&)>& visit) const {
-  const std::string sql =
-      "SELECT f.features, f.expert_label, f.command, s.flight_id, s.iteration, f.frame_index, "
-      "f.intervention FROM frames f JOIN segments s ON f.segment_id = s.segment_id " +
-      filter_sql(filter) + " ORDER BY s.flight_id, s.segment_index, f.frame_index";
-  Stmt s(db_, path_, sql.c_str());
+  const FramesSql q = frames_sql(version_, filter);
+  const std::string sql = "SELECT f.features, " + q.label +
+                          ", f.command, s.flight_id, s.iteration, f.frame_index, "
+                          "f.intervention, s.segment_id " +
+                          q.from_where + " ORDER BY s.flight_id, s.segment_index, f.frame_index";
+  Stmt s = prepare(db_, path_, sql, q, filter);
   const int d = layout_.dim();
   std::vector<float> buffer(d);  // BLOBs need not be aligned for float
   std::int64_t count = 0;
@@ -458,6 +754,7 @@ std::int64_t RecordingReader::for_each_sample(
     sample.flight_id = sqlite3_column_int64(r, 3);
     sample.iteration = sqlite3_column_int(r, 4);
     sample.frame_index = sqlite3_column_int64(r, 5);
+    sample.segment_id = sqlite3_column_int64(r, 7);
     const auto where = [&] {
       return path_ + ": flight " + std::to_string(sample.flight_id) + " frame " +
              std::to_string(sample.frame_index);
@@ -486,17 +783,57 @@ std::int64_t RecordingReader::for_each_sample(
   return count;
 }
 
-std::vector<unsigned char> RecordingReader::frame_png(std::int64_t segment_id,
-                                                      std::int64_t frame_index) const {
-  Stmt s(db_, path_, "SELECT png FROM frame_images WHERE segment_id = ?1 AND frame_index = ?2");
+LabelCoverage RecordingReader::label_coverage(const std::string& source,
+                                              const std::vector<int>& iterations) const {
+  SampleFilter filter;
+  filter.iterations = iterations;
+  filter.label_source = source;
+  filter.require_label = false;
+  const FramesSql q = frames_sql(version_, filter);
+  Stmt s =
+      prepare(db_, path_, "SELECT COUNT(*), COUNT(" + q.label + ") " + q.from_where, q, filter);
+  if (sqlite3_step(s.get()) != SQLITE_ROW) fail(db_, path_, "counting the labels failed");
+  return {sqlite3_column_int64(s.get(), 0), sqlite3_column_int64(s.get(), 1)};
+}
+
+std::vector<std::string> RecordingReader::label_sources() const {
+  Stmt s(db_, path_,
+         version_ >= 2 ? "SELECT DISTINCT source FROM labels ORDER BY source"
+                       : "SELECT 'expert' FROM frames WHERE expert_label IS NOT NULL LIMIT 1");
+  std::vector<std::string> out;
+  int rc = 0;
+  while ((rc = sqlite3_step(s.get())) == SQLITE_ROW) out.push_back(column_text(s.get(), 0));
+  if (rc != SQLITE_DONE) fail(db_, path_, "reading the label sources failed");
+  return out;
+}
+
+cv::Mat RecordingReader::frame_image(std::int64_t segment_id, std::int64_t frame_index) const {
+  if (!has_table(db_, path_, "frame_images")) return {};
+  Stmt s(db_, path_,
+         version_ >= 2 ? "SELECT data FROM frame_images WHERE segment_id = ?1 AND frame_index = ?2"
+                       : "SELECT png FROM frame_images WHERE segment_id = ?1 AND frame_index = ?2");
   sqlite3_bind_int64(s.get(), 1, segment_id);
   sqlite3_bind_int64(s.get(), 2, frame_index);
-  std::vector<unsigned char> out;
-  if (sqlite3_step(s.get()) == SQLITE_ROW) {
-    const auto* p = static_cast<const unsigned char*>(sqlite3_column_blob(s.get(), 0));
-    out.assign(p, p + sqlite3_column_bytes(s.get(), 0));
+  const int rc = sqlite3_step(s.get());
+  if (rc == SQLITE_DONE) return {};
+  if (rc != SQLITE_ROW)
+    fail(db_, path_, "cannot read the image of " + frame_name(segment_id, frame_index));
+  const int bytes = sqlite3_column_bytes(s.get(), 0);
+  const void* data = sqlite3_column_blob(s.get(), 0);
+  cv::Mat image;
+  if (bytes > 0) {
+    try {
+      // imdecode only reads the buffer it is given
+      const cv::Mat encoded(1, bytes, CV_8U, const_cast<void*>(data));
+      image = cv::imdecode(encoded, cv::IMREAD_COLOR);
+    } catch (const cv::Exception&) {
+      image.release();
+    }
   }
-  return out;
+  if (image.empty())
+    throw Error(path_ + ": the stored image of " + frame_name(segment_id, frame_index) +
+                " cannot be decoded (" + std::to_string(bytes) + " bytes); the file is corrupt");
+  return image;
 }
 
 }  // namespace forestpilot

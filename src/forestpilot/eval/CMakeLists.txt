@@ -9,6 +9,7 @@ forestpilot_layer(eval
     forestpilot::dagger
     nlohmann_json::nlohmann_json
   PRIVATE_DEPS
+    Boost::headers
     opencv_imgcodecs
     opencv_imgproc
 )

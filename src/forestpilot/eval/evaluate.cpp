@@ -7,15 +7,18 @@
 
 #include "forestpilot/core/error.hpp"
 #include "forestpilot/core/stopwatch.hpp"
+#include "forestpilot/dagger/lines.hpp"
 
 namespace forestpilot {
 
 namespace {
-constexpr double kTestOffset_m = 20000.0;
-constexpr double kLineSpacing_m = 100.0;
 
 nlohmann::json number(double v) {
   return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(std::isnan(v) ? "nan" : "inf");
+}
+
+nlohmann::json interval(const DistancePerFailure& d) {
+  return nlohmann::json::array({number(d.low_m), number(d.high_m)});
 }
 }  // namespace
 
@@ -62,7 +65,8 @@ std::vector<RolloutSpec> test_flights(const sim::World& world, const EvaluationO
       spec.flight_id = id++;
       spec.iteration = 0;
       spec.seed = derive_seed(seed, "test", static_cast<std::uint64_t>(k));
-      spec.start_y_m = kTestOffset_m + kLineSpacing_m * (seed * options.flights_per_seed + k);
+      spec.start_y_m = start_line_y(
+          LineArea::test, static_cast<std::int64_t>(seed * options.flights_per_seed + k), "test");
       spec.distance_m = options.distance_m / options.flights_per_seed;
       specs.push_back(spec);
     }
@@ -70,17 +74,15 @@ std::vector<RolloutSpec> test_flights(const sim::World& world, const EvaluationO
   return specs;
 }
 
-EvaluationResult evaluate(const sim::World& world, Controller controller,
-                          std::shared_ptr<const LinearModel> model, const std::string& name,
-                          const EvaluationOptions& options,
-                          const std::function<void(std::string_view)>& progress) {
+EvaluationResult evaluate(const sim::World& world, const PilotFactory& pilot,
+                          const std::string& name, const EvaluationOptions& options,
+                          const ProgressFn& progress) {
   std::string error;
   if (!options.is_valid(&error)) throw Error("evaluation options: " + error);
   Stopwatch watch;
   auto specs = test_flights(world, options);
   for (auto& s : specs) {
-    s.controller = controller;
-    s.model = model;
+    s.pilot = pilot;
     s.pilot_name = name;
   }
   // one metrics observer per flight, owned here
@@ -149,8 +151,11 @@ nlohmann::json EvaluationResult::to_json() const {
           {"failures", failures},
           {"failure_count", t.failure_count()},
           {"distance_per_failure_m", number(t.distance_per_failure())},
+          {"distance_per_failure_95_m", interval(t.per_failure())},
           {"distance_per_failure_excluding_fov_and_foliage_m",
            number(t.distance_per_failure_excluding_fov_and_foliage())},
+          {"distance_per_failure_excluding_fov_and_foliage_95_m",
+           interval(t.per_failure_excluding_fov_and_foliage())},
           {"trees_passed", t.trees_passed},
           {"metres_per_tree_passed", number(t.metres_per_tree_passed())},
           {"actively_avoided_share", number(t.active_share())},
@@ -176,16 +181,17 @@ std::string metrics_table(const std::vector<EvaluationResult>& results) {
     return std::string(buf);
   };
   std::ostringstream os;
-  char line[256];
-  std::snprintf(line, sizeof(line), "%-14s %9s %8s %12s %14s %11s %8s %10s\n", "pilot", "distance",
-                "failures", "m/failure", "m/failure excl", "m/tree", "active", "imitation");
+  char line[320];
+  std::snprintf(line, sizeof(line), "%-14s %9s %8s %25s %25s %9s %8s %10s\n", "pilot", "distance",
+                "failures", "m/failure [95%]", "excl fov,branch [95%]", "m/tree", "active",
+                "imitation");
   os << line;
   for (const auto& r : results) {
     const auto& t = r.totals;
     const double active = t.active_share();
-    std::snprintf(line, sizeof(line), "%-14s %8.0fm %8d %12s %14s %11s %8s %10s\n", r.pilot.c_str(),
-                  t.distance_m, t.failure_count(), fmt(t.distance_per_failure()).c_str(),
-                  fmt(t.distance_per_failure_excluding_fov_and_foliage()).c_str(),
+    std::snprintf(line, sizeof(line), "%-14s %8.0fm %8d %25s %25s %9s %8s %10s\n", r.pilot.c_str(),
+                  t.distance_m, t.failure_count(), t.per_failure().str().c_str(),
+                  t.per_failure_excluding_fov_and_foliage().str().c_str(),
                   fmt(t.metres_per_tree_passed()).c_str(),
                   std::isnan(active) ? "-" : fmt(100 * active, "%").c_str(),
                   imitation(r.imitation_mse).c_str());

@@ -1,10 +1,10 @@
 // Evaluation flights: a pilot (a learned policy or a baseline) flown on test lines of a world, with
 // the paper's metrics (metrics.hpp) and the imitation loss against the expert.
 //
-// Test lines start at y = 20 km + 100 m * seed, far from the training lines DAgger flies (y >= 0,
-// a few km at most) and from its validation lines (y < -40 km), so a policy is tested on forest it
-// never saw; every pilot flies the same lines with the same seeds. In the arena every scenario is
-// flown once per seed.
+// Test lines are in the test area of dagger/lines.hpp (y >= 20 km), away from every training line
+// (y < 20 km by construction) and validation line (y <= -40 km), so a policy is tested on forest
+// it never saw; every pilot flies the same lines with the same seeds. In the arena every scenario
+// is flown once per seed.
 #pragma once
 
 #include <memory>
@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "forestpilot/core/progress.hpp"
 #include "forestpilot/dagger/rollout.hpp"
 #include "forestpilot/eval/metrics.hpp"
 
@@ -42,11 +43,11 @@ struct EvaluationResult {
 // The test lines of `world` for `options` (flight ids 500001...).
 std::vector<RolloutSpec> test_flights(const sim::World& world, const EvaluationOptions& options);
 
-// Flies `controller` (with `model` for a policy) on the test lines. `name` labels the pilot.
-EvaluationResult evaluate(const sim::World& world, Controller controller,
-                          std::shared_ptr<const LinearModel> model, const std::string& name,
-                          const EvaluationOptions& options,
-                          const std::function<void(std::string_view)>& progress = {});
+// Flies the pilot `pilot` makes (empty: the simulated expert) on the test lines. `name` labels
+// the pilot.
+EvaluationResult evaluate(const sim::World& world, const PilotFactory& pilot,
+                          const std::string& name, const EvaluationOptions& options,
+                          const ProgressFn& progress = {});
 
 // A terminal table of several results side by side.
 std::string metrics_table(const std::vector<EvaluationResult>& results);

@@ -1,7 +1,9 @@
 #include "forestpilot/eval/metrics.hpp"
 
 #include <algorithm>
+#include <boost/math/special_functions/gamma.hpp>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 
 namespace forestpilot {
@@ -38,6 +40,35 @@ double per(double distance, int count) {
   return count > 0 ? distance / count : std::numeric_limits<double>::infinity();
 }
 }  // namespace
+
+DistancePerFailure distance_per_failure(double distance_m, int failures) {
+  DistancePerFailure d;
+  d.distance_m = distance_m;
+  d.failures = failures;
+  d.value_m = per(distance_m, failures);
+  // chi2(p; 2k) / 2 is the p-quantile of a Gamma(k, 1): boost's gamma_p_inv
+  const double rate_low = failures > 0 ? boost::math::gamma_p_inv(failures, 0.025) : 0.0;
+  const double rate_high = boost::math::gamma_p_inv(failures + 1, 0.975);
+  d.low_m = distance_m / rate_high;
+  d.high_m = rate_low > 0 ? distance_m / rate_low : std::numeric_limits<double>::infinity();
+  return d;
+}
+
+std::string DistancePerFailure::str() const {
+  char buf[96];
+  if (failures == 0)
+    std::snprintf(buf, sizeof(buf), "none in %.0f m [>= %.1f]", distance_m, low_m);
+  else
+    std::snprintf(buf, sizeof(buf), "%.1f [%.1f, %.1f]", value_m, low_m, high_m);
+  return buf;
+}
+
+DistancePerFailure MetricsTotals::per_failure() const {
+  return forestpilot::distance_per_failure(distance_m, failure_count());
+}
+DistancePerFailure MetricsTotals::per_failure_excluding_fov_and_foliage() const {
+  return forestpilot::distance_per_failure(distance_m, failure_count_excluding_fov_and_foliage());
+}
 
 double MetricsTotals::distance_per_failure() const {
   return per(distance_m, failure_count());

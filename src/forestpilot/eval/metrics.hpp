@@ -62,6 +62,25 @@ struct FrameFacts {
   std::vector<Impact> impacts;     // collisions during the step that led to this frame
 };
 
+// A distance per failure with its 95% interval. Failures are taken as a Poisson process over the
+// distance flown: with k failures in D metres the exact (Garwood) interval of the failure rate is
+// [chi2(0.025; 2k) / 2, chi2(0.975; 2k + 2) / 2] / D, so 10 failures in 360 m give [20, 75] m per
+// failure; with no failure the interval is [D / 3.69, infinity).
+struct DistancePerFailure {
+  double distance_m = 0.0;  // what it was measured over
+  int failures = 0;
+  double value_m = 0.0;  // distance / failures (+inf without failure)
+  double low_m = 0.0;    // 95% interval
+  double high_m = 0.0;   // +inf without failure
+  // "36.4 [26.0, 54.6]" (m, value and 95% interval); without failure "none in 400 m [>= 108.4]"
+  std::string str() const;
+  // True when the two 95% intervals overlap: the test does not rank the two pilots.
+  bool overlaps(const DistancePerFailure& o) const {
+    return low_m <= o.high_m && o.low_m <= high_m;
+  }
+};
+DistancePerFailure distance_per_failure(double distance_m, int failures);
+
 struct MetricsTotals {
   int flights = 0;
   double distance_m = 0.0;
@@ -79,6 +98,9 @@ struct MetricsTotals {
   // distance / failures; +inf with no failure.
   double distance_per_failure() const;
   double distance_per_failure_excluding_fov_and_foliage() const;
+  // The same with their 95% intervals.
+  DistancePerFailure per_failure() const;
+  DistancePerFailure per_failure_excluding_fov_and_foliage() const;
   double metres_per_tree_passed() const;  // +inf when none passed
   double active_share() const;            // NaN when none passed
   double intervention_share() const;      // of flights

@@ -14,6 +14,7 @@
 #include "forestpilot/data/recording.hpp"
 #include "forestpilot/eval/plots.hpp"
 #include "forestpilot/eval/reproduce.hpp"
+#include "forestpilot/pilots/pilot_factory.hpp"
 #include "forestpilot/sim/map.hpp"
 #include "forestpilot/vision/windows.hpp"
 
@@ -21,18 +22,17 @@ namespace forestpilot {
 
 namespace fs = std::filesystem;
 
-std::vector<double> window_contributions(const LinearModel& model, std::span<const float> x) {
-  const FeatureLayout& layout = model.layout;
+std::vector<double> window_contributions(const FeatureAttribution& attribution,
+                                         const FeatureLayout& layout, std::span<const float> x) {
   const int groups = static_cast<int>(layout.groups().size());
   std::vector<double> out(static_cast<std::size_t>(layout.window_count() + 1) * groups, 0.0);
+  std::vector<double> per_feature(layout.dim());
+  attribution.contributions(x, per_feature);
   const auto group_of = layout.group_of_features();
   const auto window_of = layout.window_of_features();
   for (int i = 0; i < layout.dim(); ++i) {
-    const double s = model.normalization.scale[i];
-    if (!(s > 0)) continue;
-    const double c = model.weights[i] * (x[i] - model.normalization.mean[i]) / s;
     const int w = window_of[i] < 0 ? layout.window_count() : window_of[i];
-    out[static_cast<std::size_t>(w) * groups + group_of[i]] += c;
+    out[static_cast<std::size_t>(w) * groups + group_of[i]] += per_feature[i];
   }
   return out;
 }
@@ -48,10 +48,9 @@ cv::Mat draw_command_lines(const cv::Mat& frame, double policy, double expert) {
   return img;
 }
 
-cv::Mat draw_contributions(const cv::Mat& frame, const LinearModel& model,
+cv::Mat draw_contributions(const cv::Mat& frame, const FeatureLayout& layout,
                            const std::vector<double>& contributions, int group, double scale_px) {
   cv::Mat img = frame.clone();
-  const FeatureLayout& layout = model.layout;
   const int groups = static_cast<int>(layout.groups().size());
   const WindowGrid g = make_window_grid(frame.cols, frame.rows, layout.grid_x(), layout.grid_y());
   for (int k = 0; k < layout.window_count(); ++k) {
@@ -193,21 +192,20 @@ cv::Mat trajectory_map(const ExperimentResult& ex, const sim::World& world) {
 }
 
 // Mean |contribution| of each visual group per bin of the predicted command, over a recording.
-cv::Mat contribution_by_strength(const LinearModel& model, const std::string& db,
-                                 std::string* note) {
-  const FeatureLayout& layout = model.layout;
+cv::Mat contribution_by_strength(const Policy& policy, const FeatureAttribution& attribution,
+                                 const std::string& db, std::string* note) {
+  const FeatureLayout& layout = policy.info().layout;
   const int groups = static_cast<int>(layout.groups().size());
   const std::vector<std::string> bins = {"<-0.5",   "-0.5..-0.25", "-0.25..0",
                                          "0..0.25", "0.25..0.5",   ">0.5"};
   std::vector<std::vector<double>> sums(groups, std::vector<double>(bins.size(), 0.0));
   std::vector<int> counts(bins.size(), 0);
   RecordingReader reader(db);
-  LinearPolicy policy(model);
   std::int64_t n = 0;
   reader.for_each_sample({}, [&](const Sample& s) {
     const double u = policy.predict(s.features);
     const int b = u < -0.5 ? 0 : u < -0.25 ? 1 : u < 0 ? 2 : u < 0.25 ? 3 : u < 0.5 ? 4 : 5;
-    const auto c = window_contributions(model, s.features);
+    const auto c = window_contributions(attribution, layout, s.features);
     for (int gi = 0; gi < groups; ++gi) {
       double total = 0.0;
       for (int k = 0; k <= layout.window_count(); ++k)
@@ -272,7 +270,10 @@ void write_report(const ReproduceResult& result, const std::string& dir,
          << num(it.imitation_mse, 4) << " | " << lambda << " |\n";
     };
     for (const auto& it : ex.dagger.iterations)
-      iteration_row(std::to_string(it.iteration), it, num(it.training.lambda, 1));
+      iteration_row(std::to_string(it.iteration), it,
+                    it.training.details.contains("lambda")
+                        ? num(it.training.details["lambda"].get<double>(), 1)
+                        : std::string("-"));
     // the last policy's own flights: not trained on, so no lambda
     if (ex.dagger.validation.flights > 0) iteration_row("validation", ex.dagger.validation, "-");
     md << "\nPolicy selection (imitation loss of each policy on flights it flew itself): ";
@@ -319,10 +320,10 @@ void write_report(const ReproduceResult& result, const std::string& dir,
           park    ? "~50"
           : dense ? "~40"
                   : "",
-          [](const EvaluationResult& r) { return num(r.totals.distance_per_failure()); });
+          [](const EvaluationResult& r) { return r.totals.per_failure().str(); });
       row("m per failure (excl. FOV, branches)", park || dense ? "~120" : "",
           [](const EvaluationResult& r) {
-            return num(r.totals.distance_per_failure_excluding_fov_and_foliage());
+            return r.totals.per_failure_excluding_fov_and_foliage().str();
           });
       row("m per tree passed",
           park    ? "7.5"
@@ -348,7 +349,22 @@ void write_report(const ReproduceResult& result, const std::string& dir,
           for (const auto& f : r.flights) n += f.goal_reached && f.collisions.empty();
           return std::to_string(n) + "/" + std::to_string(r.flights.size());
         });
-      md << "\n";
+      md << "\nm per failure: the value and its 95% interval (failures as a Poisson process over "
+            "the distance flown).";
+      // a ranking only where the intervals say so
+      const auto* dagger = find(rs, "dagger");
+      for (const char* other : {"cloning", "flow-balance", "straight"}) {
+        const auto* o = find(rs, other);
+        if (!dagger || !o) continue;
+        const auto a = dagger->totals.per_failure(), b = o->totals.per_failure();
+        md << " DAgger against " << other << ": "
+           << (a.overlaps(b) ? "the intervals overlap, this test does not rank them"
+                             : std::string(a.value_m > b.value_m ? "DAgger flies farther"
+                                                                 : "DAgger flies less far") +
+                                   ", the intervals do not overlap")
+           << ".";
+      }
+      md << "\n\n";
     };
     table(ex.test,
           ex.world + (arena ? " scenarios, no takeover" : " (new lines of the training forest)"));
@@ -409,22 +425,22 @@ void write_report(const ReproduceResult& result, const std::string& dir,
     }
     // frames with command lines and contributions, from a short labelled flight of the policy
     try {
-      const auto model =
-          std::make_shared<const LinearModel>(LinearModel::load(ex.dagger.best_model_path));
+      const auto policy = load_policy(ex.dagger.best_model_path);
+      const FeatureLayout& layout = policy->info().layout;
+      const FeatureAttribution* attribution = policy->attribution();
       EvaluationOptions eo;
       eo.seeds = {result.options.seed};
       eo.distance_m = arena ? 10.0 : std::min(60.0, result.scale.park_test_m);
       auto specs = test_flights(world, eo);
       // the arena: its last scenario has two obstacles (the first is empty)
       specs.erase(specs.begin(), specs.end() - 1);
-      specs[0].controller = Controller::policy;
-      specs[0].model = model;
+      specs[0].pilot = policy_pilot_factory(policy, false, "dagger");
       specs[0].pilot_name = "dagger";
       FrameGrabber grabber;
       RolloutOptions ro;
       ro.safety_takeover = false;
-      ro.features.grid_x = model->layout.grid_x();
-      ro.features.grid_y = model->layout.grid_y();
+      ro.features.grid_x = layout.grid_x();
+      ro.features.grid_y = layout.grid_y();
       run_rollouts(world, specs, ro, 1, {}, [&](std::size_t, const sim::SimVehicle&) {
         return static_cast<FlightObserver*>(&grabber);
       });
@@ -441,28 +457,33 @@ void write_report(const ReproduceResult& result, const std::string& dir,
         md << "![Camera frames](figures/frames_" << tag
            << ".png)\n\n*Camera frames of a DAgger policy flight: white line = the policy's "
               "command, red line = the expert's (centre = straight, left edge = full left).*\n\n";
+      }
+      if (!attribution) {
+        md << "*The policy's format (" << policy->info().format
+           << ") offers no per-feature contributions: no contribution figures.*\n\n";
+      } else if (!grabs.empty()) {
         // contributions of the strongest frame, per group
         const Grab& g = *std::max_element(
             grabs.begin(), grabs.end(),
             [](const Grab& a, const Grab& b) { return std::abs(a.policy) < std::abs(b.policy); });
-        const auto c = window_contributions(*model, g.features);
+        const auto c = window_contributions(*attribution, layout, g.features);
         double max_c = 1e-9;
-        const int groups = static_cast<int>(model->layout.groups().size());
-        for (int k = 0; k < model->layout.window_count(); ++k)
+        const int groups = static_cast<int>(layout.groups().size());
+        for (int k = 0; k < layout.window_count(); ++k)
           for (int gi = 0; gi < groups; ++gi)
             max_c = std::max(max_c, std::abs(c[static_cast<std::size_t>(k) * groups + gi]));
-        const double px = 0.45 * g.frame.cols / model->layout.grid_x() / max_c;
+        const double px = 0.45 * g.frame.cols / layout.grid_x() / max_c;
         std::vector<cv::Mat> panels;
         std::vector<std::string> names;
         for (int gi = 0; gi < groups; ++gi)
-          if (model->layout.groups()[gi].per_window) {
+          if (layout.groups()[gi].per_window) {
             double total = 0.0;
-            for (int k = 0; k <= model->layout.window_count(); ++k)
+            for (int k = 0; k <= layout.window_count(); ++k)
               total += c[static_cast<std::size_t>(k) * groups + gi];
-            panels.push_back(draw_contributions(g.frame, *model, c, gi, px));
-            names.push_back(model->layout.groups()[gi].name + " " + num(total, 2));
+            panels.push_back(draw_contributions(g.frame, layout, c, gi, px));
+            names.push_back(layout.groups()[gi].name + " " + num(total, 2));
           }
-        panels.push_back(draw_contributions(g.frame, *model, c, -1, px / 2));
+        panels.push_back(draw_contributions(g.frame, layout, c, -1, px / 2));
         names.push_back("combined, command " + num(g.policy, 2));
         save(out / "figures" / ("contributions_" + tag + ".png"),
              plots::hstack(panels, names, 180));
@@ -474,10 +495,10 @@ void write_report(const ReproduceResult& result, const std::string& dir,
       const fs::path last_db =
           fs::path(ex.dagger.iterations.back().model_path).parent_path() /
           ("iteration-" + std::to_string(ex.dagger.iterations.back().iteration) + ".db");
-      if (fs::exists(last_db)) {
+      if (attribution && fs::exists(last_db)) {
         std::string note;
         save(out / "figures" / ("contribution_by_strength_" + tag + ".png"),
-             contribution_by_strength(*model, last_db.string(), &note));
+             contribution_by_strength(*policy, *attribution, last_db.string(), &note));
         md << "![Contribution by command strength](figures/contribution_by_strength_" << tag
            << ".png)\n\n*Share of each group in the absolute contribution, by predicted command ("
            << note

@@ -11,23 +11,24 @@
 #include <string_view>
 #include <vector>
 
-#include "forestpilot/learning/linear_model.hpp"
+#include "forestpilot/learning/policy.hpp"
 
 namespace forestpilot {
 
 struct ReproduceResult;
 
-// Contribution of each feature to the normalized prediction u = b + sum_i w_i (x_i - m_i) / s_i,
-// summed per (window, group): out[window * groups + group], flight groups in window -1 (appended
-// after the windows: out[windows * groups + group]).
-std::vector<double> window_contributions(const LinearModel& model, std::span<const float> x);
+// Each feature's contribution to the command (a policy's FeatureAttribution: for the linear model
+// w_i (x_i - m_i) / s_i), summed per (window, group): out[window * groups + group], flight groups
+// in window -1 (appended after the windows: out[windows * groups + group]).
+std::vector<double> window_contributions(const FeatureAttribution& attribution,
+                                         const FeatureLayout& layout, std::span<const float> x);
 
 // A frame with the policy's command as a white vertical line and the expert's as a red one; a
 // line at the centre means 0, at the left edge +1 (full left).
 cv::Mat draw_command_lines(const cv::Mat& frame, double policy, double expert);
 
 // Arrows of one group's (or all groups', group = -1) contributions at the window centres.
-cv::Mat draw_contributions(const cv::Mat& frame, const LinearModel& model,
+cv::Mat draw_contributions(const cv::Mat& frame, const FeatureLayout& layout,
                            const std::vector<double>& contributions, int group, double scale_px);
 
 // Writes report.md and the figures into `dir`.

@@ -7,9 +7,10 @@
 
 #include "forestpilot/core/error.hpp"
 #include "forestpilot/core/stopwatch.hpp"
-#include "forestpilot/data/recording.hpp"
+#include "forestpilot/data/datasets.hpp"
 #include "forestpilot/eval/report.hpp"
-#include "forestpilot/learning/trainer.hpp"
+#include "forestpilot/learning/learner.hpp"
+#include "forestpilot/pilots/pilot_factory.hpp"
 
 namespace forestpilot {
 
@@ -82,6 +83,7 @@ ExperimentResult run_experiment(const std::string& name, const std::string& worl
   d.out_dir = (dir / "dagger").string();
   d.resume = fs::exists(dir / "dagger" / "state.json");
   ex.dagger = run_dagger(d, [&](std::string_view l) { say(std::string(l)); });
+  if (!ex.dagger.pending.empty()) throw Error(name + ": " + ex.dagger.pending);
   DaggerOptions bc = d;
   bc.out_dir = (dir / "cloning").string();
   bc.resume = false;
@@ -94,16 +96,20 @@ ExperimentResult run_experiment(const std::string& name, const std::string& worl
   eo.rollout.features = d.rollout.features;
   eo.rollout.expert = d.rollout.expert;
   eo.threads = options.threads;
+  // the test seeds: the run's, and in the arena one more per extra pass over the scenarios
   eo.seeds = {options.seed};
+  if (world.params().arena)
+    for (int k = 1; k < scale.arena_test_rounds; ++k)
+      eo.seeds.push_back(options.seed + static_cast<std::uint64_t>(k));
   eo.flights_per_seed = world.params().arena ? 1 : scale.flights_per_iteration;
   // the arena flies its scenarios to their goals: the distance is theirs
   eo.distance_m = world.params().arena ? 1.0 : test_m;  // in each test world
-  auto load = [](const std::string& path) {
-    return std::make_shared<const LinearModel>(LinearModel::load(path));
+  auto policy = [](const std::string& path, const std::string& pilot) {
+    return policy_pilot_factory(load_policy(path), false, pilot);
   };
   auto log = [&](std::string_view l) { say(std::string(l)); };
   for (const auto& it : ex.dagger.iterations)
-    ex.per_iteration.push_back(evaluate(world, Controller::policy, load(it.model_path),
+    ex.per_iteration.push_back(evaluate(world, policy(it.model_path, "dagger"),
                                         "dagger-" + std::to_string(it.iteration), eo, log));
   auto pilots_on = [&](const sim::World& w, bool training_world) {
     std::vector<EvaluationResult> r;
@@ -112,14 +118,12 @@ ExperimentResult run_experiment(const std::string& name, const std::string& worl
       r.push_back(ex.per_iteration[ex.dagger.best_policy - 1]);
       r.back().pilot = "dagger";
     } else {
-      r.push_back(
-          evaluate(w, Controller::policy, load(ex.dagger.best_model_path), "dagger", eo, log));
+      r.push_back(evaluate(w, policy(ex.dagger.best_model_path, "dagger"), "dagger", eo, log));
     }
-    r.push_back(
-        evaluate(w, Controller::policy, load(ex.cloning.best_model_path), "cloning", eo, log));
-    r.push_back(evaluate(w, Controller::expert, nullptr, "expert", eo, log));
-    r.push_back(evaluate(w, Controller::flow_balance, nullptr, "flow-balance", eo, log));
-    r.push_back(evaluate(w, Controller::straight, nullptr, "straight", eo, log));
+    r.push_back(evaluate(w, policy(ex.cloning.best_model_path, "cloning"), "cloning", eo, log));
+    r.push_back(evaluate(w, {}, "expert", eo, log));  // an empty factory: the expert flies
+    for (const auto& baseline : baseline_names())
+      r.push_back(evaluate(w, baseline_pilot_factory(baseline), baseline, eo, log));
     return r;
   };
   ex.test = pilots_on(world, true);
@@ -137,42 +141,48 @@ ExperimentResult run_experiment(const std::string& name, const std::string& worl
 
 }  // namespace
 
+namespace {
+
+// A dataset with one group's features held at 0 (so their weights are 0): the ablation's data.
+class WithoutGroup : public Dataset {
+ public:
+  WithoutGroup(const Dataset& data, int group) : data_(data), x_(data.layout().dim()) {
+    const auto g = data.layout().group_of_features();
+    for (int i = 0; i < data.layout().dim(); ++i)
+      if (g[i] == group) zero_.push_back(i);
+  }
+  const FeatureLayout& layout() const override { return data_.layout(); }
+  std::optional<CameraSpec> camera() const override { return data_.camera(); }
+  std::vector<FlightInfo> flights() const override { return data_.flights(); }
+  std::vector<std::string> sources() const override { return data_.sources(); }
+  std::vector<int> iterations() const override { return data_.iterations(); }
+  void for_each(const Visit& visit) const override {
+    data_.for_each([&](int flight, std::span<const float> features, double label) {
+      std::copy(features.begin(), features.end(), x_.begin());
+      for (int i : zero_) x_[i] = 0.0f;
+      visit(flight, x_, label);
+    });
+  }
+
+ private:
+  const Dataset& data_;
+  std::vector<int> zero_;
+  mutable std::vector<float> x_;  // one sample at a time
+};
+
+}  // namespace
+
 std::vector<AblationRow> feature_ablation(const std::vector<std::string>& recordings,
                                           const std::function<void(std::string_view)>& progress) {
   if (recordings.empty()) throw Error("feature ablation: no recordings");
-  std::vector<std::unique_ptr<RecordingReader>> readers;
-  for (const auto& p : recordings) readers.push_back(std::make_unique<RecordingReader>(p));
-  const FeatureLayout layout = readers.front()->layout();
-  std::vector<FlightInfo> flights;
-  std::vector<std::pair<std::size_t, std::int64_t>> keys;  // (reader, flight id)
-  for (std::size_t r = 0; r < readers.size(); ++r)
-    for (const auto& f : readers[r]->flights()) {
-      flights.push_back({recordings[r] + "#" + std::to_string(f.flight_id), f.samples});
-      keys.emplace_back(r, f.flight_id);
-    }
-
+  const RecordingDataset data(recordings, SampleFilter{});
   std::vector<AblationRow> rows;
   TrainerOptions to;  // the full model chooses lambda; the ablations use the same one
   for (const std::string removed : {"none", "radon", "structure_tensor", "laws", "flow"}) {
-    const int group = layout.find_group(removed);
+    const int group = data.layout().find_group(removed);
     if (removed != "none" && group < 0) continue;
-    std::vector<int> zero;  // feature indices held constant
-    if (group >= 0) {
-      const auto g = layout.group_of_features();
-      for (int i = 0; i < layout.dim(); ++i)
-        if (g[i] == group) zero.push_back(i);
-    }
-    RidgeTrainer trainer(layout, flights, to);
-    std::vector<float> x(layout.dim());
-    for (std::size_t r = 0; r < readers.size(); ++r)
-      readers[r]->for_each_sample({}, [&](const Sample& s) {
-        std::copy(s.features.begin(), s.features.end(), x.begin());
-        for (int i : zero) x[i] = 0.0f;
-        int index = 0;
-        while (keys[index] != std::pair(r, s.flight_id)) ++index;
-        trainer.add(index, x, s.label);
-      });
-    const TrainingResult result = trainer.finish();
+    const TrainingResult result = group < 0 ? RidgeLearner(to).fit_model(data)
+                                            : RidgeLearner(to).fit_model(WithoutGroup(data, group));
     if (!to.lambda) to.lambda = result.summary.lambda;
     AblationRow row;
     row.removed = removed;

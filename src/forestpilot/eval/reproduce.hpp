@@ -23,7 +23,7 @@
 namespace forestpilot {
 
 struct ExperimentScale {
-  double arena_test_rounds = 1;  // test passes over the 11 scenarios
+  int arena_test_rounds = 1;  // test passes over the 11 scenarios (seeds seed, seed + 1, ...)
   double park_training_m = 1000.0;
   double park_test_m = 800.0;  // in `park` and again in `park-test`
   double dense_training_m = 1200.0;

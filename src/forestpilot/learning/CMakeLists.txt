@@ -10,8 +10,11 @@ forestpilot_layer(learning
     normalization.cpp
     ridge.cpp
     linear_model.cpp
+    policy.cpp
     trainer.cpp
+    learner.cpp
   PUBLIC_DEPS
+    forestpilot::core
     forestpilot::vision
     Eigen3::Eigen
     nlohmann_json::nlohmann_json

@@ -13,9 +13,6 @@
 namespace forestpilot {
 namespace {
 
-constexpr const char* kFormat = "forestpilot-linear-model";
-constexpr int kVersion = 1;
-
 nlohmann::json to_array(const Eigen::VectorXd& v) {
   nlohmann::json out = nlohmann::json::array();
   for (Eigen::Index i = 0; i < v.size(); ++i) out.push_back(v[i]);
@@ -65,9 +62,10 @@ nlohmann::json LinearModel::to_json() const {
   nlohmann::json iterations = nlohmann::json::array();
   for (int it : training.iterations) iterations.push_back(it);
   return {
-      {"format", kFormat},
-      {"version", kVersion},
+      {"format", kLinearModelFormat},
+      {"version", kLinearModelVersion},
       {"layout", layout.to_json()},
+      {"camera", camera ? camera_to_json(*camera) : nlohmann::json()},
       {"normalization",
        {{"mean", to_array(normalization.mean)}, {"scale", to_array(normalization.scale)}}},
       {"weights", to_array(weights)},
@@ -89,15 +87,19 @@ nlohmann::json LinearModel::to_json() const {
 
 LinearModel LinearModel::from_json(const nlohmann::json& j, const std::string& what) {
   try {
-    if (!j.is_object() || j.value("format", std::string()) != kFormat)
+    if (!j.is_object() || j.value("format", std::string()) != kLinearModelFormat)
       throw Error(what + ": not a forestpilot linear model (no \"format\": \"" +
-                  std::string(kFormat) + "\"); pass a file written by 'forestpilot train'");
+                  std::string(kLinearModelFormat) +
+                  "\"); pass a file written by 'forestpilot train'");
     const int version = j.at("version").get<int>();
-    if (version != kVersion)
+    if (version < 1 || version > kLinearModelVersion)
       throw Error(what + ": model file version " + std::to_string(version) +
-                  " is not supported (this forestpilot reads version " + std::to_string(kVersion) +
-                  "); retrain the model with this version");
-    LinearModel m{FeatureLayout::from_json(j.at("layout"), what + ": layout"), {}, {}, 0, 0, {}};
+                  " is not supported (this forestpilot reads versions 1 to " +
+                  std::to_string(kLinearModelVersion) + "); retrain the model with this version");
+    LinearModel m{
+        FeatureLayout::from_json(j.at("layout"), what + ": layout"), {}, {}, 0, 0, {}, {}};
+    if (version >= 2 && !j.at("camera").is_null())
+      m.camera = camera_from_json(j.at("camera"), what + ": camera");
     const int d = m.layout.dim();
     const auto& norm = j.at("normalization");
     m.normalization.mean = read_vector(norm.at("mean"), what, "normalization.mean", d);
@@ -157,11 +159,15 @@ LinearModel LinearModel::load(const std::string& path, const FeatureLayout* expe
   return m;
 }
 
-LinearPolicy::LinearPolicy(const LinearModel& model) : layout_(model.layout) {
-  const int d = layout_.dim();
+LinearPolicy::LinearPolicy(const LinearModel& model, std::string source)
+    : info_{kLinearModelFormat, kLinearModelVersion, model.layout, model.camera,
+            std::move(source)} {
+  const int d = info_.layout.dim();
   assert(model.weights.size() == d && model.normalization.dim() == d);
   weights_.assign(d, 0.0);
   bias_ = model.bias;
+  normalized_bias_ = model.bias;
+  mean_.assign(model.normalization.mean.data(), model.normalization.mean.data() + d);
   for (int i = 0; i < d; ++i)
     if (model.normalization.scale[i] > 0) {
       weights_[i] = model.weights[i] / model.normalization.scale[i];
@@ -178,6 +184,12 @@ double LinearPolicy::predict_raw(std::span<const float> features) const {
 
 double LinearPolicy::predict(std::span<const float> features) const {
   return clamp_command(predict_raw(features));
+}
+
+void LinearPolicy::contributions(std::span<const float> features, std::span<double> out) const {
+  assert(features.size() == weights_.size() && out.size() == weights_.size());
+  for (std::size_t i = 0; i < weights_.size(); ++i)
+    out[i] = weights_[i] * (static_cast<double>(features[i]) - mean_[i]);
 }
 
 }  // namespace forestpilot

@@ -6,8 +6,9 @@
 // and a bias, u = clamp(w'^T x + b', -1, 1) with w'_i = w_i / scale_i, b' = b - w'^T mean, one dot
 // product per frame.
 //
-// File format (JSON, docs/model-file.md): {"format": "forestpilot-linear-model", "version": 1,
-// "layout", "normalization": {"mean", "scale"}, "weights", "bias", "lambda", "training": {...}}.
+// File format (JSON, docs/model-file.md): {"format": "forestpilot-linear-model", "version": 2,
+// "layout", "camera", "normalization": {"mean", "scale"}, "weights", "bias", "lambda",
+// "training": {...}}. Version 1 files (no camera) still load, with the camera unknown.
 // Numbers are written shortest-round-trip, so a model saved and loaded predicts the same bits; the
 // file holds no time stamp, so training the same data twice gives the same file.
 #pragma once
@@ -15,14 +16,20 @@
 #include <Eigen/Core>
 #include <cstdint>
 #include <nlohmann/json_fwd.hpp>
+#include <optional>
 #include <span>
 #include <string>
 #include <vector>
 
+#include "forestpilot/core/camera.hpp"
 #include "forestpilot/learning/normalization.hpp"
+#include "forestpilot/learning/policy.hpp"
 #include "forestpilot/vision/layout.hpp"
 
 namespace forestpilot {
+
+inline constexpr const char* kLinearModelFormat = "forestpilot-linear-model";
+inline constexpr int kLinearModelVersion = 2;
 
 // What a model was trained on.
 struct TrainingProvenance {
@@ -45,6 +52,7 @@ struct LinearModel {
   double bias = 0.0;
   double lambda = 0.0;
   TrainingProvenance training;
+  std::optional<CameraSpec> camera;  // the camera of the training data (unknown: not checked)
 
   // u = w^T z + b (unclipped) on one raw feature vector, the slow reference form.
   double predict_normalized(std::span<const float> features) const;
@@ -59,23 +67,33 @@ struct LinearModel {
   static LinearModel load(const std::string& path, const FeatureLayout* expected = nullptr);
 };
 
-class LinearPolicy {
+class LinearPolicy : public Policy, public FeatureAttribution {
  public:
-  explicit LinearPolicy(const LinearModel& model);
+  // `source` names the file the model came from, if any.
+  explicit LinearPolicy(const LinearModel& model, std::string source = "");
 
   // w'^T x + b', unclipped; x has layout().dim() values. Allocates nothing.
   double predict_raw(std::span<const float> features) const;
   // The lateral command: clamp(w'^T x + b', -1, 1) (NaN input gives 0, see clamp_command).
-  double predict(std::span<const float> features) const;
+  double predict(std::span<const float> features) const override;
 
-  const FeatureLayout& layout() const { return layout_; }
+  const PolicyInfo& info() const override { return info_; }
+  const FeatureAttribution* attribution() const override { return this; }
+  // Relative to the training mean: out[i] = w_i (x_i - m_i) / s_i; offset() = b, the command
+  // of the mean frame.
+  void contributions(std::span<const float> features, std::span<double> out) const override;
+  double offset() const override { return normalized_bias_; }
+
+  const FeatureLayout& layout() const { return info_.layout; }
   const std::vector<double>& weights() const { return weights_; }
   double bias() const { return bias_; }
 
  private:
-  FeatureLayout layout_;
+  PolicyInfo info_;
   std::vector<double> weights_;
   double bias_ = 0.0;
+  std::vector<double> mean_;  // the normalization's mean (contributions only)
+  double normalized_bias_ = 0.0;
 };
 
 }  // namespace forestpilot

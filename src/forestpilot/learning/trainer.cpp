@@ -232,7 +232,7 @@ TrainingResult RidgeTrainer::finish(const std::function<void(std::string_view)>&
   summary.lambda = lambda;
   summary.solve_seconds = watch.lap();
 
-  LinearModel model{layout_, norm, final_solution.weights, final_solution.bias, lambda, {}};
+  LinearModel model{layout_, norm, final_solution.weights, final_solution.bias, lambda, {}, {}};
   model.training.samples = added_;
   model.training.heldout_samples = held.count();
   model.training.flights = summary.flights;

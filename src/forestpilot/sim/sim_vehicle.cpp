@@ -108,6 +108,7 @@ void SimVehicle::check_collision() {
   ev.respawn_x_m = state_.x_m;
   ev.respawn_y_m = state_.y_m;
   last_collisions_.push_back(ev);
+  last_contacts_.push_back({ev.obstacle_id, to_string(ev.kind)});
 }
 
 void SimVehicle::respawn(double x, double y) {
@@ -164,6 +165,7 @@ void SimVehicle::physics_step(double dt_s) {
 bool SimVehicle::next_observation(Observation& obs) {
   if (goal_reached_) return false;
   last_collisions_.clear();
+  last_contacts_.clear();
   ++step_;
   const double t_end = static_cast<double>(step_) * control_period_s_;
   const double dt_max = vehicle_params().physics_dt_s;
@@ -219,6 +221,15 @@ bool SimVehicle::next_observation(Observation& obs) {
   obs.reference_yaw_rad = reference_yaw_rad_;
   obs.segment = collision_count_;  // every collision puts the vehicle back: a new segment
   return true;
+}
+
+CameraSpec SimVehicle::camera() const {
+  const CameraParams& c = world_->params().camera;
+  return {c.width, c.height, c.rate_hz, c.hfov_deg};
+}
+
+PoseTruth SimVehicle::pose() const {
+  return {state_.x_m, state_.y_m, state_.yaw_rad, state_.lateral_velocity_mps, state_.roll_rad};
 }
 
 void SimVehicle::send_command(double lateral) {

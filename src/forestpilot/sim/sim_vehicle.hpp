@@ -56,7 +56,7 @@ struct CollisionEvent {
   double respawn_x_m = 0.0, respawn_y_m = 0.0;    // where the vehicle was put back
 };
 
-class SimVehicle : public Vehicle {
+class SimVehicle : public Vehicle, public GroundTruth {
  public:
   // Throws Error when options are invalid or the scenario does not exist. `renderer` may be
   // shared; if null one is built for `world` (10-50 ms: pass a shared one to make per-rollout
@@ -69,6 +69,14 @@ class SimVehicle : public Vehicle {
   bool next_observation(Observation& obs) override;
   void send_command(double lateral) override;
   double control_period_s() const override { return control_period_s_; }
+  CameraSpec camera() const override;
+  // Simulated time: it stands still while the controller thinks, so a step never stalls.
+  double now_s() const override { return state_.time_s; }
+  const GroundTruth* ground_truth() const override { return this; }
+
+  // ---- GroundTruth ----
+  PoseTruth pose() const override;
+  std::span<const ContactTruth> contacts_last_step() const override { return last_contacts_; }
 
   // ---- ground truth (never for the learned policy) ----
   const VehicleState& state() const { return state_; }
@@ -77,7 +85,7 @@ class SimVehicle : public Vehicle {
   int scenario() const { return options_.scenario; }
   double reference_yaw_rad() const { return reference_yaw_rad_; }
   // Distance flown along the reference direction (m); respawn jumps are not counted.
-  double distance_flown_m() const { return distance_m_; }
+  double distance_flown_m() const override { return distance_m_; }
   // Collisions of the last control step (usually none, at most one per physics step).
   const std::vector<CollisionEvent>& collisions_last_step() const { return last_collisions_; }
   int collision_count() const { return collision_count_; }
@@ -117,6 +125,7 @@ class SimVehicle : public Vehicle {
   bool goal_reached_ = false;
   int collision_count_ = 0;
   std::vector<CollisionEvent> last_collisions_;
+  std::vector<ContactTruth> last_contacts_;  // the same collisions, as GroundTruth gives them
   // obstacles near the vehicle (refreshed when it leaves the cached rectangle)
   std::vector<Obstacle> near_;
   Rect near_rect_{1, 0, 1, 0};

@@ -1,5 +1,5 @@
-// Tests src/forestpilot/control/pilots.cpp.
-#include "forestpilot/control/pilots.hpp"
+// Tests src/forestpilot/pilots/baselines.cpp.
+#include "forestpilot/pilots/baselines.hpp"
 
 #include <gtest/gtest.h>
 
@@ -30,21 +30,6 @@ TEST(FlowBalancePilot, NeedsTheFlowGroup) {
   GroupSelection sel;
   sel.flow = false;
   EXPECT_THROW(FlowBalancePilot(FeatureLayout::paper(15, 7, sel)), Error);
-}
-
-TEST(PolicyPilot, RejectsAModelForAnotherLayout) {
-  LinearModel model{FeatureLayout::paper(5, 3), {}, {}, 0.0, 0.0, {}};
-  model.normalization.mean = Eigen::VectorXd::Zero(model.layout.dim());
-  model.normalization.scale = Eigen::VectorXd::Ones(model.layout.dim());
-  model.weights = Eigen::VectorXd::Zero(model.layout.dim());
-  model.weights[0] = 0.5;
-  model.bias = 0.1;
-  EXPECT_THROW(PolicyPilot(model, FeatureLayout::paper()), Error);
-  PolicyPilot pilot(model, FeatureLayout::paper(5, 3));
-  std::vector<float> v(model.layout.dim(), 0.0f);
-  v[0] = 1.0f;
-  Observation obs;
-  EXPECT_NEAR(pilot.decide({obs, v, 0.0}), 0.6, 1e-12);
 }
 
 }  // namespace

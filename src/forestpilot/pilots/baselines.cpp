@@ -1,24 +1,8 @@
-#include "forestpilot/control/pilots.hpp"
+#include "forestpilot/pilots/baselines.hpp"
 
 #include "forestpilot/core/error.hpp"
 
 namespace forestpilot {
-
-namespace {
-
-const LinearModel& checked(const LinearModel& model, const FeatureLayout& layout,
-                           const std::string& name) {
-  if (!(model.layout == layout))
-    throw Error(name + ": the model was trained for " + model.layout.describe() +
-                " but this flight extracts " + layout.describe() +
-                "; fly with the model's grid and groups or retrain it");
-  return model;
-}
-
-}  // namespace
-
-PolicyPilot::PolicyPilot(const LinearModel& model, const FeatureLayout& layout, std::string name)
-    : policy_(checked(model, layout, name)), name_(std::move(name)) {}
 
 FlowBalancePilot::FlowBalancePilot(const FeatureLayout& layout, double gain)
     : layout_(layout), flow_group_(layout.find_group(kFlow)), gain_(gain) {

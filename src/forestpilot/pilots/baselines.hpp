@@ -1,28 +1,13 @@
-// Pilots that need nothing but the feature vector or the camera: the learned linear policy, and
-// the baselines of spec/evaluation.md (straight flight, an optical-flow balance controller).
+// The baselines of spec/evaluation.md, pilots that need nothing but the feature vector: straight
+// flight and an optical-flow balance controller.
 #pragma once
 
-#include <memory>
 #include <string>
 
 #include "forestpilot/control/pilot.hpp"
-#include "forestpilot/learning/linear_model.hpp"
+#include "forestpilot/vision/layout.hpp"
 
 namespace forestpilot {
-
-// The learned controller: u = clamp(w'^T x + b', -1, 1), one dot product per frame.
-class PolicyPilot : public Pilot {
- public:
-  // Throws forestpilot::Error when the model's layout differs from `layout` (the run's extractor).
-  PolicyPilot(const LinearModel& model, const FeatureLayout& layout, std::string name = "policy");
-  double decide(const PilotInput& input) override { return policy_.predict(input.features); }
-  std::string name() const override { return name_; }
-  const LinearPolicy& policy() const { return policy_; }
-
- private:
-  LinearPolicy policy_;
-  std::string name_;
-};
 
 // Straight flight: always 0 (the lower bound).
 class StraightPilot : public Pilot {

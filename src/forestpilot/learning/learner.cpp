@@ -1,0 +1,90 @@
+#include "forestpilot/learning/learner.hpp"
+
+#include "forestpilot/core/error.hpp"
+
+namespace forestpilot {
+
+RidgeLearner::RidgeLearner(TrainerOptions options) : options_(std::move(options)) {
+  std::string error;
+  if (!options_.is_valid(&error)) throw Error("ridge learner: " + error);
+}
+
+nlohmann::json RidgeLearner::fingerprint() const {
+  return {{"learner", name()},
+          {"lambda", options_.lambda ? nlohmann::json(*options_.lambda) : nlohmann::json()},
+          {"precision",
+           options_.statistics.precision == BatchPrecision::kFloat64 ? "float64" : "float32"},
+          {"heldout_fraction", options_.heldout_fraction}};
+}
+
+TrainingResult RidgeLearner::fit_model(const Dataset& data, const ProgressFn& progress) const {
+  const std::vector<FlightInfo> flights = data.flights();
+  std::int64_t total = 0;
+  for (const auto& f : flights) total += f.frames;
+  if (progress)
+    progress(std::to_string(total) + " labelled frames in " + std::to_string(flights.size()) +
+             " flight(s)");
+  if (total == 0) throw Error("the data hold no labelled frame; label the frames first");
+  RidgeTrainer trainer(data.layout(), flights, options_);
+  std::int64_t done = 0;
+  data.for_each([&](int flight, std::span<const float> features, double label) {
+    trainer.add(flight, features, label);
+    if (++done % 20000 == 0 && progress)
+      progress("read " + std::to_string(done) + " / " + std::to_string(total) + " frames");
+  });
+  TrainingResult result = trainer.finish(progress);
+  result.model.camera = data.camera();
+  result.model.training.sources = data.sources();
+  result.model.training.iterations = data.iterations();
+  return result;
+}
+
+FitSummary RidgeLearner::fit(const Dataset& data, const std::string& policy_path,
+                             const ProgressFn& progress) const {
+  const TrainingResult r = fit_model(data, progress);
+  r.model.save(policy_path);
+  FitSummary s;
+  s.learner = name();
+  s.policy_path = policy_path;
+  s.samples = r.summary.samples;
+  s.heldout_mse = r.summary.heldout_mse;
+  s.train_mse = r.summary.train_mse;
+  nlohmann::json trials = nlohmann::json::array();
+  for (const auto& t : r.summary.trials)
+    trials.push_back({t.lambda, std::isfinite(t.heldout_mse) ? nlohmann::json(t.heldout_mse)
+                                                             : nlohmann::json()});
+  s.details = {{"lambda", r.summary.lambda},
+               {"lambda_chosen", r.summary.lambda_chosen},
+               {"trials", trials},
+               {"split_rule", r.summary.split_rule}};
+  s.brief = r.summary.brief();
+  return s;
+}
+
+std::unique_ptr<Learner> make_learner(const std::string& name, const nlohmann::json& options) {
+  if (name == "ridge") {
+    TrainerOptions o;
+    for (const auto& [key, value] : options.items()) {
+      if (key == "lambda") {
+        if (!value.is_null()) {
+          if (!value.is_number() || !(value.get<double>() >= 0))
+            throw Error("learner ridge: option lambda must be a number >= 0 (got " + value.dump() +
+                        ")");
+          o.lambda = value.get<double>();
+        }
+      } else {
+        throw Error("learner ridge: unknown option '" + key + "' (it takes: lambda)");
+      }
+    }
+    return std::make_unique<RidgeLearner>(o);
+  }
+  std::string names;
+  for (const auto& n : learner_names()) names += (names.empty() ? "" : ", ") + n;
+  throw Error("unknown learner '" + name + "'; choose one of: " + names);
+}
+
+std::vector<std::string> learner_names() {
+  return {"ridge"};
+}
+
+}  // namespace forestpilot

@@ -1,0 +1,90 @@
+// The train stage of DAgger as a plug-in: a Learner turns a labelled Dataset into a policy file.
+//
+//     RidgeLearner ridge;                                   // the paper's grouped ridge regression
+//     FitSummary s = ridge.fit(dataset, "policy-3.json", progress);
+//     std::shared_ptr<const Policy> p = load_policy(s.policy_path);
+//
+// A Dataset streams labelled samples flight by flight in a fixed order (recordings implement it
+// in data/); a learner may read it more than once. A learner writes a file of a format that
+// load_policy() knows (policy.hpp: a new learner registers its format there), with the layout and
+// the camera of the data. Learners are made by name for the command line (make_learner); adding
+// one touches neither dagger/ nor eval/.
+#pragma once
+
+#include <functional>
+#include <limits>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "forestpilot/core/camera.hpp"
+#include "forestpilot/core/progress.hpp"
+#include "forestpilot/learning/trainer.hpp"
+#include "forestpilot/vision/layout.hpp"
+
+namespace forestpilot {
+
+class Dataset {
+ public:
+  virtual ~Dataset() = default;
+  virtual const FeatureLayout& layout() const = 0;
+  // The camera all samples were taken with; empty when unknown (old recordings, CSV files).
+  virtual std::optional<CameraSpec> camera() const = 0;
+  // The flights in their fixed order, with how many labelled samples each will give.
+  virtual std::vector<FlightInfo> flights() const = 0;
+  virtual std::vector<std::string> sources() const = 0;  // files, for provenance
+  virtual std::vector<int> iterations() const = 0;       // DAgger iterations of the samples
+  // Streams every labelled sample: index into flights(), its feature vector, its label.
+  using Visit = std::function<void(int flight, std::span<const float> features, double label)>;
+  virtual void for_each(const Visit& visit) const = 0;
+};
+
+struct FitSummary {
+  std::string learner;      // e.g. "ridge"
+  std::string policy_path;  // the file written
+  std::int64_t samples = 0;
+  double heldout_mse = std::numeric_limits<double>::quiet_NaN();  // NaN: no held-out data
+  double train_mse = std::numeric_limits<double>::quiet_NaN();
+  nlohmann::json details = nlohmann::json::object();  // the learner's own (ridge: lambda, trials)
+  std::string brief;                                  // a paragraph for the terminal
+};
+
+class Learner {
+ public:
+  virtual ~Learner() = default;
+  virtual std::string name() const = 0;
+  // The learner and its options: what must not change when a DAgger run is resumed.
+  virtual nlohmann::json fingerprint() const = 0;
+  // Fits a policy to `data` and writes it to `policy_path`. Throws forestpilot::Error when `data`
+  // has no labelled sample, or on what the data source reports.
+  virtual FitSummary fit(const Dataset& data, const std::string& policy_path,
+                         const ProgressFn& progress = {}) const = 0;
+};
+
+// The paper's learner: grouped ridge regression (trainer.hpp), lambda chosen on held-out flights
+// unless fixed; writes a linear model file (linear_model.hpp).
+class RidgeLearner : public Learner {
+ public:
+  explicit RidgeLearner(TrainerOptions options = {});
+  std::string name() const override { return "ridge"; }
+  nlohmann::json fingerprint() const override;
+  FitSummary fit(const Dataset& data, const std::string& policy_path,
+                 const ProgressFn& progress = {}) const override;
+  // The model itself, not written (train, the feature ablation).
+  TrainingResult fit_model(const Dataset& data, const ProgressFn& progress = {}) const;
+  const TrainerOptions& options() const { return options_; }
+
+ private:
+  TrainerOptions options_;
+};
+
+// Learners by name with their options as JSON: "ridge" ({"lambda": number}, optional). Throws
+// forestpilot::Error naming the learner or option and the choices.
+std::unique_ptr<Learner> make_learner(const std::string& name,
+                                      const nlohmann::json& options = nlohmann::json::object());
+std::vector<std::string> learner_names();
+
+}  // namespace forestpilot

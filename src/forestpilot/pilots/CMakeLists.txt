@@ -1,0 +1,9 @@
+forestpilot_layer(pilots
+  SOURCES
+    baselines.cpp
+    policy_pilot.cpp
+    pilot_factory.cpp
+  PUBLIC_DEPS
+    forestpilot::control
+    forestpilot::learning
+)

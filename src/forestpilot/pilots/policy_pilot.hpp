@@ -1,0 +1,44 @@
+// A learned policy as a pilot: the policy sees the feature vector only, whatever its format
+// (learning/policy.hpp). A policy flies only the feature layout and the camera it was trained
+// with: flow features are in pixels per frame, so another camera is a silently wrong policy.
+#pragma once
+
+#include <memory>
+#include <string>
+
+#include "forestpilot/control/pilot.hpp"
+#include "forestpilot/core/camera.hpp"
+#include "forestpilot/core/error.hpp"
+#include "forestpilot/learning/policy.hpp"
+
+namespace forestpilot {
+
+// Running a policy with another camera than its own.
+class CameraMismatch : public Error {
+ public:
+  using Error::Error;
+};
+
+// Checks that `policy` was trained for `layout` and `camera`. A layout mismatch is an Error; a
+// camera mismatch is a CameraMismatch naming both cameras, unless `allow_camera_mismatch`, when
+// the returned text says what differs (empty when nothing does; a policy of unknown camera says
+// so). `what` names the policy in messages.
+std::string check_policy(const Policy& policy, const FeatureLayout& layout,
+                         const CameraSpec& camera, bool allow_camera_mismatch,
+                         const std::string& what);
+
+class PolicyPilot : public Pilot {
+ public:
+  // Throws as check_policy() does; the caller tells the user what check_policy() returns.
+  PolicyPilot(std::shared_ptr<const Policy> policy, const FeatureLayout& layout,
+              const CameraSpec& camera, bool allow_camera_mismatch, std::string name = "policy");
+  double decide(const PilotInput& input) override { return policy_->predict(input.features); }
+  std::string name() const override { return name_; }
+  const Policy& policy() const { return *policy_; }
+
+ private:
+  std::shared_ptr<const Policy> policy_;
+  std::string name_;
+};
+
+}  // namespace forestpilot
