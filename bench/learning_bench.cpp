@@ -84,8 +84,9 @@ void BM_RidgeSolve(benchmark::State& state) {
 }
 BENCHMARK(BM_RidgeSolve)->Unit(benchmark::kMillisecond)->Iterations(3)->UseRealTime();
 
-// Training end to end on a recording of range(0) frames in 50 flights: reading, statistics,
-// 11 lambda solves on held-out flights, refit. The recording is written once (not timed).
+// Training end to end on a recording of range(0) frames in 50 flights: reading, statistics, the
+// lambda trials on held-out flights (counter `trials`: 17 on the full grid), refit. The recording
+// is written once (not timed).
 void BM_TrainRecording(benchmark::State& state) {
   Frames f;
   const std::int64_t frames = state.range(0);
@@ -116,6 +117,7 @@ void BM_TrainRecording(benchmark::State& state) {
   state.SetItemsProcessed(frames * static_cast<std::int64_t>(state.iterations()));
   state.counters["accumulate_s"] = summary.accumulate_seconds;
   state.counters["solve_s"] = summary.solve_seconds;
+  state.counters["trials"] = static_cast<double>(summary.trials.size());
   state.counters["peak_rss_mb"] = peak_rss_mb();
 }
 BENCHMARK(BM_TrainRecording)

@@ -3,11 +3,14 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <nlohmann/json.hpp>
+#include <sstream>
 
 #include "forestpilot/core/error.hpp"
+#include "forestpilot/core/rng.hpp"
 #include "test_data.hpp"
 
 // OpenBLAS's own setting, which a caller (or another library) may change at any time
@@ -16,12 +19,21 @@ extern "C" void openblas_set_num_threads(int threads);
 namespace forestpilot {
 namespace {
 
+// `count` flights named prefix0, prefix1, ... of `per_flight` samples each
+std::vector<FlightInfo> flight_infos(int count, int per_flight, const char* prefix = "flight") {
+  std::vector<FlightInfo> info;
+  for (int f = 0; f < count; ++f) {
+    std::string name = prefix;
+    name += std::to_string(f);
+    info.push_back({name, per_flight});
+  }
+  return info;
+}
+
 // flights of `per_flight` samples each, from one linear teacher
 TrainingResult train(int flights, int per_flight, TrainerOptions options = {}) {
   const auto data = testing::make_samples(flights * per_flight, 15, 21, 0.3);
-  std::vector<FlightInfo> info;
-  for (int f = 0; f < flights; ++f) info.push_back({"flight" + std::to_string(f), per_flight});
-  RidgeTrainer trainer(testing::small_layout(), info, options);
+  RidgeTrainer trainer(testing::small_layout(), flight_infos(flights, per_flight), options);
   for (int i = 0; i < flights * per_flight; ++i) {
     const Eigen::VectorXf row = data.x.row(i).transpose();
     trainer.add(i / per_flight, {row.data(), 15}, data.y[i]);
@@ -35,8 +47,11 @@ TEST(RidgeTrainer, ChoosesLambdaOnHeldOutFlightsAndRefitsOnAll) {
   EXPECT_EQ(r.summary.heldout_flights, 2);  // flights 4 and 9
   EXPECT_EQ(r.summary.heldout_samples, 120);
   EXPECT_TRUE(r.summary.lambda_chosen);
-  ASSERT_GE(r.summary.trials.size(), 5u);  // >= 3 decades and 2 refinements
-  ASSERT_LE(r.summary.trials.size(), 11u);
+  // every decade of the grid, largest first, then e +- 0.5 around the best
+  ASSERT_EQ(r.summary.trials.size(), 17u);
+  const double n_train = static_cast<double>(r.summary.train_samples);
+  for (int e = 2; e >= -12; --e)
+    EXPECT_DOUBLE_EQ(r.summary.trials[2 - e].lambda, n_train * std::pow(10.0, e));
   // the chosen lambda's error is the reported one, within 0.01% of the best tried
   double best = std::numeric_limits<double>::infinity(), chosen = -1;
   for (const auto& t : r.summary.trials) {
@@ -49,6 +64,58 @@ TEST(RidgeTrainer, ChoosesLambdaOnHeldOutFlightsAndRefitsOnAll) {
   EXPECT_LT(r.summary.heldout_mse, 0.15);
   EXPECT_EQ(r.model.training.samples, 600);
   EXPECT_EQ(r.model.lambda, r.summary.lambda);
+}
+
+// Flights whose held-out error over lambda has two dips: features 0 and 1 (group a, |g| = 10) are
+// nearly collinear (s + 0.01 t and s - 0.01 t, s and t standard normal), and the training flights'
+// labels are twice the held-out flights' (2 (s + 0.5 t) against s + 0.5 t). Ridge halves a
+// direction's weight where 10 lambda reaches its eigenvalue: the t direction's (~2e-4 n_train)
+// at e ~ -5, leaving the held-out error of s (a local minimum), the s direction's (~2 n_train) at
+// e ~ -1, leaving the smaller error of t (the global minimum).
+TrainingResult train_two_dips(TrainerOptions options) {
+  constexpr int kFlights = 10, kPerFlight = 60, kDim = 15;
+  Rng rng(7, "two-dips");
+  RidgeTrainer trainer(testing::small_layout(), flight_infos(kFlights, kPerFlight), options);
+  std::vector<float> x(kDim);
+  for (int i = 0; i < kFlights * kPerFlight; ++i) {
+    const int flight = i / kPerFlight;
+    const double s = rng.normal(), t = rng.normal();
+    x[0] = static_cast<float>(s + 0.01 * t);
+    x[1] = static_cast<float>(s - 0.01 * t);
+    for (int j = 2; j < kDim; ++j) x[j] = static_cast<float>(rng.normal());
+    const double teacher = s + 0.5 * t;
+    const bool held_out = (flight + 1) % 5 == 0;  // the trainer's default split
+    trainer.add(flight, x, (held_out ? 1.0 : 2.0) * teacher + rng.normal(0.0, 0.01));
+  }
+  return trainer.finish();
+}
+
+TEST(RidgeTrainer, FindsTheBestDecadeWhenTheHeldOutErrorHasTwoDips) {
+  // the held-out error of every decade of the grid, each from a fit at that fixed lambda
+  const std::int64_t n_train = train_two_dips({}).summary.train_samples;
+  std::vector<double> curve;
+  for (int e = -12; e <= 2; ++e) {
+    TrainerOptions fixed;
+    fixed.lambda = static_cast<double>(n_train) * std::pow(10.0, e);
+    curve.push_back(train_two_dips(fixed).summary.heldout_mse);
+  }
+  std::ostringstream shown;  // for the failure messages
+  for (int e = -12; e <= 2; ++e) shown << " e = " << e << ": " << curve[e + 12];
+  const auto best = std::min_element(curve.begin(), curve.end());
+  const int best_e = -12 + static_cast<int>(best - curve.begin());
+  // the construction: a local minimum at a small lambda, worse decades, then the global minimum
+  int local_minima = 0;
+  for (std::size_t i = 1; i + 1 < curve.size(); ++i)
+    local_minima += curve[i] < curve[i - 1] && curve[i] < curve[i + 1] ? 1 : 0;
+  ASSERT_EQ(local_minima, 2) << shown.str();
+  ASSERT_GT(best_e, -3) << shown.str();
+
+  const TrainingResult r = train_two_dips({});
+  EXPECT_TRUE(r.summary.lambda_chosen);
+  EXPECT_LE(r.summary.heldout_mse, *best * (1 + 1e-4))
+      << "chosen lambda " << r.summary.lambda << ";" << shown.str();
+  const double chosen_e = std::log10(r.summary.lambda / static_cast<double>(n_train));
+  EXPECT_NEAR(chosen_e, best_e, 0.5 + 1e-9);
 }
 
 TEST(RidgeTrainer, OneFlightFallsBackToContiguousBlocks) {
@@ -85,9 +152,7 @@ TEST(RidgeTrainer, ResultsDoNotDependOnTheBlasThreadCountTheCallerSet) {
   const auto data = testing::make_samples(3000, layout.dim(), 31, 0.3);
   auto model_json = [&](int threads) {
     openblas_set_num_threads(threads);
-    std::vector<FlightInfo> info;
-    for (int f = 0; f < 6; ++f) info.push_back({"f" + std::to_string(f), 500});
-    RidgeTrainer trainer(layout, info);
+    RidgeTrainer trainer(layout, flight_infos(6, 500, "f"));
     for (int i = 0; i < 3000; ++i) {
       const Eigen::VectorXf row = data.x.row(i).transpose();
       trainer.add(i / 500, {row.data(), static_cast<std::size_t>(layout.dim())}, data.y[i]);

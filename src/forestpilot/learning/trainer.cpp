@@ -13,11 +13,11 @@
 namespace forestpilot {
 namespace {
 
-// the lambda grid: lambda = n_train * 10^e
-constexpr int kStartDecade = -3;
+// the lambda grid: lambda = n_train * 10^e, every decade from kMaxDecade down to kMinDecade
 constexpr int kMinDecade = -12;
 constexpr int kMaxDecade = 2;
-// relative held-out improvement below which a smaller lambda does not win
+// relative held-out improvement below which a trial does not beat the best so far (on the grid,
+// a larger lambda: it keeps a tie)
 constexpr double kTieTolerance = 1e-4;
 
 std::string format_double(double v, const char* fmt = "%.4g") {
@@ -180,30 +180,22 @@ TrainingResult RidgeTrainer::finish(const std::function<void(std::string_view)>&
       summary.heldout_mse = trial(*options_.lambda);
     } else {
       const double nt = static_cast<double>(n_train);
-      double best_e = kStartDecade, best = std::numeric_limits<double>::infinity();
-      // decades from e = -3 down until two in a row are worse than the best, then (when no
-      // smaller lambda won) up the same way: the held-out error is in practice unimodal in
-      // lambda, and each trial costs one Cholesky factorization
-      // an improvement smaller than kTieTolerance does not count: the larger lambda keeps a tie
+      double best_e = kMaxDecade, best = std::numeric_limits<double>::infinity();
+      // a trial wins only when it beats the best so far by kTieTolerance: the earlier one keeps
+      // a tie
       auto try_exponent = [&](double e) {
         const double mse = trial(nt * std::pow(10.0, e));
-        if (!(mse < best * (1.0 - kTieTolerance))) return false;
+        if (!(mse < best * (1.0 - kTieTolerance))) return;
         best = mse, best_e = e;
-        return true;
       };
-      auto decade = [&](int e) { return try_exponent(e); };
       if (options_.lambda_near && *options_.lambda_near > 0 && nt > 0) {
         const double centre = std::log10(*options_.lambda_near / nt);
         for (double e : {centre, centre + 0.5, centre - 0.5}) try_exponent(e);
       } else {
-        decade(kStartDecade);
-        for (int step : {-1, 1}) {
-          if (step > 0 && best_e < kStartDecade) break;  // smaller lambda won: larger ones lose
-          int worse = 0;
-          for (int e = kStartDecade + step; e >= kMinDecade && e <= kMaxDecade && worse < 2;
-               e += step)
-            worse = decade(e) ? 0 : worse + 1;
-        }
+        // every decade, largest lambda first, so that on a plateau the larger lambda wins: the
+        // held-out error can have several dips over the grid (a search that stops at the first
+        // one misses the better), and each trial costs one Cholesky factorization
+        for (int e = kMaxDecade; e >= kMinDecade; --e) try_exponent(e);
         const double centre = best_e;
         for (double e : {centre + 0.5, centre - 0.5}) try_exponent(e);
       }

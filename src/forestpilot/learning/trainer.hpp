@@ -12,13 +12,14 @@
 // summary says so.
 //
 // Training and held-out statistics share one d x d matrix (SufficientStatistics::make_pair).
-// lambda: a log grid lambda = n_train * 10^e, from e = -3 down (to -12 at most) until two decades
-// in a row are worse than the best, then, if none below -3 won, up (to 2 at most) the same way;
-// then e +- 0.5 around the best. The smallest held-out mean squared error (of the unclipped
-// prediction) wins, but an improvement of less than 0.01% does not count, so on a plateau the
-// larger lambda stays. A lambda whose system is singular counts as an infinite error. The model is
-// then refit on all data (training + held-out) with that lambda; a fixed lambda skips the grid but
-// still reports the held-out error of the training-only fit.
+// lambda: a log grid lambda = n_train * 10^e, every decade e = 2, 1, ..., -12 (largest first; the
+// held-out error need not be unimodal in lambda), then e +- 0.5 around the best: 17 trials, each
+// one Cholesky factorization (about 1 s at d = 6099). The smallest held-out mean squared error (of
+// the unclipped prediction) wins, but an improvement of less than 0.01% over the best so far does
+// not count, so on a plateau of the grid the larger lambda stays. A lambda whose system is
+// singular counts as an infinite error. The model is then refit on all data (training + held-out)
+// with that lambda; a fixed lambda skips the grid but still reports the held-out error of the
+// training-only fit.
 //
 // Memory: one d x d matrix of doubles for the statistics, one d x d float scratch while
 // accumulating (released before solving) and one d x d matrix of doubles for the solves: a peak
@@ -48,7 +49,7 @@ struct TrainerOptions {
   StatisticsOptions statistics;
   std::optional<double> lambda;  // fixed lambda; empty = choose on held-out flights
   // choose on held-out flights among lambda_near * 10^{-0.5, 0, 0.5} only (three solves instead of
-  // the full grid's eight or so), e.g. the previous DAgger iteration's lambda
+  // the full grid's 17), e.g. the previous DAgger iteration's lambda
   std::optional<double> lambda_near;
   double heldout_fraction = 0.2;
   int single_flight_blocks = 10;
@@ -71,7 +72,7 @@ struct TrainingSummary {
   bool lambda_chosen = false;       // chosen on the grid (not fixed, not defaulted)
   double heldout_mse = 0.0;         // of the training-only fit at `lambda` (NaN: none)
   double train_mse = 0.0;           // of the final fit on all data
-  std::vector<LambdaTrial> trials;  // in the order tried
+  std::vector<LambdaTrial> trials;  // in the order tried (grid: 15 decades, largest first, 2 more)
   int constant_features = 0;        // zero variance: weight 0
   double accumulate_seconds = 0.0;  // add() and batch updates
   double solve_seconds = 0.0;       // finish()
