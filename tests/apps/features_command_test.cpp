@@ -1,6 +1,7 @@
 // Tests apps/features_command.cpp: `forestpilot features`, its formats and its errors.
 #include <gtest/gtest.h>
 
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -58,6 +59,21 @@ TEST_F(FeaturesCommand, JsonCarriesTheLayoutAndCsvNamesTheColumns) {
   ASSERT_EQ(c.exit_code, 0) << c.output;
   EXPECT_EQ(c.output.rfind("radon[0],radon[1],", 0), 0u);
   EXPECT_EQ(c.output.find("flow["), std::string::npos);
+}
+
+TEST_F(FeaturesCommand, SimdSettingKeepsTheBitsAndABadValueIsAnError) {
+  const std::string args = "features " + path("b.png") + " --prev " + path("a.png");
+  const auto usual = run_forestpilot(args);
+  ::setenv("FORESTPILOT_SIMD", "baseline", 1);
+  const auto baseline = run_forestpilot(args);
+  ::setenv("FORESTPILOT_SIMD", "sse9", 1);
+  const auto bad = run_forestpilot(args);
+  ::unsetenv("FORESTPILOT_SIMD");
+  ASSERT_EQ(usual.exit_code, 0) << usual.output;
+  ASSERT_EQ(baseline.exit_code, 0) << baseline.output;
+  EXPECT_EQ(baseline.output, usual.output);  // %.9g round-trips a float: same text, same bits
+  EXPECT_EQ(bad.exit_code, 2);
+  EXPECT_NE(bad.output.find("FORESTPILOT_SIMD=sse9"), std::string::npos) << bad.output;
 }
 
 TEST_F(FeaturesCommand, BadInputNamesTheFileOrOption) {

@@ -8,6 +8,7 @@ forestpilot_test(vision_tests
     laws_test.cpp
     flow_test.cpp
     feature_extractor_test.cpp
+    simd_test.cpp
     reference_features.cpp
   DEPS
     forestpilot::vision

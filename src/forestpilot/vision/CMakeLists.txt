@@ -1,5 +1,6 @@
 forestpilot_layer(vision
   SOURCES
+    simd.cpp
     layout.cpp
     windows.cpp
     cells.cpp

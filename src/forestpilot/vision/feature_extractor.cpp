@@ -7,6 +7,7 @@
 #include "forestpilot/vision/flow.hpp"
 #include "forestpilot/vision/laws.hpp"
 #include "forestpilot/vision/radon.hpp"
+#include "forestpilot/vision/simd.hpp"
 #include "forestpilot/vision/structure_tensor.hpp"
 #include "forestpilot/vision/windows.hpp"
 
@@ -84,6 +85,7 @@ struct FeatureExtractor::Impl {
 FeatureExtractor::FeatureExtractor(const FeatureOptions& options) {
   std::string error;
   if (!options.is_valid(&error)) throw Error("feature options: " + error);
+  simd::active_isa();  // a bad FORESTPILOT_SIMD is an error here, not at the first frame
   impl_ = std::make_unique<Impl>(options);
 }
 

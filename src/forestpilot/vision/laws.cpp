@@ -32,36 +32,26 @@ void filter_row(const std::uint8_t* p, int n, std::int16_t* l, std::int16_t* e, 
   s[x] = static_cast<std::int16_t>(2 * at(x) - at(x - 1) - at(x + 1));
 }
 
-}  // namespace
-
-// adds the eight magnitudes of the spec's order for one output row to the column sums `acc`, from
-// the three horizontally filtered rows around it (AB = A^T B); int16 arithmetic throughout (every
-// response fits), so the loop runs on 8 pixels per instruction
+// adds the eight magnitudes of the spec's order for one output row to the column sums `acc` (8
+// rows), from the three horizontally filtered rows around it (AB = A^T B): `in` holds L, E, S of Y
+// and L of Cr and Cb, each for the rows up, mid and down (15 rows); int16 arithmetic throughout
+// (every response fits), so the loop runs on 8 or 16 pixels per instruction
 FORESTPILOT_PIXEL_KERNEL
-void LawsFeatures::accumulate_row(const Horizontal& up, const Horizontal& mid,
-                                  const Horizontal& down, int n) {
-  const std::int16_t* lu = up.l.data();
-  const std::int16_t* lm = mid.l.data();
-  const std::int16_t* ld = down.l.data();
-  const std::int16_t* eu = up.e.data();
-  const std::int16_t* em = mid.e.data();
-  const std::int16_t* ed = down.e.data();
-  const std::int16_t* su = up.s.data();
-  const std::int16_t* sm = mid.s.data();
-  const std::int16_t* sd = down.s.data();
-  const std::int16_t* cru = up.l_cr.data();
-  const std::int16_t* crm = mid.l_cr.data();
-  const std::int16_t* crd = down.l_cr.data();
-  const std::int16_t* cbu = up.l_cb.data();
-  const std::int16_t* cbm = mid.l_cb.data();
-  const std::int16_t* cbd = down.l_cb.data();
-  std::int32_t* a[kLawsValues];
-  for (int k = 0; k < kLawsValues; ++k) a[k] = column_sums_[k].data();
-  std::int32_t *a_ll = a[0], *a_cr = a[1], *a_cb = a[2], *a_le = a[3], *a_ls = a[4], *a_ee = a[5],
-               *a_es = a[6], *a_ss = a[7];
+void accumulate_magnitudes(const std::int16_t* const* in, std::int32_t* const* acc, int n) {
+  const std::int16_t *lu = in[0], *lm = in[1], *ld = in[2];
+  const std::int16_t *eu = in[3], *em = in[4], *ed = in[5];
+  const std::int16_t *su = in[6], *sm = in[7], *sd = in[8];
+  const std::int16_t *cru = in[9], *crm = in[10], *crd = in[11];
+  const std::int16_t *cbu = in[12], *cbm = in[13], *cbd = in[14];
+  std::int32_t *a_ll = acc[0], *a_cr = acc[1], *a_cb = acc[2], *a_le = acc[3], *a_ls = acc[4],
+               *a_ee = acc[5], *a_es = acc[6], *a_ss = acc[7];
   auto mag = [](int v) { return static_cast<std::int16_t>(v < 0 ? -v : v); };
   // the rows never overlap: without this GCC gives up on the pointer alias checks
+#if defined(__clang__)
+#pragma clang loop vectorize(assume_safety)
+#else
 #pragma GCC ivdep
+#endif
   for (int x = 0; x < n; ++x) {
     a_ll[x] += mag(lu[x] + 2 * lm[x] + ld[x]);
     a_cr[x] += mag(cru[x] + 2 * crm[x] + crd[x]);
@@ -72,6 +62,19 @@ void LawsFeatures::accumulate_row(const Horizontal& up, const Horizontal& mid,
     a_es[x] += mag(sd[x] - su[x]) + mag(2 * em[x] - eu[x] - ed[x]);
     a_ss[x] += mag(2 * sm[x] - su[x] - sd[x]);
   }
+}
+
+}  // namespace
+
+void LawsFeatures::accumulate_row(const Horizontal& up, const Horizontal& mid,
+                                  const Horizontal& down, int n) {
+  const std::int16_t* in[15] = {up.l.data(),    mid.l.data(),    down.l.data(),   up.e.data(),
+                                mid.e.data(),   down.e.data(),   up.s.data(),     mid.s.data(),
+                                down.s.data(),  up.l_cr.data(),  mid.l_cr.data(), down.l_cr.data(),
+                                up.l_cb.data(), mid.l_cb.data(), down.l_cb.data()};
+  std::int32_t* acc[kLawsValues];
+  for (int k = 0; k < kLawsValues; ++k) acc[k] = column_sums_[k].data();
+  simd::run_kernel<accumulate_magnitudes>(in, acc, n);
 }
 
 void LawsFeatures::prepare(const WindowGrid& grid) {
@@ -93,10 +96,12 @@ const LawsFeatures::Horizontal& LawsFeatures::horizontal(const cv::Mat& y, const
   Horizontal& h = cache_[row % 3];
   if (h.row == row) return h;
   const int W = y.cols;
-  filter_row(y.ptr<std::uint8_t>(row), W, h.l.data(), h.e.data(), h.s.data());
+  simd::run_kernel<filter_row>(y.ptr<std::uint8_t>(row), W, h.l.data(), h.e.data(), h.s.data());
   // only L is needed for the colour planes; their E and S go to scratch
-  filter_row(cr.ptr<std::uint8_t>(row), W, h.l_cr.data(), scratch_e_.data(), scratch_s_.data());
-  filter_row(cb.ptr<std::uint8_t>(row), W, h.l_cb.data(), scratch_e_.data(), scratch_s_.data());
+  simd::run_kernel<filter_row>(cr.ptr<std::uint8_t>(row), W, h.l_cr.data(), scratch_e_.data(),
+                               scratch_s_.data());
+  simd::run_kernel<filter_row>(cb.ptr<std::uint8_t>(row), W, h.l_cb.data(), scratch_e_.data(),
+                               scratch_s_.data());
   h.row = row;
   return h;
 }

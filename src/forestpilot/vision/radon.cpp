@@ -123,7 +123,7 @@ namespace {
 
 constexpr int kLaneCount = 16;
 
-// all lanes as one GCC vector: the compiler lowers it to the widest registers the clone has
+// all lanes as one GCC vector: the compiler lowers it to the widest registers of the kernel copy
 typedef std::uint32_t Lanes __attribute__((vector_size(kLaneCount * sizeof(std::uint32_t))));
 
 // b[l] += plus[l] - minus[l] over the lanes (unsigned: the difference of prefix sums is exact)
@@ -199,7 +199,8 @@ void RadonFeatures::compute(const cv::Mat& y, const WindowSlots& out) {
   }
   if (!terms_[kColumnPrefix].empty()) {
     std::fill_n(colp, W, 0u);
-    for (int r = 0; r < H; ++r) column_prefix_row(y.ptr<std::uint8_t>(r), colp + r * W, W);
+    for (int r = 0; r < H; ++r)
+      simd::run_kernel<column_prefix_row>(y.ptr<std::uint8_t>(r), colp + r * W, W);
   }
 
   const double scale = 1.0 / (255.0 * grid_.width * grid_.height);
@@ -214,13 +215,14 @@ void RadonFeatures::compute(const cv::Mat& y, const WindowSlots& out) {
       // the prefix sums of these windows side by side (unused lanes repeat the last window)
       int origin[kLanes];
       for (int l = 0; l < kLanes; ++l) origin[l] = grid_.x0(first + std::min(l, lanes - 1));
-      gather(rowp + y0 * (W + 1), W + 1, origin, h, w + 1, grow);
+      simd::run_kernel<gather>(rowp + y0 * (W + 1), W + 1, origin, h, w + 1, grow);
       if (!terms_[kColumnPrefix].empty())
-        gather_transposed(colp + y0 * W, W, origin, h + 1, w, gcol);
+        simd::run_kernel<gather_transposed>(colp + y0 * W, W, origin, h + 1, w, gcol);
       std::fill(lane_bins_.begin(), lane_bins_.end(), 0);
-      sum_terms(terms_[kRowPrefix].data(), terms_[kRowPrefix].size(), grow, lane_bins_.data());
-      sum_terms(terms_[kColumnPrefix].data(), terms_[kColumnPrefix].size(), gcol,
-                lane_bins_.data());
+      simd::run_kernel<sum_terms<Term>>(terms_[kRowPrefix].data(), terms_[kRowPrefix].size(), grow,
+                                        lane_bins_.data());
+      simd::run_kernel<sum_terms<Term>>(terms_[kColumnPrefix].data(), terms_[kColumnPrefix].size(),
+                                        gcol, lane_bins_.data());
 
       for (int l = 0; l < lanes; ++l) {
         const int wx = first + l;

@@ -162,11 +162,11 @@ void StructureTensorFeatures::compute(const cv::Mat& y, const WindowSlots& out) 
     const std::uint8_t* up = y.ptr<std::uint8_t>(reflect101(r - 1, H));
     const std::uint8_t* mid = y.ptr<std::uint8_t>(r);
     const std::uint8_t* down = y.ptr<std::uint8_t>(reflect101(r + 1, H));
-    sobel_columns(up, mid, down, W, smooth, diff);
+    simd::run_kernel<sobel_columns>(up, mid, down, W, smooth, diff);
     float* padded[3] = {padded_[0].data(), padded_[1].data(), padded_[2].data()};
     float* dst[3];
     for (int c = 0; c < 3; ++c) dst[c] = row_blurred_[c].data() + static_cast<std::size_t>(r) * W;
-    tensor_row(smooth, diff, W, product_scale, g, padded, dst);
+    simd::run_kernel<tensor_row>(smooth, diff, W, product_scale, g, padded, dst);
   }
 
   // pass 2, per covered row: Gaussian down the columns, eigenvalue and bin, cell sums
@@ -181,9 +181,10 @@ void StructureTensorFeatures::compute(const cv::Mat& y, const WindowSlots& out) 
         const float* q[9];
         for (int k = 0; k < 9; ++k)
           q[k] = row_blurred_[c].data() + static_cast<std::size_t>(reflect101(r + k - 4, H)) * W;
-        column_blur(q, g, covered_x, column_[c].data());
+        simd::run_kernel<column_blur>(q, g, covered_x, column_[c].data());
       }
-      eigen_row(column_[0].data(), column_[1].data(), column_[2].data(), covered_x, l1, bins);
+      simd::run_kernel<eigen_row>(column_[0].data(), column_[1].data(), column_[2].data(),
+                                  covered_x, l1, bins);
       double* row_cells = &cell_sums_[static_cast<std::size_t>(cy) * cells_.cols() * kTensorBins];
       for (int cx = 0; cx < cells_.cols(); ++cx) {
         double* sums = row_cells + cx * kTensorBins;
