@@ -3,7 +3,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <vector>
 
@@ -24,7 +26,26 @@ std::vector<float> compute(FeatureExtractor& fx, const cv::Mat& frame) {
   return v;
 }
 
-// Every value agrees with the direct transcription of the spec to float precision.
+// The largest relative error |fast - reference| / |reference| each group may show against the
+// direct transcription on the frames of these tests, just above what it shows (no absolute
+// allowance: a reference of 0 must come out 0), so that a regression of a float rounding or two
+// fails. Measured over the four frame sizes below (GCC 12; Clang 14 within the same bounds):
+// radon 5.9e-8 and Laws 5.9e-8, one rounding to float (2^-24 = 6.0e-8) of an exact integer sum
+// scaled in double; flow 1.1e-7 (magnitudes in float); the structure tensor 4.0e-7 (the tensor in
+// float, the Gaussian's sums in another order than OpenCV's). Absolute: at most 3.7e-9, 3.0e-8,
+// 1.2e-7 and 1.6e-10. A pixel within float rounding of an orientation-bin edge may land in the
+// neighbouring bin; on these frames none does (on other frames: up to 9e-3 relative, 1e-7
+// absolute in one bin).
+double relative_tolerance(const std::string& group) {
+  if (group == kRadon || group == kLaws) return 6e-8;
+  if (group == kFlow) return 1.5e-7;
+  if (group == kStructureTensor) return 5e-7;
+  ADD_FAILURE() << "no tolerance for group " << group;
+  return 0.0;
+}
+
+// Every value agrees with the direct transcription of the spec within relative_tolerance(); prints
+// the largest errors measured per group.
 void expect_matches_reference(const FeatureOptions& options, int width, int height) {
   const cv::Mat prev = forest_like_frame(width, height, 3);
   const cv::Mat frame = shifted(prev, 1.5, 0.5);
@@ -34,16 +55,25 @@ void expect_matches_reference(const FeatureOptions& options, int width, int heig
   const auto ref = reference_visual_features(frame, prev, options);
   const auto& layout = fx.layout();
   const auto groups = layout.group_of_features();
+  std::vector<double> max_relative(layout.groups().size(), 0.0),
+      max_absolute(layout.groups().size(), 0.0);
   int checked = 0;
   for (int i = 0; i < layout.visual_dim(); ++i) {
     const std::string& group = layout.groups()[groups[i]].name;
-    // structure-tensor bins may differ for pixels within ~1e-6 rad of a bin edge
-    const double tol =
-        group == kStructureTensor ? 2e-4 * std::abs(ref[i]) + 1e-6 : 1e-5 * std::abs(ref[i]) + 1e-6;
-    ASSERT_NEAR(fast[i], ref[i], tol) << layout.feature_name(i) << " at " << width << "x" << height;
+    const double error = std::abs(fast[i] - ref[i]);
+    max_absolute[groups[i]] = std::max(max_absolute[groups[i]], error);
+    if (ref[i] != 0)
+      max_relative[groups[i]] = std::max(max_relative[groups[i]], error / std::abs(ref[i]));
+    ASSERT_LE(error, relative_tolerance(group) * std::abs(ref[i]))
+        << layout.feature_name(i) << " at " << width << "x" << height << ": " << fast[i]
+        << " against " << ref[i];
     ++checked;
   }
   EXPECT_EQ(checked, layout.visual_dim());
+  for (std::size_t g = 0; g < layout.groups().size(); ++g)
+    if (layout.groups()[g].per_window)
+      std::printf("%dx%d, %s: largest error relative %.3g, absolute %.3g\n", width, height,
+                  layout.groups()[g].name.c_str(), max_relative[g], max_absolute[g]);
 }
 
 TEST(FeatureExtractor, MatchesSpecTranscriptionAt320x240) {
