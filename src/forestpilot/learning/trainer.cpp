@@ -36,9 +36,6 @@ bool TrainerOptions::is_valid(std::string* error) const {
   if (!statistics.is_valid(error)) return false;
   if (lambda && !(*lambda >= 0 && std::isfinite(*lambda)))
     return fail("lambda must be a finite number >= 0 (got " + format_double(*lambda) + ")");
-  if (lambda_near && !(*lambda_near > 0 && std::isfinite(*lambda_near)))
-    return fail("lambda_near must be a finite number > 0 (got " + format_double(*lambda_near) +
-                ")");
   if (!(heldout_fraction > 0 && heldout_fraction <= 0.5))
     return fail("heldout_fraction must be in (0, 0.5] (got " + format_double(heldout_fraction) +
                 ")");
@@ -188,21 +185,16 @@ TrainingResult RidgeTrainer::finish(const std::function<void(std::string_view)>&
         if (!(mse < best * (1.0 - kTieTolerance))) return;
         best = mse, best_e = e;
       };
-      if (options_.lambda_near && *options_.lambda_near > 0 && nt > 0) {
-        const double centre = std::log10(*options_.lambda_near / nt);
-        for (double e : {centre, centre + 0.5, centre - 0.5}) try_exponent(e);
-      } else {
-        // every decade, largest lambda first, so that on a plateau the larger lambda wins: the
-        // held-out error can have several dips over the grid (a search that stops at the first
-        // one misses the better), and each trial costs one Cholesky factorization
-        for (int e = kMaxDecade; e >= kMinDecade; --e) try_exponent(e);
-        const double centre = best_e;
-        for (double e : {centre + 0.5, centre - 0.5}) try_exponent(e);
-      }
+      // every decade, largest lambda first, so that on a plateau the larger lambda wins: the
+      // held-out error can have several dips over the grid (a search that stops at the first one
+      // misses the better), and each trial costs one Cholesky factorization
+      for (int e = kMaxDecade; e >= kMinDecade; --e) try_exponent(e);
+      const double centre = best_e;
+      for (double e : {centre + 0.5, centre - 0.5}) try_exponent(e);
       lambda = nt * std::pow(10.0, best_e);
       summary.heldout_mse = best;
       summary.lambda_chosen = true;
-      lambda_rule = options_.lambda_near ? "held-out, near the previous lambda" : "held-out grid";
+      lambda_rule = "held-out grid";
     }
   } else if (!options_.lambda) {
     summary.split_rule += "; no held-out samples, lambda = 1e-3 * samples";

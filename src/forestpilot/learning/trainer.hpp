@@ -48,9 +48,6 @@ struct FlightInfo {
 struct TrainerOptions {
   StatisticsOptions statistics;
   std::optional<double> lambda;  // fixed lambda; empty = choose on held-out flights
-  // choose on held-out flights among lambda_near * 10^{-0.5, 0, 0.5} only (three solves instead of
-  // the full grid's 17), e.g. the previous DAgger iteration's lambda
-  std::optional<double> lambda_near;
   double heldout_fraction = 0.2;
   int single_flight_blocks = 10;
   bool is_valid(std::string* error) const;
