@@ -8,6 +8,8 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
 
 #include "forestpilot/core/error.hpp"
 #include "forestpilot/dagger/lines.hpp"
@@ -406,6 +408,82 @@ TEST(Dagger, WaitsForLabelsOfItsSourceThenTrainsOnThem) {
   EXPECT_TRUE(fs::exists(fs::path(o.out_dir) / "policy-2.json"));
   EXPECT_EQ(done.iterations[1].training.samples,
             done.iterations[0].frames + done.iterations[1].frames);
+}
+
+// A second learner, written here without touching dagger/ or eval/: the mean label as a constant
+// command, in a file format of its own registered with the policy registry.
+class MeanLearner : public Learner {
+ public:
+  std::string name() const override { return "mean"; }
+  nlohmann::json fingerprint() const override { return {{"learner", "mean"}}; }
+  FitSummary fit(const Dataset& data, const std::string& path, const ProgressFn&) const override {
+    double sum = 0.0;
+    std::int64_t n = 0;
+    data.for_each([&](int, std::span<const float>, double label) {
+      sum += label;
+      ++n;
+    });
+    nlohmann::json j = {{"format", "test-mean-command"},
+                        {"version", 1},
+                        {"layout", data.layout().to_json()},
+                        {"camera", camera_to_json(*data.camera())},
+                        {"command", sum / static_cast<double>(n)}};
+    std::ofstream(path) << j.dump();
+    FitSummary s;
+    s.learner = name();
+    s.policy_path = path;
+    s.samples = n;
+    return s;
+  }
+};
+
+class MeanPolicy : public Policy {
+ public:
+  MeanPolicy(const nlohmann::json& j, const std::string& path)
+      : info_{"test-mean-command", 1, FeatureLayout::from_json(j.at("layout"), path),
+              camera_from_json(j.at("camera"), path), path},
+        command_(j.at("command").get<double>()) {}
+  const PolicyInfo& info() const override { return info_; }
+  double predict(std::span<const float>) const override { return command_; }
+
+ private:
+  PolicyInfo info_;
+  double command_;
+};
+
+TEST(Dagger, ASecondLearnerPlugsInThroughTheRegistries) {
+  register_policy_format("test-mean-command", [](const nlohmann::json& j, const std::string& p) {
+    return std::make_shared<const MeanPolicy>(j, p);
+  });
+  register_learner("mean", [](const nlohmann::json&) { return std::make_unique<MeanLearner>(); });
+  TempDir dir("dagger_second_learner");
+  DaggerOptions o = small_run(dir, "run");
+  o.learner = make_learner("mean");
+  const DaggerSummary s = run_dagger(o);
+  ASSERT_TRUE(s.pending.empty()) << s.pending;
+  EXPECT_EQ(s.iterations[1].pilot, "policy-1");
+  EXPECT_EQ(s.iterations[1].training.learner, "mean");
+  const auto p2 = load_policy(s.iterations[1].model_path);
+  EXPECT_EQ(p2->info().format, "test-mean-command");
+  EXPECT_EQ(p2->attribution(), nullptr);
+  // policy-1 flew iteration 2: every executed command without intervention is its constant
+  const std::string db2 = (fs::path(o.out_dir) / "iteration-2.db").string();
+  const auto row = testing::query_row(
+      db2, "SELECT COUNT(DISTINCT policy_command), MIN(policy_command) FROM frames");
+  ASSERT_EQ(row.size(), 2u);
+  EXPECT_EQ(row[0], 1.0);
+  const auto p1 = load_policy(s.iterations[0].model_path);
+  std::vector<float> x(o.rollout.features.layout().dim(), 0.0f);
+  EXPECT_NEAR(row[1], p1->predict(x), 1e-12);
+  // evaluation takes it like any other pilot
+  EvaluationOptions eo;
+  eo.distance_m = 5.0;
+  eo.seeds = {1};
+  eo.rollout.features = o.rollout.features;
+  const auto r = evaluate(sim::World::load(o.world, o.seed),
+                          policy_pilot_factory(p2, false, "mean"), "mean", eo);
+  EXPECT_GE(r.totals.distance_m, 5.0);
+  EXPECT_THROW(make_learner("boosted-trees"), Error);
 }
 
 // Training lines are in the training area by construction: more lines than it holds is an error

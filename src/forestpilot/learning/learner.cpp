@@ -1,5 +1,8 @@
 #include "forestpilot/learning/learner.hpp"
 
+#include <map>
+#include <mutex>
+
 #include "forestpilot/core/error.hpp"
 
 namespace forestpilot {
@@ -61,30 +64,60 @@ FitSummary RidgeLearner::fit(const Dataset& data, const std::string& policy_path
   return s;
 }
 
-std::unique_ptr<Learner> make_learner(const std::string& name, const nlohmann::json& options) {
-  if (name == "ridge") {
-    TrainerOptions o;
-    for (const auto& [key, value] : options.items()) {
-      if (key == "lambda") {
-        if (!value.is_null()) {
-          if (!value.is_number() || !(value.get<double>() >= 0))
-            throw Error("learner ridge: option lambda must be a number >= 0 (got " + value.dump() +
-                        ")");
-          o.lambda = value.get<double>();
-        }
-      } else {
-        throw Error("learner ridge: unknown option '" + key + "' (it takes: lambda)");
-      }
-    }
-    return std::make_unique<RidgeLearner>(o);
+namespace {
+
+std::unique_ptr<Learner> make_ridge(const nlohmann::json& options) {
+  TrainerOptions o;
+  for (const auto& [key, value] : options.items()) {
+    if (key != "lambda")
+      throw Error("learner ridge: unknown option '" + key + "' (it takes: lambda)");
+    if (value.is_null()) continue;
+    if (!value.is_number() || !(value.get<double>() >= 0))
+      throw Error("learner ridge: option lambda must be a number >= 0 (got " + value.dump() + ")");
+    o.lambda = value.get<double>();
   }
-  std::string names;
-  for (const auto& n : learner_names()) names += (names.empty() ? "" : ", ") + n;
-  throw Error("unknown learner '" + name + "'; choose one of: " + names);
+  return std::make_unique<RidgeLearner>(o);
+}
+
+struct LearnerRegistry {
+  std::mutex mutex;
+  std::map<std::string, LearnerMaker> makers{{"ridge", make_ridge}};
+};
+
+LearnerRegistry& learners() {
+  static LearnerRegistry r;
+  return r;
+}
+
+}  // namespace
+
+void register_learner(const std::string& name, LearnerMaker maker) {
+  LearnerRegistry& r = learners();
+  std::lock_guard<std::mutex> lock(r.mutex);
+  r.makers[name] = std::move(maker);
 }
 
 std::vector<std::string> learner_names() {
-  return {"ridge"};
+  LearnerRegistry& r = learners();
+  std::lock_guard<std::mutex> lock(r.mutex);
+  std::vector<std::string> names;
+  for (const auto& [name, maker] : r.makers) names.push_back(name);
+  return names;
+}
+
+std::unique_ptr<Learner> make_learner(const std::string& name, const nlohmann::json& options) {
+  LearnerMaker maker;
+  {
+    LearnerRegistry& r = learners();
+    std::lock_guard<std::mutex> lock(r.mutex);
+    if (const auto it = r.makers.find(name); it != r.makers.end()) maker = it->second;
+  }
+  if (!maker) {
+    std::string names;
+    for (const auto& n : learner_names()) names += (names.empty() ? "" : ", ") + n;
+    throw Error("unknown learner '" + name + "'; choose one of: " + names);
+  }
+  return maker(options);
 }
 
 }  // namespace forestpilot

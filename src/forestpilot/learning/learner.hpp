@@ -81,10 +81,14 @@ class RidgeLearner : public Learner {
   TrainerOptions options_;
 };
 
-// Learners by name with their options as JSON: "ridge" ({"lambda": number}, optional). Throws
-// forestpilot::Error naming the learner or option and the choices.
+// Learners by name with their options as JSON, for the command line: "ridge" ({"lambda":
+// number}, optional) from the start; a new learner registers its maker (thread-safe). The maker
+// throws forestpilot::Error on options it does not take; make_learner throws one naming the
+// choices for an unknown name.
+using LearnerMaker = std::function<std::unique_ptr<Learner>(const nlohmann::json& options)>;
+void register_learner(const std::string& name, LearnerMaker maker);
 std::unique_ptr<Learner> make_learner(const std::string& name,
                                       const nlohmann::json& options = nlohmann::json::object());
-std::vector<std::string> learner_names();
+std::vector<std::string> learner_names();  // sorted
 
 }  // namespace forestpilot
