@@ -155,7 +155,7 @@ void FrameArgs::add_to(CLI::App& cmd, const std::string& default_frames) {
   frames = default_frames;
   cmd.add_option("--frames", frames, "Camera frames in the recording: none, png or jpeg")
       ->capture_default_str();
-  cmd.add_option("--jpeg-quality", jpeg_quality, "JPEG quality of the frames (1-100)")
+  cmd.add_option("--jpeg-quality", jpeg_quality, "JPEG quality of the frames (0-100)")
       ->capture_default_str();
 }
 

@@ -146,6 +146,7 @@ TEST(PolicyRegistry, Version1FilesLoadWithAnUnknownCamera) {
   std::ofstream(path) << j.dump();
   const auto p = load_policy(path);
   EXPECT_FALSE(p->info().camera.has_value());
+  EXPECT_EQ(p->info().version, 1);  // the file's version
   std::filesystem::remove_all(dir);
 }
 

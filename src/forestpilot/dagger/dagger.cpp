@@ -49,6 +49,7 @@ nlohmann::json fingerprint(const DaggerOptions& o) {
   return {{"world", o.world},
           {"seed", o.seed},
           {"distance_per_iteration_m", o.distance_per_iteration_m},
+          {"validation_distance_m", o.validation_distance_m},
           {"flights_per_iteration", o.flights_per_iteration},
           {"beta", o.beta},
           {"learner", o.learner->fingerprint()},
@@ -72,8 +73,7 @@ nlohmann::json to_json(const IterationSummary& s) {
           {"frames", s.frames},
           {"imitation_mse",
            std::isnan(s.imitation_mse) ? nlohmann::json() : nlohmann::json(s.imitation_mse)},
-          {"seconds", s.seconds},
-          {"labelled", s.labelled}};
+          {"seconds", s.seconds}};
 }
 
 nlohmann::json to_json(const FitSummary& f) {
@@ -113,7 +113,6 @@ IterationSummary iteration_from_json(const nlohmann::json& j) {
   s.imitation_mse =
       j.at("imitation_mse").is_null() ? std::nan("") : j.at("imitation_mse").get<double>();
   s.seconds = j.at("seconds");
-  s.labelled = j.value("labelled", std::int64_t{0});
   return s;
 }
 

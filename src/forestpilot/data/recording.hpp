@@ -79,7 +79,7 @@ struct VehicleStateRecord {
 
 struct CollisionRecord {
   std::int64_t obstacle_id = -1;
-  std::string kind{};  // e.g. "trunk", "branch", "ground"
+  std::string kind{};  // e.g. "tree", "branch", "foliage"
 };
 
 struct FrameRecord {

@@ -72,7 +72,8 @@ struct DistancePerFailure {
   double value_m = 0.0;  // distance / failures (+inf without failure)
   double low_m = 0.0;    // 95% interval
   double high_m = 0.0;   // +inf without failure
-  // "36.4 [26.0, 54.6]" (m, value and 95% interval); without failure "none in 400 m [>= 108.4]"
+  // "36.0 [19.6, 75.1]" (m, value and 95% interval: 10 failures in 360 m); without failure
+  // "none in 400 m [>= 108.4]"
   std::string str() const;
   // True when the two 95% intervals overlap: the test does not rank the two pilots.
   bool overlaps(const DistancePerFailure& o) const {

@@ -159,9 +159,8 @@ LinearModel LinearModel::load(const std::string& path, const FeatureLayout* expe
   return m;
 }
 
-LinearPolicy::LinearPolicy(const LinearModel& model, std::string source)
-    : info_{kLinearModelFormat, kLinearModelVersion, model.layout, model.camera,
-            std::move(source)} {
+LinearPolicy::LinearPolicy(const LinearModel& model, std::string source, int version)
+    : info_{kLinearModelFormat, version, model.layout, model.camera, std::move(source)} {
   const int d = info_.layout.dim();
   assert(model.weights.size() == d && model.normalization.dim() == d);
   weights_.assign(d, 0.0);

@@ -69,8 +69,9 @@ struct LinearModel {
 
 class LinearPolicy : public Policy, public FeatureAttribution {
  public:
-  // `source` names the file the model came from, if any.
-  explicit LinearPolicy(const LinearModel& model, std::string source = "");
+  // `source` names the file the model came from, if any, and `version` its format version.
+  explicit LinearPolicy(const LinearModel& model, std::string source = "",
+                        int version = kLinearModelVersion);
 
   // w'^T x + b', unclipped; x has layout().dim() values. Allocates nothing.
   double predict_raw(std::span<const float> features) const;

@@ -17,7 +17,8 @@ struct Registry {
   Registry() {
     // the paper's learner's format is always known
     loaders[kLinearModelFormat] = [](const nlohmann::json& j, const std::string& path) {
-      return std::make_shared<const LinearPolicy>(LinearModel::from_json(j, path), path);
+      return std::make_shared<const LinearPolicy>(LinearModel::from_json(j, path), path,
+                                                  j.at("version").get<int>());
     };
   }
 };
