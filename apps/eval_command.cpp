@@ -106,7 +106,9 @@ void run_reproduce(const ReproduceArgs& a) {
   o.threads = a.threads;
   if (!a.experiments.empty()) o.experiments = a.experiments;
   std::string error;
-  if (!o.is_valid(&error)) throw Error("reproduce: " + error);
+  if (!o.is_valid(&error))  // name the option of what the options refuse
+    throw Error((error.rfind("unknown experiment", 0) == 0 ? "--experiments: " : "reproduce: ") +
+                error);
   progress_line(std::string("reproducing the paper's experiments") + (a.quick ? " (quick)" : "") +
                 " into " + a.out);
   const ReproduceResult r = reproduce(o, progress_line);

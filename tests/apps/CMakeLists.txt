@@ -2,6 +2,8 @@
 forestpilot_test(apps_tests
   SOURCES
     features_command_test.cpp
+    train_command_test.cpp
+    sim_command_test.cpp
     dagger_command_test.cpp
     eval_command_test.cpp
   DEPS
@@ -9,6 +11,7 @@ forestpilot_test(apps_tests
     opencv_imgcodecs
     opencv_imgproc
     nlohmann_json::nlohmann_json
+    SQLite::SQLite3
   LABELS apps
 )
 target_compile_definitions(apps_tests PRIVATE FORESTPILOT_BINARY="$<TARGET_FILE:forestpilot>")

@@ -1,4 +1,5 @@
-// Tests apps/eval_command.cpp: `forestpilot evaluate`, its summary, its JSON and its errors.
+// Tests apps/eval_command.cpp: `forestpilot evaluate`, its summary, its JSON and its errors, and
+// the errors of `forestpilot reproduce`.
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -66,6 +67,22 @@ TEST_F(EvalCommand, PrintsTheMetricsTableAndWritesTheJson) {
   EXPECT_EQ(j["flights"], 2);
   EXPECT_EQ(j["failure_count"], failures);
   EXPECT_EQ(j["per_flight"].size(), 2u);
+}
+
+// An unknown experiment is refused before anything runs or is written, naming the option.
+TEST_F(EvalCommand, ReproduceRefusesAnUnknownExperimentNamingTheOption) {
+  for (const std::string list : {"bogus", "park,bogus"}) {
+    const auto r = run_forestpilot("reproduce --experiments " + list + " --out " + path("run"));
+    EXPECT_EQ(r.exit_code, 2) << list << ": " << r.output;
+    EXPECT_NE(r.output.find("--experiments"), std::string::npos) << r.output;
+    EXPECT_NE(r.output.find("'bogus'"), std::string::npos) << r.output;
+    EXPECT_NE(r.output.find("arena, park, dense or features"), std::string::npos) << r.output;
+    EXPECT_FALSE(std::filesystem::exists(path("run"))) << list;
+  }
+  const auto threads = run_forestpilot("reproduce --threads 0 --out " + path("run"));
+  EXPECT_EQ(threads.exit_code, 2) << threads.output;
+  EXPECT_NE(threads.output.find("threads"), std::string::npos) << threads.output;
+  EXPECT_FALSE(std::filesystem::exists(path("run")));
 }
 
 }  // namespace

@@ -3,7 +3,10 @@ forestpilot_test(eval_tests
     metrics_test.cpp
     evaluate_test.cpp
     report_test.cpp
+    reproduce_test.cpp
   DEPS
     forestpilot::eval
+    SQLite::SQLite3
+    nlohmann_json::nlohmann_json
   LABELS eval
 )

@@ -242,7 +242,14 @@ void write_report(const ReproduceResult& result, const std::string& dir,
      << (quick ? " --quick" : "") << "` (seed " << result.options.seed << ", "
      << result.options.threads << " threads, " << num(result.seconds / 60.0) << " min). "
      << "Every number below was computed by this run; the *paper* column is the paper's own.\n\n";
-  if (quick)
+  if (result.options.scale)
+    md << "> **Custom scale**: park " << num(result.scale.park_training_m, 0) << " m training / "
+       << num(result.scale.park_test_m, 0) << " m test, dense "
+       << num(result.scale.dense_training_m, 0) << " m / " << num(result.scale.dense_test_m, 0)
+       << " m, " << result.scale.arena_test_rounds << " test passes over the arena, "
+       << result.scale.grid_x << "x" << result.scale.grid_y
+       << " windows; run `forestpilot reproduce` for the paper's distances.\n\n";
+  else if (quick)
     md << "> **Quick scale**: training and test distances are cut down (park "
        << num(result.scale.park_training_m, 0) << " m training / "
        << num(result.scale.park_test_m, 0) << " m test, dense "

@@ -33,12 +33,31 @@ ExperimentScale ExperimentScale::quick() {
   return s;
 }
 
+bool ExperimentScale::is_valid(std::string* error) const {
+  auto fail = [&](const std::string& m) {
+    if (error) *error = m;
+    return false;
+  };
+  if (arena_test_rounds < 1) return fail("arena_test_rounds must be at least 1");
+  if (!(park_training_m > 0)) return fail("park_training_m must be positive");
+  if (!(park_test_m > 0)) return fail("park_test_m must be positive");
+  if (!(dense_training_m > 0)) return fail("dense_training_m must be positive");
+  if (!(dense_test_m > 0)) return fail("dense_test_m must be positive");
+  if (flights_per_iteration < 1) return fail("flights_per_iteration must be at least 1");
+  if (grid_x < 1 || grid_y < 1) return fail("grid_x and grid_y must be at least 1");
+  return true;
+}
+
 bool ReproduceOptions::is_valid(std::string* error) const {
   auto fail = [&](const std::string& m) {
     if (error) *error = m;
     return false;
   };
   if (out_dir.empty()) return fail("out_dir must be given");
+  std::string why;
+  if (scale && !scale->is_valid(&why)) return fail("scale." + why);
+  for (const auto* w : {&worlds.arena, &worlds.park, &worlds.park_test, &worlds.dense})
+    if (w->empty()) return fail("worlds: every world must be named (a preset or a .yaml file)");
   if (threads < 1) return fail("threads must be at least 1");
   for (const auto& e : experiments)
     if (e != "arena" && e != "park" && e != "dense" && e != "features")
@@ -65,6 +84,9 @@ ExperimentResult run_experiment(const std::string& name, const std::string& worl
   const fs::path dir = fs::path(options.out_dir) / name;
   fs::create_directories(dir);
   const sim::World world = sim::World::load(world_name, options.seed);
+  if ((name == "arena") != world.params().arena)
+    throw Error(name + ": world '" + world_name + "' " +
+                (world.params().arena ? "is an arena" : "is not an arena (arena: true)"));
   ex.speed_mps = world.params().vehicle.forward_speed_mps;
   auto say = [&](const std::string& line) {
     if (progress) progress(name + ": " + line);
@@ -203,21 +225,24 @@ ReproduceResult reproduce(const ReproduceOptions& options,
   Stopwatch watch;
   ReproduceResult result;
   result.options = options;
-  result.scale = options.quick ? ExperimentScale::quick() : ExperimentScale::paper();
+  result.scale = options.scale   ? *options.scale
+                 : options.quick ? ExperimentScale::quick()
+                                 : ExperimentScale::paper();
   const auto& s = result.scale;
   fs::create_directories(options.out_dir);
   auto wants = [&](const std::string& e) {
     return std::find(options.experiments.begin(), options.experiments.end(), e) !=
            options.experiments.end();
   };
+  const ExperimentWorlds& w = options.worlds;
   if (wants("arena") || wants("features"))
     result.experiments.push_back(
-        run_experiment("arena", "arena", "", 30.0, 0.0, options, s, progress));
+        run_experiment("arena", w.arena, "", 30.0, 0.0, options, s, progress));
   if (wants("park"))
-    result.experiments.push_back(run_experiment("park", "park", "park-test", s.park_training_m,
+    result.experiments.push_back(run_experiment("park", w.park, w.park_test, s.park_training_m,
                                                 s.park_test_m, options, s, progress));
   if (wants("dense"))
-    result.experiments.push_back(run_experiment("dense", "dense", "", s.dense_training_m,
+    result.experiments.push_back(run_experiment("dense", w.dense, "", s.dense_training_m,
                                                 s.dense_test_m, options, s, progress));
   if (wants("features")) {
     const fs::path dagger = fs::path(options.out_dir) / "arena" / "dagger";

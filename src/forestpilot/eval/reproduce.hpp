@@ -9,10 +9,12 @@
 //             imitation loss on held-out flights (the paper: +6.5% without optical flow).
 //
 // Every number comes from this run. `quick` scales the distances down so that the whole job runs
-// in a few minutes on two cores; the report says which scale it used.
+// in a few minutes on two cores; `scale` sets any other scale and `worlds` other worlds (a test's
+// tiny run); the report says which scale it used.
 #pragma once
 
 #include <functional>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -32,10 +34,22 @@ struct ExperimentScale {
   int grid_x = 15, grid_y = 7;  // window grid of the features (quick: coarser, faster solves)
   static ExperimentScale paper();
   static ExperimentScale quick();
+  bool is_valid(std::string* error) const;
+};
+
+// The worlds the experiments fly: the paper's presets, or world files of the same kind (an arena
+// world for the arena), e.g. small ones for a test.
+struct ExperimentWorlds {
+  std::string arena = "arena";
+  std::string park = "park";
+  std::string park_test = "park-test";  // park's second test world
+  std::string dense = "dense";
 };
 
 struct ReproduceOptions {
   bool quick = false;
+  std::optional<ExperimentScale> scale;  // when set, used instead of the quick or paper scale
+  ExperimentWorlds worlds;
   std::string out_dir = "runs/paper";
   std::uint64_t seed = 1;
   int threads = 2;
@@ -46,7 +60,7 @@ struct ReproduceOptions {
 // One outdoor (or arena) experiment.
 struct ExperimentResult {
   std::string name;   // arena, park, dense
-  std::string world;  // preset
+  std::string world;  // preset or world file
   double speed_mps = 0.0;
   DaggerSummary dagger;
   DaggerSummary cloning;
