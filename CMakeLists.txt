@@ -12,6 +12,9 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 option(FORESTPILOT_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(FORESTPILOT_BUILD_BENCH "Build the Google Benchmark programs" ON)
 option(FORESTPILOT_WERROR "Treat warnings as errors" OFF)
+# AddressSanitizer + UndefinedBehaviorSanitizer, assertions on whatever the build type (-O1 -g);
+# scripts/test.sh builds and tests this way in build-asan/ too
+option(FORESTPILOT_SANITIZE "Build with ASan and UBSan, assertions on" OFF)
 
 # every dependency comes from Debian 12 packages (scripts/setup-debian.sh installs them)
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs video optflow)

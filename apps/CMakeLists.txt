@@ -23,3 +23,4 @@ target_link_libraries(forestpilot PRIVATE
   nlohmann_json::nlohmann_json
 )
 forestpilot_warnings(forestpilot)
+forestpilot_sanitize(forestpilot)

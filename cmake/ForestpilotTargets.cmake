@@ -10,6 +10,26 @@ function(forestpilot_warnings target)
   endif()
 endfunction()
 
+# forestpilot_sanitize(<target>): with FORESTPILOT_SANITIZE, AddressSanitizer and
+# UndefinedBehaviorSanitizer (the first undefined behaviour ends the program) and assertions on;
+# executables also get the sanitizers' run-time options (tests/sanitizers/default_options.cpp).
+# Target options follow the build type's flags on the command line, so -O1 and -UNDEBUG win over
+# Release's -O3 -DNDEBUG. GCC 12 at -O1 with the sanitizers warns falsely that std::regex's states
+# (libstdc++'s regex_automaton.h) may be used uninitialized; that warning stays on, with -Werror, in
+# the Release build.
+function(forestpilot_sanitize target)
+  if(FORESTPILOT_SANITIZE)
+    set(sanitizers -fsanitize=address,undefined -fno-sanitize-recover=undefined
+                   -fno-omit-frame-pointer)
+    target_compile_options(${target} PRIVATE -O1 -g -UNDEBUG ${sanitizers} -Wno-maybe-uninitialized)
+    target_link_options(${target} PRIVATE ${sanitizers})
+    get_target_property(type ${target} TYPE)
+    if(type STREQUAL "EXECUTABLE")
+      target_sources(${target} PRIVATE ${PROJECT_SOURCE_DIR}/tests/sanitizers/default_options.cpp)
+    endif()
+  endif()
+endfunction()
+
 # forestpilot_layer(<name> SOURCES ... [PUBLIC_DEPS ...] [PRIVATE_DEPS ...]):
 # one static library per layer, aliased as forestpilot::<name>.
 function(forestpilot_layer name)
@@ -20,6 +40,7 @@ function(forestpilot_layer name)
   target_compile_features(forestpilot_${name} PUBLIC cxx_std_20)
   target_link_libraries(forestpilot_${name} PUBLIC ${ARG_PUBLIC_DEPS} PRIVATE ${ARG_PRIVATE_DEPS})
   forestpilot_warnings(forestpilot_${name})
+  forestpilot_sanitize(forestpilot_${name})
 endfunction()
 
 # forestpilot_test(<name> SOURCES ... DEPS ...): one GoogleTest executable registered with CTest.
@@ -30,6 +51,7 @@ function(forestpilot_test name)
   target_compile_definitions(${name} PRIVATE
                              FORESTPILOT_TEST_DATA_DIR="${PROJECT_SOURCE_DIR}/tests/data")
   forestpilot_warnings(${name})
+  forestpilot_sanitize(${name})
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "${ARG_LABELS}")
 endfunction()
 
@@ -39,4 +61,5 @@ function(forestpilot_bench name)
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE ${ARG_DEPS} benchmark::benchmark)
   forestpilot_warnings(${name})
+  forestpilot_sanitize(${name})
 endfunction()

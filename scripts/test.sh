@@ -1,7 +1,13 @@
 #!/usr/bin/env bash
-# Builds forestpilot and runs every test (unit, integration, command line) with CTest.
+# Builds forestpilot and runs every test (unit, integration, command line) with CTest: first the
+# Release build in build/, then the same tests built with AddressSanitizer, UndefinedBehaviorSanitizer
+# and assertions on in build-asan/ (no benchmarks there).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/build.sh
 scripts/check-format.sh
 ctest --test-dir build --output-on-failure --parallel "$(nproc)" --timeout 900
+
+scripts/build.sh --dir build-asan -DCMAKE_BUILD_TYPE=Debug -DFORESTPILOT_SANITIZE=ON \
+  -DFORESTPILOT_BUILD_BENCH=OFF
+ctest --test-dir build-asan --output-on-failure --parallel "$(nproc)" --timeout 900

@@ -92,6 +92,23 @@ TEST_F(TrainCommand, TrainsOnARecordingWithItsCameraAndEveryLabelledFrame) {
       << r.output;
 }
 
+// The lambda chosen on the training flights of a small recording can leave the system of all its
+// frames singular in floating point: the refit raises lambda until it solves, and says so.
+TEST_F(TrainCommand, TheAutomaticLambdaAlwaysGivesAModel) {
+  testing::write_text(world_, testing::forest_yaml(0.15, "tiny-forest"));
+  const std::string db = path("small.db");
+  const auto f = run_forestpilot("fly --world " + world_ +
+                                 " --grid 5x3 --pilot expert --distance 8 --flights 2 --out " + db);
+  ASSERT_EQ(f.exit_code, 0) << f.output;
+  const std::string model = path("auto.json");
+  const auto r = run_forestpilot("train --data " + db + " --out " + model);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const FeatureLayout layout = FeatureLayout::paper(5, 3);
+  const LinearModel m = LinearModel::load(model, &layout);
+  EXPECT_GT(m.lambda, 0.0);
+  EXPECT_TRUE(std::isfinite(m.bias));
+}
+
 TEST_F(TrainCommand, LabelSourceChoosesWhoseLabelsItLearns) {
   const std::string db = record();
   // no person has labelled the recording yet

@@ -29,12 +29,12 @@ namespace {
 std::atomic<long> g_allocations{0};
 }
 
-void* operator new(std::size_t n) {
+[[gnu::noinline]] void* operator new(std::size_t n) {
   ++g_allocations;
   if (void* p = std::malloc(n ? n : 1)) return p;
   throw std::bad_alloc();
 }
-// Not inlined: GCC at -O1 (the sanitizer build) inlines them into callers of operator new and then
+// Not inlined (new and delete): GCC inlines them into their callers and then
 // warns that free() releases memory from operator new (-Wmismatched-new-delete).
 [[gnu::noinline]] void operator delete(void* p) noexcept {
   std::free(p);

@@ -205,7 +205,20 @@ TrainingResult RidgeTrainer::finish(const std::function<void(std::string_view)>&
   RidgeSolution final_solution;
   {
     RidgeSystem system(all_parts, norm, penalty);
-    final_solution = system.solve(lambda);
+    // a lambda chosen on the training flights alone can leave the system of all data singular
+    // in floating point (a few hundred frames, tiny lambda): raise it by half decades until it
+    // solves; a fixed lambda is the user's choice and fails with its error
+    for (int raise = 0;; ++raise) {
+      try {
+        final_solution = system.solve(lambda);
+        break;
+      } catch (const Error&) {
+        if (options_.lambda || raise >= 2 * (kMaxDecade - kMinDecade)) throw;
+        say("lambda " + format_double(lambda) + ": the system of all samples is singular, raised");
+        lambda *= std::sqrt(10.0);
+        lambda_rule += ", raised for the refit (singular at the chosen lambda)";
+      }
+    }
   }
   const double train_mse_t = mean_squared_error(train, norm, final_solution);
   const double train_mse_h = held.count() ? mean_squared_error(held, norm, final_solution) : 0.0;
