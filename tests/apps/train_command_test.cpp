@@ -74,7 +74,8 @@ TEST_F(TrainCommand, TrainsOnARecordingWithItsCameraAndEveryLabelledFrame) {
   const LinearModel m = LinearModel::load(model, &layout);  // throws on another layout
   EXPECT_EQ(m.lambda, 100.0);
   // the camera of the world the recording was flown in
-  const auto& camera = sim::World::load(world_, 1).params().camera;
+  const sim::World world = sim::World::load(world_, 1);
+  const auto& camera = world.params().camera;
   ASSERT_TRUE(m.camera.has_value());
   EXPECT_EQ(m.camera->width, camera.width);
   EXPECT_EQ(m.camera->height, camera.height);

@@ -396,7 +396,8 @@ TEST(Dagger, WaitsForLabelsOfItsSourceThenTrainsOnThem) {
   ASSERT_NE(linear, nullptr);
   EXPECT_NEAR(linear->offset(), 0.3, 1e-6);    // the mean label: the person's, not the expert's
   ASSERT_TRUE(p1->info().camera.has_value());  // the world's camera
-  const auto& camera = sim::World::load(o.world, o.seed).params().camera;
+  const sim::World world = sim::World::load(o.world, o.seed);
+  const auto& camera = world.params().camera;
   EXPECT_EQ(p1->info().camera->width, camera.width);
   EXPECT_EQ(p1->info().camera->rate_hz, camera.rate_hz);
 

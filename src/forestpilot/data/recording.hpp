@@ -37,6 +37,7 @@
 #include <string>
 #include <vector>
 
+#include "forestpilot/control/ground_truth.hpp"
 #include "forestpilot/core/camera.hpp"
 #include "forestpilot/vision/layout.hpp"
 
@@ -69,13 +70,8 @@ struct SegmentInfo {
   std::string labeller{};               // who gave them (labels.labeller), e.g. a person's name
 };
 
-struct VehicleStateRecord {
-  double x_m = 0.0;  // world frame (REP 103: x forward, y left)
-  double y_m = 0.0;
-  double yaw_rad = 0.0;
-  double lateral_velocity_mps = 0.0;  // body y, positive to the left
-  double roll_rad = 0.0;
-};
+// The vehicle's ground-truth pose as recorded: the one a vehicle's GroundTruth gives.
+using VehicleStateRecord = PoseTruth;
 
 struct CollisionRecord {
   std::int64_t obstacle_id = -1;

@@ -25,8 +25,7 @@ void RecordingObserver::on_step(const FlightStep& step) {
   if (!step.self_labelled) f.policy_command = step.pilot_command;
   f.intervention = step.intervention;
   if (step.truth) {
-    const PoseTruth p = step.truth->pose();
-    f.state = VehicleStateRecord{p.x_m, p.y_m, p.yaw_rad, p.lateral_velocity_mps, p.roll_rad};
+    f.state = step.truth->pose();
     const auto contacts = step.truth->contacts_last_step();
     if (!contacts.empty())
       f.collision =
