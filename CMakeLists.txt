@@ -42,6 +42,7 @@ add_subdirectory(src/forestpilot/emulators)
 add_subdirectory(src/forestpilot/data)
 add_subdirectory(src/forestpilot/dagger)
 add_subdirectory(src/forestpilot/field)
+add_subdirectory(src/forestpilot/studio)
 add_subdirectory(src/forestpilot/eval)
 
 add_subdirectory(apps)

@@ -10,6 +10,8 @@ add_executable(forestpilot
   emulate_command.cpp
   vehicle_args.cpp
   drone_command.cpp
+  studio_args.cpp
+  studio_command.cpp
 )
 target_include_directories(forestpilot PRIVATE ${PROJECT_SOURCE_DIR})
 target_link_libraries(forestpilot PRIVATE
@@ -20,6 +22,7 @@ target_link_libraries(forestpilot PRIVATE
   forestpilot::eval
   forestpilot::field
   forestpilot::emulators
+  forestpilot::studio
   forestpilot::data
   forestpilot::sim
   forestpilot::vision

@@ -24,5 +24,6 @@ void add_evaluate_command(CLI::App& app);
 void add_reproduce_command(CLI::App& app);
 void add_emulate_command(CLI::App& app);
 void add_drone_command(CLI::App& app);
+void add_studio_command(CLI::App& app);
 
 }  // namespace forestpilot::app

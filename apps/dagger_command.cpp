@@ -1,6 +1,7 @@
 // forestpilot fly --world W (--policy model.json | --pilot expert) --distance 500 --out flight.db
+//     [--studio: the live view; --pilot human: the person flies from the page]
 // forestpilot dagger --world W --iterations 3 --distance-per-iteration 400 --out runs/NAME
-//     [--resume]
+//     [--resume] [--teacher human: a person flies, watches, takes over and relabels]
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -13,10 +14,12 @@
 
 #include "apps/commands.hpp"
 #include "apps/run_options.hpp"
+#include "apps/studio_args.hpp"
 #include "apps/vehicle_args.hpp"
 #include "forestpilot/core/error.hpp"
 #include "forestpilot/dagger/dagger.hpp"
 #include "forestpilot/field/drone_flight.hpp"
+#include "forestpilot/studio/teaching.hpp"
 
 namespace forestpilot::app {
 namespace {
@@ -35,7 +38,33 @@ struct FlyArgs {
   FeatureArgs features;
   ExpertArgs expert;
   VehicleArgs vehicle;
+  bool studio = false;
+  StudioArgs studio_args;
 };
+
+// The studio's live view of the flights of one command, and the person at the page.
+struct LiveStudio {
+  drivers::PersonAtKeys person;
+  studio::LiveView live{&person};
+  std::optional<studio::StudioServer> server;
+  explicit LiveStudio(const StudioArgs& args) {
+    live.set_stop(StopSignals::flag());
+    server.emplace(args.options());
+    server->set_live(&live);
+    server->start();
+  }
+};
+
+// Checks --pilot/--policy for a flight with the studio: the person flies (--pilot human) or
+// watches a policy or baseline and takes over; the simulated expert cannot fly under a person.
+void check_studio_pilot(const FlyArgs& a) {
+  if (a.pilot.pilot == "expert")
+    throw Error(
+        "--studio: the person at the page is the expert; fly --pilot human (you fly from the "
+        "page) or --policy FILE (you watch and take over)");
+  if (a.takeover)
+    throw Error("--takeover: with --studio the person takes over, not the expert; drop it");
+}
 
 // fly --vehicle DRONE: one flight on the drone, recorded with its frames.
 void run_fly_drone(const FlyArgs& a) {
@@ -48,24 +77,41 @@ void run_fly_drone(const FlyArgs& a) {
   ro.label = !a.no_label;
   ro.safety_takeover = false;  // on a drone the person takes over (the keys), not the expert
   const sim::World world = sim::World::load(a.world, a.seed);  // the policy's frame size
-  drivers::PersonAtKeys person;
-  const DroneFlightOptions drone =
-      a.vehicle.options(world.params().camera.width, world.params().camera.height, &person);
+  if (a.studio) check_studio_pilot(a);
+  StopSignals signals;
+  // with the studio, the keys and the page reach one person: either takes over, lands or stops
+  std::optional<LiveStudio> live;
+  if (a.studio) live.emplace(a.studio_args);
+  drivers::PersonAtKeys own_person;
+  drivers::PersonAtKeys* person = live ? &live->person : &own_person;
+  DroneFlightOptions drone =
+      a.vehicle.options(world.params().camera.width, world.params().camera.height, person);
+  if (live) drone.drone.person = person;  // the page's takeover, land and emergency
   const CameraSpec camera = drone_camera(drone);
   RolloutSpec spec;
   spec.distance_m = a.distance_m;
-  std::string name;
-  spec.pilot = a.pilot.factory(ro.features.layout(), camera, &name);
-  spec.pilot_name = name;
-  if (!spec.pilot && a.pilot.pilot == "expert") spec.pilot_name = "expert";
-  StopSignals signals;
+  if (a.pilot.pilot != "human") {
+    std::string name;
+    spec.pilot = a.pilot.factory(ro.features.layout(), camera, &name);
+    spec.pilot_name = name;
+    if (!spec.pilot && a.pilot.pilot == "expert") spec.pilot_name = "expert";
+  } else if (!a.studio) {
+    throw Error("--pilot human flies from the studio's page; add --studio");
+  }
+  if (live) print_studio_address(*live->server, "the live view (open it to take off)");
   std::optional<Recorder> recorder;
   recorder.emplace(a.out, ro.features.layout(), RunInfo{a.vehicle.vehicle, a.seed, camera},
                    a.frames.options());
   std::mutex mutex;
   FlightResult r;
   try {
-    r = fly_drone(drone, spec, ro, {&*recorder, &mutex}, progress_line);
+    if (live) {
+      const FlightRunner runner = studio::person_runner(
+          live->person, live->live, a.studio_args.options().labeller, drone_runner(drone));
+      r = runner(world, {spec}, ro, 1, {&*recorder, &mutex}, {}).front();
+    } else {
+      r = fly_drone(drone, spec, ro, {&*recorder, &mutex}, progress_line);
+    }
   } catch (const Error&) {
     // nothing flew (the link check failed, a takeoff was refused): no empty recording is left
     recorder.reset();
@@ -111,8 +157,13 @@ void run_fly(const FlyArgs& a) {
 
   const sim::World world = sim::World::load(a.world, a.seed);
   const CameraSpec camera = world_camera(world);
-  std::string name;
-  const PilotFactory pilot = a.pilot.factory(ro.features.layout(), camera, &name);
+  std::string name = "human";
+  PilotFactory pilot;  // --pilot human: empty, the studio's person flies
+  if (a.studio) check_studio_pilot(a);
+  if (a.pilot.pilot != "human")
+    pilot = a.pilot.factory(ro.features.layout(), camera, &name);
+  else if (!a.studio)
+    throw Error("--pilot human flies from the studio's page; add --studio");
   // the start lines of DAgger's first iteration (the arena: its scenarios)
   DaggerOptions lines;
   lines.seed = a.seed;
@@ -124,10 +175,22 @@ void run_fly(const FlyArgs& a) {
   }
   Recorder recorder(a.out, ro.features.layout(), {world.params().name, a.seed, camera}, recording);
   std::mutex mutex;
-  const auto results = run_rollouts(
-      world, specs, ro, a.threads, {&recorder, &mutex}, {}, [&](const FlightResult& r) {
-        progress_line("flight " + std::to_string(r.spec.flight_id) + " done");
-      });
+  const auto on_done = [&](const FlightResult& r) {
+    progress_line("flight " + std::to_string(r.spec.flight_id) + " done");
+  };
+  std::vector<FlightResult> results;
+  if (a.studio) {
+    // one flight at a time in real time, the person at the page watching (and flying)
+    std::optional<StopSignals> signals;
+    signals.emplace();
+    LiveStudio live(a.studio_args);
+    print_studio_address(*live.server, "the live view (open it to start)");
+    const FlightRunner runner =
+        studio::person_runner(live.person, live.live, a.studio_args.options().labeller);
+    results = runner(world, specs, ro, 1, {&recorder, &mutex}, on_done);
+  } else {
+    results = run_rollouts(world, specs, ro, a.threads, {&recorder, &mutex}, {}, on_done);
+  }
 
   // summary
   double distance = 0, sse = 0;
@@ -181,6 +244,8 @@ struct DaggerArgs {
   std::string out;
   bool resume = false;
   bool no_takeover = false;
+  std::string teacher = "expert";
+  StudioArgs studio_args;
   FrameArgs frames;
   FeatureArgs features;
   ExpertArgs expert;
@@ -211,11 +276,18 @@ DaggerOptions dagger_options(const DaggerArgs& a, drivers::PersonAtKeys* person)
   o.rollout.safety_takeover = !a.no_takeover;
   o.out_dir = a.out;
   o.resume = a.resume;
+  if (a.teacher != "expert" && a.teacher != "human")
+    throw Error("--teacher '" + a.teacher + "': use expert (simulated) or human (the studio)");
+  if (a.teacher == "human") {
+    o.label_source = "human";
+    o.rollout.safety_takeover = false;  // the person takes over
+  }
   if (a.vehicle.is_drone()) {
     // every flight on the drone, one after the other; the recordings carry the drone's camera
     const sim::World world = sim::World::load(a.world, a.seed);
-    const DroneFlightOptions drone =
+    DroneFlightOptions drone =
         a.vehicle.options(world.params().camera.width, world.params().camera.height, person);
+    if (a.teacher == "human") drone.drone.person = person;  // the page's takeover and emergency
     o.runner = drone_runner(drone);
     o.camera = drone_camera(drone);
     o.threads = 1;
@@ -227,14 +299,28 @@ DaggerOptions dagger_options(const DaggerArgs& a, drivers::PersonAtKeys* person)
 
 void run_dagger_command(const DaggerArgs& a) {
   cv::setNumThreads(0);
-  drivers::PersonAtKeys person;
-  const DaggerOptions o = dagger_options(a, &person);
   std::optional<StopSignals> signals;
-  if (a.vehicle.is_drone()) signals.emplace();
-  progress_line("DAgger in " + a.world + ": " + std::to_string(a.iterations) + " iterations of " +
-                std::to_string(static_cast<int>(a.distance_m)) + " m, " +
-                std::to_string(a.threads) + " threads, out " + a.out);
-  const DaggerSummary s = run_dagger(o, progress_line);
+  if (a.vehicle.is_drone() || a.teacher == "human") signals.emplace();
+  std::optional<LiveStudio> live;
+  if (a.teacher == "human") live.emplace(a.studio_args);
+  drivers::PersonAtKeys own_person;
+  drivers::PersonAtKeys* person = live ? &live->person : &own_person;
+  const DaggerOptions o = dagger_options(a, person);
+  progress_line(
+      "DAgger in " + a.world + ": " + std::to_string(a.iterations) + " iterations of " +
+      std::to_string(static_cast<int>(a.distance_m)) + " m, " +
+      (live ? std::string("taught by a person") : std::to_string(a.threads) + " threads") +
+      ", out " + a.out);
+  DaggerSummary s;
+  if (live) {
+    print_studio_address(*live->server, "the teaching page (live view and relabelling)");
+    studio::TeachOptions teach;
+    teach.stop = StopSignals::flag();
+    s = studio::teach_dagger(o, *live->server, live->live, live->person,
+                             a.studio_args.options().labeller, teach, progress_line);
+  } else {
+    s = run_dagger(o, progress_line);
+  }
   if (!s.pending.empty()) {
     std::printf("waiting: %s\n", s.pending.c_str());
     throw CommandExit{kExitWaiting};
@@ -259,6 +345,10 @@ void add_fly_command(CLI::App& app) {
   cmd->add_flag("--takeover", a->takeover, "Let the expert take over before collisions");
   cmd->add_flag("--no-label", a->no_label, "Do not ask the expert for labels");
   a->vehicle.add_to(*cmd);
+  cmd->add_flag("--studio", a->studio,
+                "Show the flight live in the studio's page: the person watches, takes over, or "
+                "flies it (--pilot human); one flight at a time, in real time");
+  a->studio_args.add_to(*cmd, "studio-");
   a->frames.add_to(*cmd, "none");
   a->features.add_to(*cmd);
   a->expert.add_to(*cmd);
@@ -291,6 +381,11 @@ void add_dagger_command(CLI::App& app) {
   cmd->add_option("--out", a->out, "Run directory")->required();
   cmd->add_flag("--resume", a->resume, "Continue the run in --out");
   cmd->add_flag("--no-takeover", a->no_takeover, "No safety takeover by the expert");
+  cmd->add_option("--teacher", a->teacher,
+                  "Who teaches: expert (the simulated one) or human (a person in the studio's "
+                  "page: flies iteration 1, watches and takes over, relabels each later flight)")
+      ->capture_default_str();
+  a->studio_args.add_to(*cmd, "studio-");
   a->vehicle.add_to(*cmd);
   a->frames.add_to(*cmd, "jpeg");
   a->features.add_to(*cmd);

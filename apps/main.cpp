@@ -21,6 +21,7 @@ int main(int argc, char** argv) {
   forestpilot::app::add_reproduce_command(app);
   forestpilot::app::add_emulate_command(app);
   forestpilot::app::add_drone_command(app);
+  forestpilot::app::add_studio_command(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -116,7 +116,7 @@ std::optional<double> parse_lambda(const std::string& text) {
 
 void PilotArgs::add_to(CLI::App& cmd) {
   cmd.add_option("--policy", policy, "Policy file to fly (written by train or dagger)");
-  cmd.add_option("--pilot", pilot, "expert, straight or flow-balance");
+  cmd.add_option("--pilot", pilot, "expert, straight, flow-balance, or human (with --studio)");
   cmd.add_flag("--allow-camera-mismatch", allow_camera_mismatch,
                "Fly a policy with another camera than it was trained with (says so)");
 }

@@ -15,10 +15,14 @@ namespace forestpilot {
 
 namespace fs = std::filesystem;
 
+std::string iteration_recording(const std::string& out_dir, int iteration) {
+  return (fs::path(out_dir) / ("iteration-" + std::to_string(iteration) + ".db")).string();
+}
+
 namespace {
 
 std::string iteration_db(const std::string& dir, int n) {
-  return (fs::path(dir) / ("iteration-" + std::to_string(n) + ".db")).string();
+  return iteration_recording(dir, n);
 }
 std::string policy_path(const std::string& dir, int n) {
   return (fs::path(dir) / ("policy-" + std::to_string(n) + ".json")).string();
@@ -478,10 +482,15 @@ DaggerSummary run_dagger(const DaggerOptions& given, const ProgressFn& progress)
     write_state(options.out_dir, state);
   }
   summary.policy_scores.push_back(summary.validation.imitation_mse);
-  summary.best_policy = 1;
-  for (int n = 1; n <= static_cast<int>(summary.policy_scores.size()); ++n)
-    if (summary.policy_scores[n - 1] < summary.policy_scores[summary.best_policy - 1])
+  // the best score; none known (no expert labels: a person teaches): the last policy
+  summary.best_policy = last;
+  for (int n = 1; n <= static_cast<int>(summary.policy_scores.size()); ++n) {
+    const double score = summary.policy_scores[n - 1];
+    const double best = summary.policy_scores[summary.best_policy - 1];
+    if (std::isfinite(score) &&
+        (!std::isfinite(best) || score < best || (score == best && n < summary.best_policy)))
       summary.best_policy = n;
+  }
   summary.best_model_path = summary.iterations[summary.best_policy - 1].model_path;
   summary.labelled_frames = summary.iterations.back().training.samples;
   summary.seconds = total.elapsed();

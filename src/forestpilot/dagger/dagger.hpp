@@ -14,7 +14,9 @@
 //             frames of iterations 1..n and writes policy-N.json.
 //   selection every policy is scored on flights it flew itself and never trained on (pi_n on
 //             iteration n + 1's flights, the last one on validation flights); the one that
-//             mimics the expert best on its own distribution is returned.
+//             mimics the expert best on its own distribution is returned. Without the
+//             simulated expert's labels (a person teaches) the scores are unknown: the last
+//             policy is returned.
 //
 // state.json records each finished stage. --resume continues at whichever stage is pending and
 // says which; a resumed run repeats no finished stage and gives the same policies as an
@@ -99,6 +101,9 @@ struct DaggerSummary {
 // from separate start lines of the training area; the arena: its scenarios).
 std::vector<RolloutSpec> iteration_flights(const sim::World& world, const DaggerOptions& options,
                                            int iteration, double distance_m);
+
+// The recording of iteration `iteration` in a run's directory: OUT_DIR/iteration-N.db.
+std::string iteration_recording(const std::string& out_dir, int iteration);
 
 // Runs DAgger. Throws forestpilot::Error on invalid options, an out_dir that holds another run
 // (without resume), or a resume whose options differ from the recorded ones.

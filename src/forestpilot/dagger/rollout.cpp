@@ -5,6 +5,7 @@
 #include <exception>
 #include <thread>
 
+#include "forestpilot/control/paced_vehicle.hpp"
 #include "forestpilot/core/error.hpp"
 
 namespace forestpilot {
@@ -20,6 +21,9 @@ bool RolloutOptions::is_valid(std::string* error) const {
   if (!(beta >= 0 && beta <= 1)) return fail("beta must be in [0, 1]");
   if (safety_takeover && !label) return fail("safety_takeover needs label (the expert's command)");
   if (label_source.empty()) return fail("label_source must not be empty");
+  if (!(pace >= 0 && std::isfinite(pace))) return fail("pace must be >= 0 (1 = real time)");
+  if (person && safety_takeover)
+    return fail("a person watching is the safety monitor; turn safety_takeover off");
   return true;
 }
 
@@ -114,9 +118,12 @@ FlightResult run_rollout(const sim::World& world, std::shared_ptr<const sim::Ren
   std::unique_ptr<Pilot> flier;
   if (spec.pilot) flier = spec.pilot(PilotContext{extractor.layout(), camera});
   Pilot& pilot = flier ? *flier : static_cast<Pilot&>(expert);
-  // the expert labels the frames; flying itself, its commands are its labels
+  // the expert labels the frames; flying itself, its commands are its labels (a person's too)
   Pilot* labeller = options.label ? (flier ? static_cast<Pilot*>(&supervisor) : &pilot) : nullptr;
+  if (options.pilot_labels) labeller = &pilot;
   SafetyMonitor* monitor = flier && options.safety_takeover ? &supervisor : nullptr;
+  if (options.person) monitor = options.person;
+  PacedVehicle paced(vehicle, options.pace);
 
   FlightOptions flight;
   const double speed = world.params().vehicle.forward_speed_mps;
@@ -127,13 +134,14 @@ FlightResult run_rollout(const sim::World& world, std::shared_ptr<const sim::Ren
   FlightResult result;
   result.spec = spec;
   if (make_extra) extra = make_extra(index, vehicle);
+  if (!extra) extra = options.watcher;
   RecordingObserver recording(recorder,
                               {spec.flight_id, spec.iteration, spec.pilot_name, world.params().name,
-                               spec.seed, options.label_source, "simulator"},
+                               spec.seed, options.label_source, options.labeller},
                               extractor.layout());
   RolloutObserver observer(vehicle, spec, result, recording, extra);
-  const FlightSummary summary =
-      fly(vehicle, extractor, pilot, labeller, monitor, &observer, flight);
+  Vehicle& flown = options.pace > 0 ? static_cast<Vehicle&>(paced) : vehicle;
+  const FlightSummary summary = fly(flown, extractor, pilot, labeller, monitor, &observer, flight);
   recording.flush();
 
   result.distance_m = vehicle.distance_flown_m();

@@ -48,7 +48,18 @@ struct RolloutOptions {
   bool safety_takeover = true;  // the expert may take over from a non-expert pilot
   double beta = 0.0;            // probability the expert's label is executed (DAgger's beta)
   bool render_ids = false;      // obstacle-id buffers (evaluation's visibility metrics)
-  std::string label_source = "expert";  // the source the expert's labels are recorded under
+  std::string label_source = "expert";  // the source the labels are recorded under
+  std::string labeller = "simulator";   // who gave them (labels.labeller), e.g. a person's name
+  // A person watching the flight (the studio's live view), or nobody:
+  //   person        the safety monitor instead of the expert (their takeovers are the labels);
+  //   watcher       sees every step (and may end the flight: its done());
+  //   pilot_labels  the pilot in control labels its own frames (a person's demonstration);
+  //   pace          the simulator's speed in real time (0: as fast as it computes; 1: real time,
+  //                 what a person flying or watching needs). A drone flies in real time anyway.
+  SafetyMonitor* person = nullptr;
+  FlightObserver* watcher = nullptr;
+  bool pilot_labels = false;
+  double pace = 0.0;
   bool is_valid(std::string* error) const;
 };
 

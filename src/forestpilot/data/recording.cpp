@@ -807,6 +807,66 @@ std::vector<std::string> RecordingReader::label_sources() const {
   return out;
 }
 
+std::vector<FrameView> RecordingReader::frame_views(const std::string& label_source) const {
+  const bool images = has_table(db_, path_, "frame_images");
+  const std::string label =
+      version_ >= 2 ? "(SELECT value FROM labels l WHERE l.segment_id = f.segment_id AND "
+                      "l.frame_index = f.frame_index AND l.source = ?1)"
+                    : (label_source == "expert" ? "f.expert_label" : "NULL");
+  const std::string image = images ? "EXISTS (SELECT 1 FROM frame_images i WHERE i.segment_id = "
+                                     "f.segment_id AND i.frame_index = f.frame_index)"
+                                   : "0";
+  const std::string sql =
+      "SELECT f.segment_id, f.frame_index, f.time_s, f.command, "
+      "f.policy_command, f.intervention, " +
+      label + ", " + image +
+      " FROM segments s CROSS JOIN frames f ON f.segment_id = s.segment_id "
+      "ORDER BY s.flight_id, s.segment_index, f.frame_index";
+  Stmt s(db_, path_, sql.c_str());
+  if (version_ >= 2) sqlite3_bind_text(s.get(), 1, label_source.c_str(), -1, SQLITE_TRANSIENT);
+  std::vector<FrameView> out;
+  int rc = 0;
+  auto optional_column = [](sqlite3_stmt* r, int col) -> std::optional<double> {
+    if (sqlite3_column_type(r, col) == SQLITE_NULL) return std::nullopt;
+    return sqlite3_column_double(r, col);
+  };
+  while ((rc = sqlite3_step(s.get())) == SQLITE_ROW) {
+    sqlite3_stmt* r = s.get();
+    FrameView v;
+    v.key = {sqlite3_column_int64(r, 0), sqlite3_column_int64(r, 1)};
+    v.time_s = sqlite3_column_double(r, 2);
+    v.command = sqlite3_column_double(r, 3);
+    v.policy_command = optional_column(r, 4);
+    v.intervention = sqlite3_column_int(r, 5) != 0;
+    v.label = optional_column(r, 6);
+    v.has_image = sqlite3_column_int(r, 7) != 0;
+    out.push_back(v);
+  }
+  if (rc != SQLITE_DONE) fail(db_, path_, "reading the frames failed");
+  return out;
+}
+
+EncodedImage RecordingReader::frame_image_data(std::int64_t segment_id,
+                                               std::int64_t frame_index) const {
+  EncodedImage out;
+  if (!has_table(db_, path_, "frame_images")) return out;
+  Stmt s(db_, path_,
+         version_ >= 2 ? "SELECT encoding, data FROM frame_images WHERE segment_id = ?1 AND "
+                         "frame_index = ?2"
+                       : "SELECT 'png', png FROM frame_images WHERE segment_id = ?1 AND "
+                         "frame_index = ?2");
+  sqlite3_bind_int64(s.get(), 1, segment_id);
+  sqlite3_bind_int64(s.get(), 2, frame_index);
+  const int rc = sqlite3_step(s.get());
+  if (rc == SQLITE_DONE) return out;
+  if (rc != SQLITE_ROW)
+    fail(db_, path_, "cannot read the image of " + frame_name(segment_id, frame_index));
+  out.encoding = column_text(s.get(), 0);
+  const auto* data = static_cast<const unsigned char*>(sqlite3_column_blob(s.get(), 1));
+  out.data.assign(data, data + sqlite3_column_bytes(s.get(), 1));
+  return out;
+}
+
 cv::Mat RecordingReader::frame_image(std::int64_t segment_id, std::int64_t frame_index) const {
   if (!has_table(db_, path_, "frame_images")) return {};
   Stmt s(db_, path_,

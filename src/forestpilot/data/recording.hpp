@@ -232,6 +232,23 @@ struct Sample {
   bool intervention = false;
 };
 
+// A frame as a person relabelling it sees it (the studio): no feature vector.
+struct FrameView {
+  FrameKey key{};
+  double time_s = 0.0;
+  double command = 0.0;                    // executed
+  std::optional<double> policy_command{};  // the policy's proposal; none when no policy flew
+  std::optional<double> label{};           // the frame's label of the source asked for
+  bool intervention = false;
+  bool has_image = false;
+};
+
+// A stored camera frame as encoded ("jpeg" or "png").
+struct EncodedImage {
+  std::string encoding;
+  std::vector<unsigned char> data;  // empty: the frame has no image
+};
+
 // How many frames have a label of one source.
 struct LabelCoverage {
   std::int64_t frames = 0;    // frames (of the selected iterations)
@@ -273,6 +290,11 @@ class RecordingReader {
   // Sources with at least one label, ascending ("expert", "human", ...). Version 1: "expert"
   // when any frame has an expert_label, else none.
   std::vector<std::string> label_sources() const;
+
+  // Every committed frame in (flight, segment, frame) order, with its label of `label_source`.
+  std::vector<FrameView> frame_views(const std::string& label_source) const;
+  // The stored camera frame as it is stored (not decoded); empty data when it has none.
+  EncodedImage frame_image_data(std::int64_t segment_id, std::int64_t frame_index) const;
 
   // The stored camera frame, decoded to 8-bit BGR; empty when the frame has no image. Throws
   // forestpilot::Error naming the file, segment and frame when the stored image is corrupt.

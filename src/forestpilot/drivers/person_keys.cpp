@@ -5,6 +5,8 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <chrono>
+#include <cmath>
 #include <cstring>
 
 namespace forestpilot::drivers {
@@ -106,7 +108,7 @@ void PersonAtKeys::on_keys(std::span<const Key> keys, double now_s) {
         break;
       case Key::left:
       case Key::right:
-        if (!taken_over_) break;
+        if (!taken_over_ && !demonstrating_) break;
         command_ = std::clamp(command_ + (k == Key::left ? kRampPerKey : -kRampPerKey), -1.0, 1.0);
         last_arrow_s_ = now_s;
         break;
@@ -127,8 +129,37 @@ void PersonAtKeys::on_keys(std::span<const Key> keys, double now_s) {
   last_advance_s_ = std::max(last_advance_s_, now_s);
 }
 
+namespace {
+double steady_now_s() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+}  // namespace
+
+void PersonAtKeys::hold(double command, bool takeover) {
+  std::lock_guard lock(mutex_);
+  held_at_s_ = steady_now_s();
+  held_command_ = std::isfinite(command) ? std::clamp(command, -1.0, 1.0) : 0.0;
+  held_takeover_ = takeover;
+}
+
+bool PersonAtKeys::held_active_locked() const {
+  return steady_now_s() - held_at_s_ < kHoldExpiry_s;
+}
+
+double PersonAtKeys::held_command() const {
+  std::lock_guard lock(mutex_);
+  return held_active_locked() ? held_command_ : 0.0;
+}
+
+bool PersonAtKeys::taken_over() const {
+  if (taken_over_.load()) return true;
+  std::lock_guard lock(mutex_);
+  return held_takeover_ && held_active_locked();
+}
+
 void PersonAtKeys::begin_flight() {
   std::lock_guard lock(mutex_);
+  held_takeover_ = false;
   taken_over_ = false;
   land_ = false;
   command_ = 0.0;
@@ -143,17 +174,28 @@ void PersonAtKeys::advance(double now_s) {
   command_ = command_ > 0 ? std::max(0.0, command_ - step) : std::min(0.0, command_ + step);
 }
 
+double PersonAtKeys::demonstration_command() const {
+  std::lock_guard lock(mutex_);
+  return held_active_locked() ? held_command_ : command_;
+}
+
 double PersonAtKeys::command() const {
   std::lock_guard lock(mutex_);
+  // a held takeover flies the held device's command; the keys' otherwise
+  if (!taken_over_.load() && held_takeover_ && held_active_locked()) return held_command_;
   return command_;
 }
 
 bool PersonAtKeys::should_take_over(const PilotInput&, double) {
-  return taken_over_.load();
+  return taken_over();
 }
 
 double PersonAtKeys::takeover_command(const PilotInput&) {
   return command();
+}
+
+double PersonPilot::decide(const PilotInput&) {
+  return person_.demonstration_command();
 }
 
 }  // namespace forestpilot::drivers

@@ -10,6 +10,11 @@
 //   l             land (the failsafe's land, latched)
 //   e, !          emergency: motors cut (latched)
 //
+// A device that reports held buttons (the studio's page in a browser: a held key, a gamepad
+// button) calls hold() instead, many times a second: its takeover lasts while it is held and
+// refreshed, and ends when the person lets go or the device goes silent for kHoldExpiry_s (a
+// closed page). Its land and emergency requests latch as the keys' do.
+//
 // PersonAtKeys is a SafetyMonitor: while taken over, fly() executes the person's command and
 // records the frame as an intervention labelled with it (takeover_is_label). Key bytes come from
 // TerminalKeys (a tty in raw mode, or any fd: tests write into a pipe). Thread-safe: the drone's
@@ -71,7 +76,23 @@ class PersonAtKeys : public SafetyMonitor {
   // Advances the ramp back to 0 to `now_s`.
   void advance(double now_s);
 
-  bool taken_over() const { return taken_over_.load(); }
+  static constexpr double kHoldExpiry_s = 0.5;  // a held device silent this long lets go
+
+  // The held device's state now: its command (+ = left, clamped to [-1, 1]) and whether the
+  // takeover button is held. Non-finite commands count as 0.
+  void hold(double command, bool takeover);
+  void request_land() { land_ = true; }
+  void request_emergency() { emergency_ = true; }
+  // The held device's command while it reports (0 once silent for kHoldExpiry_s): what a person
+  // flying a whole demonstration from the page commands.
+  double held_command() const;
+  // What the person commands when they fly the whole flight: the held device's command while it
+  // reports, else the keys' (arrows ramp the command without a takeover being needed).
+  double demonstration_command() const;
+  void set_demonstrating(bool on) { demonstrating_ = on; }
+
+  // Taken over by the keys (toggle) or by a held device that is still reporting.
+  bool taken_over() const;
   bool land_requested() const { return land_.load(); }
   bool emergency_requested() const { return emergency_.load(); }
   double command() const;  // the person's lateral command, + = left
@@ -86,7 +107,28 @@ class PersonAtKeys : public SafetyMonitor {
   double command_ = 0.0;
   double last_arrow_s_ = -1e9;
   double last_advance_s_ = 0.0;
-  std::atomic<bool> taken_over_{false}, land_{false}, emergency_{false};
+  std::atomic<bool> taken_over_{false}, land_{false}, emergency_{false}, demonstrating_{false};
+  // the held device: its last report (steady clock, s) and what it said
+  double held_at_s_ = -1e9;
+  double held_command_ = 0.0;
+  bool held_takeover_ = false;
+  bool held_active_locked() const;
+};
+
+// The person as the pilot in control (a demonstration: DAgger's first iteration taught by a
+// person): the held device's command while it reports, else the keys' (which need no takeover).
+class PersonPilot : public Pilot {
+ public:
+  // While it lives, the arrow keys fly without a takeover.
+  explicit PersonPilot(PersonAtKeys& person) : person_(person) { person_.set_demonstrating(true); }
+  ~PersonPilot() override { person_.set_demonstrating(false); }
+  PersonPilot(const PersonPilot&) = delete;
+  PersonPilot& operator=(const PersonPilot&) = delete;
+  double decide(const PilotInput& input) override;
+  std::string name() const override { return "human"; }
+
+ private:
+  PersonAtKeys& person_;
 };
 
 }  // namespace forestpilot::drivers

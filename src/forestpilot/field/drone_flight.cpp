@@ -38,11 +38,12 @@ drivers::DroneOptions drone_options(const DroneFlightOptions& o, const drivers::
 // flight at the spec's distance.
 class DroneResultObserver : public FlightObserver {
  public:
-  DroneResultObserver(FlightResult& result, RecordingObserver& recording)
-      : result_(result), recording_(recording) {}
+  DroneResultObserver(FlightResult& result, RecordingObserver& recording, FlightObserver* watcher)
+      : result_(result), recording_(recording), watcher_(watcher) {}
 
   void on_step(const FlightStep& step) override {
     recording_.on_step(step);
+    if (watcher_) watcher_->on_step(step);
     TrajectoryPoint p;
     p.time_s = step.observation.time_s;
     p.command = step.command;
@@ -69,7 +70,10 @@ class DroneResultObserver : public FlightObserver {
       ++result_.labelled;
     }
   }
-  bool done() override { return has_truth_ && distance_m_ >= goal_m_; }
+  bool done() override {
+    if (watcher_ && watcher_->done()) return true;
+    return has_truth_ && distance_m_ >= goal_m_;
+  }
 
   void set_goal(double goal_m, bool has_truth) {
     goal_m_ = goal_m;
@@ -80,6 +84,7 @@ class DroneResultObserver : public FlightObserver {
  private:
   FlightResult& result_;
   RecordingObserver& recording_;
+  FlightObserver* watcher_;
   double goal_m_ = 0.0;
   bool has_truth_ = false;
   double distance_m_ = 0.0;
@@ -126,7 +131,8 @@ FlightResult fly_drone(const DroneFlightOptions& options, const RolloutSpec& spe
   Pilot& pilot = flier ? *flier : static_cast<Pilot&>(expert);
   Pilot* labeller =
       rollout.label && emulated ? (flier ? static_cast<Pilot*>(&expert) : &pilot) : nullptr;
-  SafetyMonitor* monitor = options.drone.person;
+  if (rollout.pilot_labels) labeller = &pilot;  // a person's demonstration
+  SafetyMonitor* monitor = rollout.person ? rollout.person : options.drone.person;
 
   if (progress) progress("connecting to " + drone.name() + " (" + url.str() + ")");
   drone.connect();
@@ -134,15 +140,16 @@ FlightResult fly_drone(const DroneFlightOptions& options, const RolloutSpec& spe
 
   FlightResult result;
   result.spec = spec;
-  const FlightTag tag{spec.flight_id,
-                      spec.iteration,
-                      spec.pilot_name,
-                      url.str(),
-                      spec.seed,
-                      labeller ? rollout.label_source : std::string("human"),
-                      {}};
+  const FlightTag tag{
+      spec.flight_id,
+      spec.iteration,
+      spec.pilot_name,
+      url.str(),
+      spec.seed,
+      labeller && !rollout.pilot_labels ? rollout.label_source : std::string("human"),
+      rollout.labeller == "simulator" ? std::string() : rollout.labeller};
   RecordingObserver recording(recorder, tag, extractor.layout());
-  DroneResultObserver observer(result, recording);
+  DroneResultObserver observer(result, recording, rollout.watcher);
   observer.set_goal(spec.distance_m, emulated);
 
   FlightOptions flight;
