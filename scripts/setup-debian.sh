@@ -9,6 +9,8 @@ packages=(
   libeigen3-dev libopenblas-dev libsqlite3-dev sqlite3 libyaml-cpp-dev nlohmann-json3-dev libcli11-dev libspdlog-dev
   libboost-dev libgtest-dev libgmock-dev libbenchmark-dev
   libavcodec-dev libavutil-dev libswscale-dev
+  libcpp-httplib-dev
+  chromium chromium-driver python3-selenium
   clang libclang-rt-14-dev
   clang-format python3
 )

@@ -145,6 +145,12 @@ struct StudioServer::Impl {
   }
 
   void routes() {
+    // SO_REUSEADDR only: httplib's default adds SO_REUSEPORT, which lets a second studio bind the
+    // same port and take half of the page's requests
+    http.set_socket_options([](socket_t sock) {
+      int yes = 1;
+      setsockopt(sock, SOL_SOCKET, SO_REUSEADDR, reinterpret_cast<const void*>(&yes), sizeof(yes));
+    });
     http.set_pre_routing_handler([this](const httplib::Request& req, httplib::Response& res) {
       res.set_header("X-Content-Type-Options", "nosniff");
       return authorized(req, res) ? httplib::Server::HandlerResponse::Unhandled
