@@ -10,7 +10,7 @@ packages=(
   libboost-dev libgtest-dev libgmock-dev libbenchmark-dev
   libavcodec-dev libavutil-dev libswscale-dev
   libcpp-httplib-dev
-  chromium chromium-driver python3-selenium
+  chromium chromium-driver python3-selenium python3-pil
   clang libclang-rt-14-dev
   clang-format python3
 )

@@ -16,3 +16,23 @@ forestpilot_test(studio_tests
     SQLite::SQLite3
   LABELS studio
 )
+
+# The scripted person in a real headless Chromium (browser/scripted_person.py), with Debian's
+# python3, python3-selenium, python3-pil, chromium and chromium-driver (scripts/setup-debian.sh).
+set(FORESTPILOT_BROWSER_PYTHON /usr/bin/python3 CACHE FILEPATH
+    "Python with Selenium and Pillow for the studio's browser tests")
+add_test(NAME studio_browser_quick
+  COMMAND ${FORESTPILOT_BROWSER_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/browser/scripted_person.py
+          --forestpilot $<TARGET_FILE:forestpilot> --mode quick
+          --work ${CMAKE_CURRENT_BINARY_DIR}/browser-quick)
+set_tests_properties(studio_browser_quick PROPERTIES LABELS "studio;browser" TIMEOUT 600)
+if(NOT FORESTPILOT_SANITIZE)
+  # a person's time and the page's frame rate are measured: alone on the machine, optimized build
+  add_test(NAME studio_browser_full
+    COMMAND ${FORESTPILOT_BROWSER_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/browser/scripted_person.py
+            --forestpilot $<TARGET_FILE:forestpilot> --mode full
+            --work ${CMAKE_CURRENT_BINARY_DIR}/browser-full
+            --json ${CMAKE_CURRENT_BINARY_DIR}/browser-full.json)
+  set_tests_properties(studio_browser_full PROPERTIES LABELS "studio;browser" TIMEOUT 900
+                       RUN_SERIAL TRUE)
+endif()

@@ -151,6 +151,16 @@ TEST(StudioServer, BoundBeyondLoopbackRefusesEveryRequestWithoutTheToken) {
   EXPECT_EQ(server.labelled(0), 0);
   const auto header = client.Get("/api/session", httplib::Headers{{"X-Forestpilot-Token", token}});
   EXPECT_EQ(header->status, 200);
+  // the page's address sets a cookie that carries the token for its script and style
+  const auto page = client.Get("/?token=" + token);
+  const std::string cookie = page->get_header_value("Set-Cookie");
+  EXPECT_EQ(cookie.rfind("forestpilot_token=" + token + ";", 0), 0u) << cookie;
+  EXPECT_NE(cookie.find("HttpOnly"), std::string::npos);
+  const auto script =
+      client.Get("/studio.js", httplib::Headers{{"Cookie", "a=1; forestpilot_token=" + token}});
+  EXPECT_EQ(script->status, 200);
+  EXPECT_EQ(client.Get("/studio.js", httplib::Headers{{"Cookie", "forestpilot_token=bad"}})->status,
+            403);
 }
 
 TEST(StudioServer, OnLoopbackRefusesRequestsNamingAnotherHost) {

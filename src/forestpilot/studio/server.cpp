@@ -76,6 +76,22 @@ std::string host_name(const std::string& host_header) {
   return host_header.substr(0, host_header.find(':'));
 }
 
+constexpr const char* kTokenCookie = "forestpilot_token";
+
+// The token cookie's value in a Cookie header ("a=1; forestpilot_token=T"); empty when absent.
+std::string cookie_token(const std::string& header) {
+  const std::string key = std::string(kTokenCookie) + "=";
+  std::size_t at = 0;
+  while (at < header.size()) {
+    while (at < header.size() && (header[at] == ' ' || header[at] == ';')) ++at;
+    const std::size_t end = std::min(header.find(';', at), header.size());
+    if (header.compare(at, key.size(), key) == 0)
+      return header.substr(at + key.size(), end - at - key.size());
+    at = end;
+  }
+  return {};
+}
+
 }  // namespace
 
 struct StudioServer::Impl {
@@ -116,9 +132,18 @@ struct StudioServer::Impl {
       }
       return true;
     }
-    const std::string given = req.has_param("token") ? req.get_param_value("token")
-                                                     : req.get_header_value("X-Forestpilot-Token");
-    if (same_token(given, options.token)) return true;
+    const bool in_query = req.has_param("token");
+    std::string given =
+        in_query ? req.get_param_value("token") : req.get_header_value("X-Forestpilot-Token");
+    if (given.empty()) given = cookie_token(req.get_header_value("Cookie"));
+    if (same_token(given, options.token)) {
+      // the page's own files (studio.js, studio.css) are fetched without the query: a cookie
+      // carries the token for them, sent to this server only
+      if (in_query)
+        res.set_header("Set-Cookie", std::string(kTokenCookie) + "=" + options.token +
+                                         "; Path=/; HttpOnly; SameSite=Strict");
+      return true;
+    }
     send_error(res, 403,
                given.empty() ? "this studio needs its token: open the address it printed "
                                "(with ?token=...)"

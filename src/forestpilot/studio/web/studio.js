@@ -254,24 +254,34 @@
 
   // ------------------------------------------------------------------------------ drawing
   const canvases = {
-    relabel: { canvas: null, ctx: null, scale: 1 },
-    live: { canvas: null, ctx: null, scale: 1 },
+    relabel: { canvas: null, ctx: null, scale: 1, sourceWidth: 320, sourceHeight: 240 },
+    live: { canvas: null, ctx: null, scale: 1, sourceWidth: 320, sourceHeight: 240 },
   };
 
-  /** Scales a canvas (kept at the camera's resolution) with CSS to fit its stage. */
+  /**
+   * Fits a canvas to its stage, keeping the camera's aspect ratio. The canvas is backed at the
+   * size it is shown (times the screen's pixel ratio), and frames are scaled into it, so the lines
+   * drawn over them stay sharp however small the camera image is.
+   */
   function fitCanvas(c) {
     const stage = c.canvas.parentElement;
-    const s = Math.min(stage.clientWidth / c.canvas.width, stage.clientHeight / c.canvas.height);
+    const s = Math.min(stage.clientWidth / c.sourceWidth, stage.clientHeight / c.sourceHeight);
     if (!(s > 0)) return;
-    c.canvas.style.width = Math.floor(c.canvas.width * s) + 'px';
-    c.canvas.style.height = Math.floor(c.canvas.height * s) + 'px';
-    c.scale = 1 / s;  // canvas pixels per CSS pixel
+    const cssWidth = Math.floor(c.sourceWidth * s);
+    const cssHeight = Math.floor(c.sourceHeight * s);
+    const ratio = window.devicePixelRatio || 1;
+    c.canvas.style.width = cssWidth + 'px';
+    c.canvas.style.height = cssHeight + 'px';
+    c.canvas.width = Math.max(1, Math.round(cssWidth * ratio));
+    c.canvas.height = Math.max(1, Math.round(cssHeight * ratio));
+    c.scale = ratio;  // canvas pixels per CSS pixel
   }
 
+  /** The camera's frame size (the canvas keeps its aspect ratio). */
   function setCanvasSize(c, width, height) {
-    if (c.canvas.width === width && c.canvas.height === height) return;
-    c.canvas.width = width;
-    c.canvas.height = height;
+    if (c.sourceWidth === width && c.sourceHeight === height) return;
+    c.sourceWidth = width;
+    c.sourceHeight = height;
     fitCanvas(c);
   }
 
@@ -384,10 +394,14 @@
     seek(resumeIndex());
   }
 
-  /** The frame after the last labelled one (in list order), so reopening continues there. */
+  /**
+   * Where reopening continues: after the last frame (in list order) labelled by relabelling. A
+   * takeover's frames are labelled while flying (interventions), so they do not count: a flight
+   * the person took over in is still relabelled from its start.
+   */
   function resumeIndex() {
     let last = -1;
-    for (const i of rl.labels.keys()) last = Math.max(last, i);
+    for (const i of rl.labels.keys()) if (!rl.frames[i].intervention) last = Math.max(last, i);
     return Math.min(last + 1, Math.max(0, rl.frames.length - 1));
   }
 
@@ -664,7 +678,7 @@
     const c = canvases.live;
     if (live.image) {
       setCanvasSize(c, live.image.width, live.image.height);
-      c.ctx.drawImage(live.image, 0, 0);
+      c.ctx.drawImage(live.image, 0, 0, c.canvas.width, c.canvas.height);
     } else {
       drawPlaceholder(c, '');
     }
