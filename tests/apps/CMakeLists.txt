@@ -8,6 +8,7 @@ forestpilot_test(apps_tests
     eval_command_test.cpp
     drone_command_test.cpp
     emulate_command_test.cpp
+    studio_command_test.cpp
   DEPS
     forestpilot::dagger
     forestpilot::drivers

@@ -16,6 +16,7 @@
 #include "forestpilot/drivers/net.hpp"
 #include "forestpilot/emulators/emulator.hpp"
 #include "forestpilot/pilots/baselines.hpp"
+#include "running_emulator.hpp"
 
 namespace forestpilot {
 namespace {
@@ -25,7 +26,10 @@ using emulators::Emulator;
 using emulators::EmulatorFault;
 using emulators::EmulatorOptions;
 using emulators::EmulatorSummary;
+using testing::has_event;
+using testing::RunningEmulator;
 using testing::TempDir;
+using testing::wait_for_takeoff;
 
 using testing::free_port;
 
@@ -40,44 +44,6 @@ EmulatorOptions with_battery(double percent, double drain_per_s) {
   o.battery_percent = percent;
   o.battery_drain_per_s = drain_per_s;
   return o;
-}
-
-bool has_event(const EmulatorSummary& s, const std::string& what) {
-  for (const auto& e : s.events)
-    if (e.what == what) return true;
-  return false;
-}
-
-class RunningEmulator;
-void wait_for_takeoff(const RunningEmulator& emu);
-
-// An emulator serving in its own thread for the test's lifetime.
-class RunningEmulator {
- public:
-  RunningEmulator(const sim::World& world, DroneKind kind, EmulatorOptions o) {
-    o.port = free_port();
-    o.state_port = free_port();
-    o.video_port = free_port();
-    o.truth_port = free_port();
-    emulator_ = std::make_unique<Emulator>(world, kind, o);
-    thread_ = std::thread([this] { emulator_->run(stop_); });
-  }
-  ~RunningEmulator() {
-    stop_ = true;
-    thread_.join();
-  }
-  std::string url() const { return emulator_->url(); }
-  EmulatorSummary summary() const { return emulator_->summary(); }
-
- private:
-  std::unique_ptr<Emulator> emulator_;
-  std::atomic<bool> stop_{false};
-  std::thread thread_;
-};
-
-void wait_for_takeoff(const RunningEmulator& emu) {
-  for (int i = 0; i < 200 && !has_event(emu.summary(), "takeoff"); ++i)
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));
 }
 
 // The person's terminal: keys written into a pipe the drone reads, once the emulator saw the

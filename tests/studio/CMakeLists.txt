@@ -6,8 +6,11 @@ forestpilot_test(studio_tests
     relabel_test.cpp
     server_test.cpp
     teaching_test.cpp
+    drone_live_test.cpp
   DEPS
     forestpilot::studio
+    forestpilot::field
+    forestpilot::emulators
     forestpilot::dagger
     forestpilot::data
     PkgConfig::HTTPLIB_TESTS

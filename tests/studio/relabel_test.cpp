@@ -110,6 +110,14 @@ TEST(RelabelRecording, RefusesMissingAndEmptyRecordings) {
   const std::string empty = dir.path("empty.db");
   { Recorder rec(empty, testing::studio_layout(), {}); }
   EXPECT_THROW(RelabelRecording(empty, "human", "alice"), Error);
+  const std::string blind = dir.path("no-images.db");
+  testing::write_studio_recording(blind, 1, 5, /*images=*/false);
+  try {
+    RelabelRecording r(blind, "human", "alice");
+    ADD_FAILURE() << "a recording without camera frames was opened for relabelling";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("--frames jpeg"), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace

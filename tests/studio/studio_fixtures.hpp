@@ -1,12 +1,17 @@
 // Recordings and helpers shared by the studio's tests.
 #pragma once
 
+#include <atomic>
+#include <chrono>
+#include <functional>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "forestpilot/data/recording.hpp"
+#include "forestpilot/studio/live_view.hpp"
 
 namespace forestpilot::testing {
 
@@ -41,5 +46,29 @@ inline void write_studio_recording(const std::string& path, int segments, int fr
     rec.commit_segment();
   }
 }
+
+// The page, as a script: sends the person's input every 50 ms until stopped.
+class ScriptedPage {
+ public:
+  ScriptedPage(studio::LiveView& live, std::function<bool(double)> takeover,
+               std::function<double(double)> command)
+      : thread_([this, &live, takeover, command] {
+          const auto start = std::chrono::steady_clock::now();
+          while (!stop_) {
+            const double t =
+                std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+            live.input(command(t), takeover(t), false, false);
+            std::this_thread::sleep_for(std::chrono::milliseconds(50));
+          }
+        }) {}
+  ~ScriptedPage() {
+    stop_ = true;
+    thread_.join();
+  }
+
+ private:
+  std::atomic<bool> stop_{false};
+  std::thread thread_;
+};
 
 }  // namespace forestpilot::testing

@@ -15,6 +15,7 @@
 #include "../dagger/test_worlds.hpp"
 #include "forestpilot/core/error.hpp"
 #include "forestpilot/data/recording.hpp"
+#include "studio_fixtures.hpp"
 
 // after Eigen (through test_worlds.hpp): httplib.h brings resolv.h, whose _res macro breaks
 // Eigen's headers
@@ -24,6 +25,7 @@ namespace forestpilot::studio {
 namespace {
 
 using nlohmann::json;
+using testing::ScriptedPage;
 using testing::TempDir;
 using Clock = std::chrono::steady_clock;
 
@@ -43,29 +45,6 @@ std::vector<Frame> frames_of(const std::string& db, const std::string& source) {
   });
   return out;
 }
-
-// The page, as a script: sends the person's input every 50 ms until stopped.
-class ScriptedPage {
- public:
-  ScriptedPage(LiveView& live, std::function<bool(double)> takeover,
-               std::function<double(double)> command)
-      : thread_([this, &live, takeover, command] {
-          const auto start = Clock::now();
-          while (!stop_) {
-            const double t = std::chrono::duration<double>(Clock::now() - start).count();
-            live.input(command(t), takeover(t), false, false);
-            std::this_thread::sleep_for(std::chrono::milliseconds(50));
-          }
-        }) {}
-  ~ScriptedPage() {
-    stop_ = true;
-    thread_.join();
-  }
-
- private:
-  std::atomic<bool> stop_{false};
-  std::thread thread_;
-};
 
 struct World {
   TempDir dir{"studio_teaching"};
@@ -276,6 +255,83 @@ TEST(TeachDagger, WaitsForThePersonsRelabellingThenTrainsAndGoesOn) {
     if (l.find("relabel the policy's flight at http://127.0.0.1:") != std::string::npos)
       asked = true;
   EXPECT_TRUE(asked) << "the run never printed the page's address";
+}
+
+TEST(TeachDagger, StoppedWhileWaitingResumesWhereTheLabelsStand) {
+  World w;
+  DaggerOptions o;
+  o.world = w.dir.path("world.yaml");
+  o.seed = 4;
+  o.iterations = 2;
+  o.distance_per_iteration_m = 3.0;
+  o.flights_per_iteration = 1;
+  o.validation_distance_m = 1.5;
+  TrainerOptions t;
+  t.lambda = 10.0;
+  o.learner = std::make_shared<RidgeLearner>(t);
+  o.rollout.features = testing::small_features();
+  o.rollout.safety_takeover = false;
+  o.out_dir = w.dir.path("run");
+  StudioOptions so;
+  so.port = 0;
+  so.labeller = "alice";
+  StudioServer server(so);
+  drivers::PersonAtKeys person;
+  LiveView live(&person);
+  server.set_live(&live);
+  server.start();
+  ScriptedPage page(
+      live, [](double) { return false; }, [](double) { return 0.1; });
+
+  // day 1: the person labels the first 10 frames of iteration 2, then the run is stopped
+  std::atomic<bool> stop{false};
+  std::thread first_day([&] {
+    while (server.frames(0) == 0) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    httplib::Client client("127.0.0.1", server.port());
+    json labels = json::array();
+    for (int i = 0; i < 10; ++i) labels.push_back({i, 0.4});
+    client.Post("/api/recordings/0/labels", json{{"labels", labels}}.dump(), "application/json");
+    stop = true;
+  });
+  TeachOptions teach;
+  teach.poll_s = 0.05;
+  teach.stop = &stop;
+  const DaggerSummary stopped = teach_dagger(o, server, live, person, "alice", teach);
+  first_day.join();
+  EXPECT_FALSE(stopped.pending.empty()) << "a stopped run says what it waits for";
+  const std::string it2 = iteration_recording(o.out_dir, 2);
+  const auto segments = RecordingReader(it2).segments();
+
+  // day 2: --resume; nothing is flown again, the labels given stay, the rest are added
+  o.resume = true;
+  std::atomic<bool> never{false};
+  teach.stop = &never;
+  std::thread second_day([&] {
+    int id = -1;
+    httplib::Client client("127.0.0.1", server.port());
+    while (id < 0) {
+      const auto session = client.Get("/api/session");
+      const json listed = json::parse(session->body);
+      if (!listed["recordings"].empty()) id = listed["recordings"][0]["id"];
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    const std::string base = "/api/recordings/" + std::to_string(id);
+    const json frames = json::parse(client.Get(base + "/frames")->body)["frames"];
+    EXPECT_DOUBLE_EQ(frames[3]["label"].get<double>(), 0.4);  // day 1's label, kept
+    json labels = json::array();
+    for (std::size_t i = 10; i < frames.size(); ++i) labels.push_back({i, -0.2});
+    client.Post(base + "/labels", json{{"labels", labels}}.dump(), "application/json");
+  });
+  const DaggerSummary done = teach_dagger(o, server, live, person, "alice", teach);
+  second_day.join();
+  EXPECT_TRUE(done.pending.empty()) << done.pending;
+  EXPECT_TRUE(std::filesystem::exists(o.out_dir + "/policy-2.json"));
+  const auto again = RecordingReader(it2).segments();
+  ASSERT_EQ(again.size(), segments.size()) << "iteration 2 was flown again";
+  EXPECT_EQ(again[0].frames, segments[0].frames);
+  const auto labels = frames_of(it2, "human");
+  EXPECT_DOUBLE_EQ(labels[3].label, 0.4);
+  EXPECT_DOUBLE_EQ(labels.back().label, -0.2);
 }
 
 }  // namespace

@@ -39,6 +39,10 @@ RelabelRecording::RelabelRecording(const std::string& path, std::string source,
                 std::to_string(kRecordingSchemaVersion) + " recordings (record the flight again)");
   views_ = reader_->frame_views(source_);
   if (views_.empty()) throw Error(path_ + ": the recording has no frames to label");
+  if (std::none_of(views_.begin(), views_.end(), [](const FrameView& v) { return v.has_image; }))
+    throw Error(path_ +
+                ": the recording kept no camera frames, and a person relabels what they see; "
+                "record the flight with --frames jpeg");
   labelled_ = std::count_if(views_.begin(), views_.end(),
                             [](const FrameView& v) { return v.label.has_value(); });
   control_period_s_ = median_period_s(views_);

@@ -24,7 +24,8 @@ namespace forestpilot::studio {
 class RelabelRecording {
  public:
   // Opens `path` (a recording of schema 2) for relabelling. Throws forestpilot::Error naming the
-  // file when it is missing, not a recording, read-only (schema 1) or has no frames.
+  // file when it is missing, not a recording, read-only (schema 1), or has no frames or no camera
+  // frames.
   RelabelRecording(const std::string& path, std::string source, std::string labeller);
   ~RelabelRecording();
 

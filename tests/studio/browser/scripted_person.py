@@ -468,6 +468,79 @@ def quick(args):
     return {}
 
 
+# ------------------------------------------------------------------------------ controls
+
+
+def controls(args):
+    """The other inputs and controls: mouse, gamepad, rewind, slowdown."""
+    db = os.path.join(args.work, "controls.db")
+    run([args.forestpilot, "fly", "--world", "park", "--pilot", "expert", "--distance", "8",
+         "--frames", "jpeg", "--out", db], stdout=subprocess.DEVNULL)
+    studio = Studio(args.forestpilot, db, log=os.path.join(args.work, "studio.log"))
+    d = browser()
+    try:
+        d.get(studio.url + "#relabel")
+        wait_for(d, "window.studio && window.studio.ready")
+        # the mouse: the command is the pointer's horizontal position over the image
+        canvas = d.find_element("id", "relabel-canvas")
+        width = canvas.size["width"]
+        ActionChains(d).move_to_element_with_offset(canvas, -width // 4, 0).perform()  # a quarter left of centre
+        time.sleep(0.2)
+        s = state(d)
+        check(s["device"] == "pointer" and abs(s["command"] - 0.5) < 0.05,
+              f"the mouse a quarter of the width left of the centre commands {s['command']:.2f} (0.5)")
+        # a gamepad (the Gamepad API, stubbed: headless Chromium has no device): stick half right
+        d.execute_script(
+            "navigator.getGamepads = () => [{connected: true, id: 'scripted', index: 0, mapping: 'standard',"
+            " axes: [0.5, 0, 0, 0], buttons: Array.from({length: 16}, () => ({pressed: false, value: 0}))}];")
+        time.sleep(0.3)
+        s = state(d)
+        check(s["device"] == "gamepad" and abs(s["command"] + 0.5) < 0.1,
+              f"a gamepad's stick half right commands {s['command']:.2f} (-0.5)")
+        d.execute_script("navigator.getGamepads = () => [];")
+        # slowdown: frames per second at 1x and 5x slower (10 Hz control)
+        rates = {}
+        for slowdown in ("1", "5"):
+            d.execute_script("const s = document.getElementById('slowdown'); s.value = arguments[0];"
+                             "s.dispatchEvent(new Event('change', {bubbles: true}));", slowdown)
+            d.execute_script("document.getElementById('home').click()")
+            ActionChains(d).send_keys(" ").perform()
+            start_index, start = state(d)["index"], time.time()
+            time.sleep(2.0)
+            rates[slowdown] = (state(d)["index"] - start_index) / (time.time() - start)
+            ActionChains(d).send_keys(" ").perform()
+        check(8.0 < rates["1"] < 11.0 and 1.6 < rates["5"] < 2.3,
+              f"replayed at {rates['1']:.1f} frames/s at 1x and {rates['5']:.1f} at 5x slower (10 and 2)")
+        # rewind 2 s while playing: 20 frames back, still playing; replayed frames are labelled again
+        d.execute_script("const s = document.getElementById('slowdown'); s.value = '1';"
+                         "s.dispatchEvent(new Event('change', {bubbles: true}));")
+        d.execute_script("document.getElementById('home').click()")
+        ActionChains(d).send_keys(" ").perform()
+        time.sleep(3.0)
+        before = state(d)["index"]
+        ActionChains(d).send_keys(Keys.BACKSPACE).perform()
+        after = state(d)
+        check(after["playing"] and before - 22 <= after["index"] <= before - 18,
+              f"rewinding 2 s went from frame {before + 1} to {after['index'] + 1}, still playing")
+        time.sleep(1.0)
+        log = label_log(d)
+        counts = {}
+        for e in log:
+            counts[e["i"]] = counts.get(e["i"], 0) + 1
+        check(any(c >= 2 for c in counts.values()), "frames replayed after the rewind were labelled again")
+        ActionChains(d).send_keys(" ").perform()
+        wait_for(d, "window.studio.state().pending === 0", 10)
+        stored = labels_of(db, "human")
+        final = last_values(log)
+        check(all(abs(stored[i] - v) < 1e-3 for i, v in final.items()),
+              "the recording keeps the last label of each frame replayed")
+        errors = console_errors(d)
+        check(not errors, f"no errors in the browser's console {errors[:3]}")
+    finally:
+        d.quit()
+        studio.stop()
+
+
 # ------------------------------------------------------------------------------ live
 
 
@@ -665,7 +738,9 @@ def full(args):
     results = {}
     for source in ("human", "direct"):
         policy = os.path.join(args.work, f"policy-{source}.json")
-        run([args.forestpilot, "train", "--data", db, "--label-source", source, "--out", policy, "--quiet"])
+        # one ridge strength for both: the comparison is of the labels, not of lambda's choice
+        run([args.forestpilot, "train", "--data", db, "--label-source", source, "--lambda", "10", "--out", policy,
+             "--quiet"])
         results[source] = evaluate(args, policy, source)
     summary = {}
     for source, r in results.items():
@@ -702,6 +777,7 @@ def main():
     try:
         if args.mode == "quick":
             result = quick(args)
+            controls(args)
             live(args)
             teach(args)
         else:

@@ -1,0 +1,50 @@
+// An emulator serving on free loopback ports in its own thread, for the drone tests.
+#pragma once
+
+#include <atomic>
+#include <chrono>
+#include <memory>
+#include <string>
+#include <thread>
+
+#include "../drivers/test_ports.hpp"
+#include "forestpilot/emulators/emulator.hpp"
+
+namespace forestpilot::testing {
+
+inline bool has_event(const emulators::EmulatorSummary& s, const std::string& what) {
+  for (const auto& e : s.events)
+    if (e.what == what) return true;
+  return false;
+}
+
+// An emulator serving in its own thread for the test's lifetime; url() is its address.
+class RunningEmulator {
+ public:
+  RunningEmulator(const sim::World& world, drivers::DroneKind kind, emulators::EmulatorOptions o) {
+    o.port = free_port();
+    o.state_port = free_port();
+    o.video_port = free_port();
+    o.truth_port = free_port();
+    emulator_ = std::make_unique<emulators::Emulator>(world, kind, o);
+    thread_ = std::thread([this] { emulator_->run(stop_); });
+  }
+  ~RunningEmulator() {
+    stop_ = true;
+    thread_.join();
+  }
+  std::string url() const { return emulator_->url(); }
+  emulators::EmulatorSummary summary() const { return emulator_->summary(); }
+
+ private:
+  std::unique_ptr<emulators::Emulator> emulator_;
+  std::atomic<bool> stop_{false};
+  std::thread thread_;
+};
+
+inline void wait_for_takeoff(const RunningEmulator& emu) {
+  for (int i = 0; i < 200 && !has_event(emu.summary(), "takeoff"); ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+}
+
+}  // namespace forestpilot::testing
