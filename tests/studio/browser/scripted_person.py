@@ -21,7 +21,9 @@ The script then checks the recording itself, with sqlite3:
          - the person's time to relabel it at 1/3 speed, loading included, is at most 3.2 min;
            the page draws at >= 30 fps at 640x360;
          - a policy trained on the browser's labels flies within noise of one trained on the
-           same labels written directly into the recording.
+           same labels written directly into the recording (the person's command as the script
+           saw each frame replaced by the next); a policy trained on the expert's
+           labels, which the person followed, is measured beside them.
 
 Usage: scripted_person.py --forestpilot BUILD/apps/forestpilot --work DIR [--mode quick|full]
        [--screenshots DIR] [--json FILE]
@@ -193,6 +195,8 @@ class Person:
         self.history = []  # (time, target seen)
         self.key = None  # key held: Keys.ARROW_LEFT, Keys.ARROW_RIGHT or None
         self.held = []  # (key, since, until) of every hold, wall clock (ms, as Date.now())
+        self.shown = None  # the frame the page showed at the last look
+        self.replaced = {}  # frame -> the person's command when they saw it replaced by the next
 
     def press(self, key):
         if key == self.key:
@@ -209,7 +213,11 @@ class Person:
         self.key = key
 
     def step(self, s):
-        """One look at the page and a decision: what the person does every ~50 ms."""
+        """One look at the page and a decision: what the person does every ~30 ms."""
+        if self.shown is not None and s["index"] == self.shown + 1:
+            # the frame shown gave way to the next: the command the person gave then, as seen
+            self.replaced[self.shown] = s["command"]
+        self.shown = s["index"]
         now = time.monotonic()
         target = self.targets[s["index"]] or 0.0
         self.history.append((now, target))
@@ -270,7 +278,7 @@ def play_and_follow(d, person, until_index=None, on_step=None, timeout=600):
         if time.time() - last_fps > 1.0:
             fps.append(d.execute_script("return window.studio.fps()"))
             last_fps = time.time()
-        time.sleep(0.03)
+        time.sleep(0.01)
     person.release()
     if until_index is not None and state(d)["playing"]:
         ActionChains(d).send_keys(" ").perform()  # pause
@@ -681,10 +689,26 @@ def teach(args):
 # ------------------------------------------------------------------------------ full
 
 
+def world_yaml(args, base):
+    """The `base` preset seen by a 640x360 camera: the page's largest frames."""
+    path = os.path.join(args.work, f"{base}-640x360.yaml")
+    with open(path, "w") as f:
+        f.write(f"name: {base}-640x360\nbase: {base}\ncamera: {{width: 640, height: 360, hfov_deg: 93, rate_hz: 15}}\n")
+    return path
+
+
+def per_failure(r):
+    """'150.1 m per failure [41.5, 1239.2]' from an evaluation's JSON (its infinities are strings)."""
+    low, high = (float(x) for x in r["distance_per_failure_95_m"])
+    value = float(r["distance_per_failure_m"])
+    shown = "no failure" if math.isinf(value) else f"{value:.1f} m per failure"
+    return f"{shown} [{low:.1f}, {high:.1f}] ({r['failure_count']} in {r['distance_m']:.0f} m)"
+
+
 def evaluate(args, policy, name):
     out = os.path.join(args.work, f"eval-{name}.json")
-    # the dense forest of the flight relabelled, another part of it (world seed 2)
-    run([args.forestpilot, "evaluate", "--world", "dense", "--world-seed", "2", "--policy", policy,
+    # the park's test area, seen by the same 640x360 camera
+    run([args.forestpilot, "evaluate", "--world", world_yaml(args, "park-test"), "--policy", policy,
          "--distance", str(args.eval_distance), "--seeds", "1-2", "--out", out], stdout=subprocess.DEVNULL)
     with open(out) as f:
         return json.load(f)
@@ -692,8 +716,9 @@ def evaluate(args, policy, name):
 
 def full(args):
     db = os.path.join(args.work, "flight.db")
-    # a 60 s flight in the dense forest (640x360 frames, 1.5 m/s; two flights of 30 s)
-    run([args.forestpilot, "fly", "--world", "dense", "--pilot", "expert", "--distance", "45", "--flights", "2",
+    # a 60 s flight in the park (1 m/s, two flights of 30 s) with 640x360 frames (the AR.Drone 2's)
+    run([args.forestpilot, "fly", "--world", world_yaml(args, "park"), "--pilot", "expert", "--distance", "30",
+         "--flights", "2",
          "--frames", "jpeg", "--out", db], stdout=subprocess.DEVNULL)
     expert = labels_of(db, "expert")
     n = len(expert)
@@ -733,10 +758,21 @@ def full(args):
         d.quit()
         studio.stop()
 
-    # the same labels, written directly: what the person meant (the expert's, on the same frames)
-    write_direct_labels(db, [expert[i] if stored[i] is not None else None for i in range(n)])
+    # the same labels, written directly: the person's command as the script saw each frame
+    # replaced by the next (within one 10 ms look), into the recording by SQL, not by the page
+    direct = [None] * n
+    for i, command in person.replaced.items():
+        if stored[i] is not None:
+            direct[i] = command
+    write_direct_labels(db, direct)
+    written = sum(v is not None for v in direct)
+    check(written >= n - 10, f"{written} of the person's labels written directly")
+    difference = statistics.fmean(abs(stored[i] - v) for i, v in enumerate(direct) if v is not None)
+    result["browser_vs_direct_mean_difference"] = round(difference, 4)
+    check(difference < 0.1, f"the browser's labels and the same written directly differ by {difference:.3f} "
+                            f"on average (the script's looks, 10 ms apart)")
     results = {}
-    for source in ("human", "direct"):
+    for source in ("human", "direct", "expert"):
         policy = os.path.join(args.work, f"policy-{source}.json")
         # one ridge strength for both: the comparison is of the labels, not of lambda's choice
         run([args.forestpilot, "train", "--data", db, "--label-source", source, "--lambda", "10", "--out", policy,
@@ -748,16 +784,20 @@ def full(args):
                                                  "distance_per_failure_95_m", "imitation_mse")}
     result["policies"] = summary
     print(json.dumps(summary), flush=True)
-    h, dr = summary["human"], summary["direct"]
+    h, dr, ex = summary["human"], summary["direct"], summary["expert"]
     # within noise: the 95% intervals of the distance per failure overlap, imitation within 25 %
-    (hl, hh), (dl, dh) = h["distance_per_failure_95_m"], dr["distance_per_failure_95_m"]
+    (hl, hh), (dl, dh) = [[float(x) for x in r["distance_per_failure_95_m"]] for r in (h, dr)]
     check(hl <= dh and dl <= hh,
-          f"distance per failure: browser's labels {h['distance_per_failure_m']:.1f} m [{hl:.1f}, {hh:.1f}], "
-          f"direct labels {dr['distance_per_failure_m']:.1f} m [{dl:.1f}, {dh:.1f}] over "
+          f"distance per failure: browser's labels {per_failure(h)}, direct labels {per_failure(dr)} over "
           f"{h['distance_m']:.0f} m each: the 95% intervals overlap")
-    mh, md = h["imitation_mse"], dr["imitation_mse"]
-    check(abs(mh - md) <= 0.25 * max(mh, md) + 0.005,
-          f"imitation loss vs the expert: browser's labels {mh:.4f}, direct {md:.4f} (within 25 %)")
+    mh, md, me = h["imitation_mse"], dr["imitation_mse"], ex["imitation_mse"]
+    check(abs(mh - md) <= 0.15 * max(mh, md) + 0.005,
+          f"imitation loss vs the expert: browser's labels {mh:.4f}, the same written directly {md:.4f} "
+          f"(within 15 %)")
+    # and what the person followed, for scale: the expert's own labels of the frames
+    check(mh <= 2.0 * me + 0.01,
+          f"the person's keys train a policy near one on the expert's labels (imitation {mh:.4f} vs {me:.4f}; "
+          f"{per_failure(h)} vs {per_failure(ex)})")
     return result
 
 
