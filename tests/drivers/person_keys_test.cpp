@@ -5,7 +5,10 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <chrono>
+#include <cmath>
 #include <string>
+#include <thread>
 
 namespace forestpilot::drivers {
 namespace {
@@ -69,6 +72,48 @@ TEST(PersonAtKeys, LandAndEmergencyLatch) {
   EXPECT_FALSE(person.emergency_requested());
   person.on_keys(e, 0.1);
   EXPECT_TRUE(person.emergency_requested());
+}
+
+TEST(PersonAtKeys, AHeldDeviceTakesOverWhileItReportsAndLetsGoWhenSilent) {
+  PersonAtKeys p;
+  const Observation obs;
+  const PilotInput input{obs, {}, 0.0};
+  p.hold(0.4, false);
+  EXPECT_FALSE(p.should_take_over(input, 0.0));  // steering without the button: no takeover
+  EXPECT_DOUBLE_EQ(p.held_command(), 0.4);
+  p.hold(2.0, true);  // clamped
+  EXPECT_TRUE(p.should_take_over(input, 0.0));
+  EXPECT_DOUBLE_EQ(p.takeover_command(input), 1.0);
+  p.hold(std::nan(""), true);  // a broken device commands 0, never NaN
+  EXPECT_DOUBLE_EQ(p.takeover_command(input), 0.0);
+  p.hold(-0.5, true);
+  std::this_thread::sleep_for(std::chrono::duration<double>(PersonAtKeys::kHoldExpiry_s + 0.05));
+  EXPECT_FALSE(p.taken_over()) << "a device silent for the expiry still holds the takeover";
+  EXPECT_DOUBLE_EQ(p.held_command(), 0.0);
+  // a new flight starts without the takeover until the device says so again
+  p.hold(-0.5, true);
+  p.begin_flight();
+  EXPECT_FALSE(p.taken_over());
+  p.request_emergency();
+  EXPECT_TRUE(p.emergency_requested());
+}
+
+TEST(PersonPilot, FliesTheHeldCommandOrTheArrowsWithoutATakeover) {
+  PersonAtKeys p;
+  const Observation obs;
+  const PilotInput input{obs, {}, 0.0};
+  {
+    PersonPilot pilot(p);
+    EXPECT_EQ(pilot.name(), "human");
+    const Key left[] = {Key::left, Key::left};
+    p.on_keys(left, 0.0);  // while demonstrating, the arrows steer without a takeover
+    EXPECT_NEAR(pilot.decide(input), 2 * PersonAtKeys::kRampPerKey, 1e-12);
+    p.hold(-0.7, false);  // the page reports: its command flies
+    EXPECT_DOUBLE_EQ(pilot.decide(input), -0.7);
+  }
+  const Key left[] = {Key::left};
+  p.on_keys(left, 1.0);  // no demonstration any more: arrows need the takeover again
+  EXPECT_NEAR(p.command(), 2 * PersonAtKeys::kRampPerKey, 1e-12);
 }
 
 TEST(TerminalKeys, ReadsWhatArrivesOnAPipeWithoutBlocking) {
