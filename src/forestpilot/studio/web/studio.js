@@ -868,6 +868,11 @@
     const changed = ids(next) !== ids(session) || next.live !== session.live;
     session = next;
     if (!changed) return;
+    // a recording the studio no longer offers takes no more labels (DAgger has what it needed)
+    for (const id of pendingByRecording.keys()) {
+      if (!session.recordings.some((r) => r.id === id)) pendingByRecording.delete(id);
+    }
+    if (pendingCount() === 0) saving.error = null;
     if (rl.recording && !session.recordings.some((r) => r.id === rl.recording.id)) {
       setPlaying(false);
       rl.recording = null;
