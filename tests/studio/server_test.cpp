@@ -278,6 +278,16 @@ TEST(StudioServer, LiveViewLongPollsStepsAndTakesThePersonsInput) {
   live.end_flight();
 }
 
+TEST(StudioServer, StopsRightAfterItStarts) {
+  // a stop before httplib's listening loop has begun used to be lost: the destructor then waited
+  // forever on a server still listening
+  for (int i = 0; i < 50; ++i) {
+    StudioServer server(any_port());
+    server.start();
+  }
+  SUCCEED();
+}
+
 TEST(StudioServer, LiveCallsWithoutAFlightSay404) {
   StudioServer server(any_port());
   server.start();

@@ -3,6 +3,7 @@
 #include <httplib.h>
 
 #include <atomic>
+#include <chrono>
 #include <cmath>
 #include <map>
 #include <mutex>
@@ -98,6 +99,7 @@ struct StudioServer::Impl {
   StudioOptions options;
   httplib::Server http;
   std::thread thread;
+  std::atomic<bool> listening_ended{false};
   int port = 0;
   mutable std::mutex mutex;
   std::map<int, std::shared_ptr<RelabelRecording>> recordings;  // ids are never reused
@@ -368,7 +370,15 @@ void StudioServer::start() {
                   "for any free port");
     impl_->port = o.port;
   }
-  impl_->thread = std::thread([this] { impl_->http.listen_after_bind(); });
+  impl_->listening_ended = false;
+  impl_->thread = std::thread([this] {
+    impl_->http.listen_after_bind();
+    impl_->listening_ended = true;
+  });
+  // httplib's stop() does nothing before the listening loop has started: wait for it, so a stop
+  // right after start() is never lost (and the destructor never waits on a server left running)
+  while (!impl_->http.is_running() && !impl_->listening_ended)
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
 }
 
 void StudioServer::stop() {
