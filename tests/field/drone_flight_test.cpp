@@ -87,14 +87,7 @@ struct Fixture {
   RolloutOptions rollout;
   Fixture() { rollout.features = testing::small_features(); }
   DroneFlightOptions drone(const std::string& url) const {
-    DroneFlightOptions o;
-    o.url = url;
-    o.drone.width = world.params().camera.width;
-    o.drone.height = world.params().camera.height;
-    o.drone.hfov_deg = world.params().camera.hfov_deg;
-    o.drone.link_timeout_s = 3.0;
-    o.max_time_s = 8.0;
-    return o;
+    return testing::test_drone_options(world, url);
   }
   RolloutSpec spec(double distance_m, PilotFactory pilot = {}) const {
     RolloutSpec s;

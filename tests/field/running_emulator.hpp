@@ -9,6 +9,7 @@
 
 #include "../drivers/test_ports.hpp"
 #include "forestpilot/emulators/emulator.hpp"
+#include "forestpilot/field/drone_flight.hpp"
 
 namespace forestpilot::testing {
 
@@ -45,6 +46,19 @@ class RunningEmulator {
 inline void wait_for_takeoff(const RunningEmulator& emu) {
   for (int i = 0; i < 200 && !has_event(emu.summary(), "takeoff"); ++i)
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
+}
+
+// The drone options of a test flight through `url` for `world`'s camera: a 3 s link check and
+// 8 s at most in the air.
+inline DroneFlightOptions test_drone_options(const sim::World& world, const std::string& url) {
+  DroneFlightOptions o;
+  o.url = url;
+  o.drone.width = world.params().camera.width;
+  o.drone.height = world.params().camera.height;
+  o.drone.hfov_deg = world.params().camera.hfov_deg;
+  o.drone.link_timeout_s = 3.0;
+  o.max_time_s = 8.0;
+  return o;
 }
 
 }  // namespace forestpilot::testing

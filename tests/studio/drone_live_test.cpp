@@ -28,16 +28,13 @@ class DroneLive : public ::testing::TestWithParam<DroneKind> {
   sim::World world = sim::World::from_yaml_string(testing::forest_yaml(0.002), 1);
   RolloutOptions rollout;
   DroneLive() { rollout.features = testing::small_features(); }
-  DroneFlightOptions drone(const std::string& url, drivers::PersonAtKeys& person) const {
-    DroneFlightOptions o;
-    o.url = url;
-    o.drone.width = world.params().camera.width;
-    o.drone.height = world.params().camera.height;
-    o.drone.hfov_deg = world.params().camera.hfov_deg;
-    o.drone.link_timeout_s = 3.0;
-    o.drone.person = &person;  // the page's takeover, land and emergency reach the drone
-    o.max_time_s = 8.0;
-    return o;
+  drivers::PersonAtKeys person;
+  LiveView live{&person};
+  // The person's runner around the drone's: the page's takeover, land and emergency reach it.
+  FlightRunner runner(const RunningEmulator& emu) {
+    DroneFlightOptions o = testing::test_drone_options(world, emu.url());
+    o.drone.person = &person;
+    return person_runner(person, live, "alice", drone_runner(o));
   }
   RolloutSpec policy_spec(double distance_m) const {
     RolloutSpec s;
@@ -68,8 +65,6 @@ struct Page {
 
 TEST_P(DroneLive, ThePagesHeldTakeoverFliesTheDroneAndLabelsTheFrames) {
   RunningEmulator emu(world, GetParam(), {});
-  drivers::PersonAtKeys person;
-  LiveView live(&person);
   Page page(live);
   std::thread person_at_page([&] {
     testing::wait_for_takeoff(emu);
@@ -82,9 +77,7 @@ TEST_P(DroneLive, ThePagesHeldTakeoverFliesTheDroneAndLabelsTheFrames) {
   const std::string db = dir.path("flight.db");
   Recorder rec(db, rollout.features.layout(), {});
   std::mutex mutex;
-  const FlightRunner runner =
-      person_runner(person, live, "alice", drone_runner(drone(emu.url(), person)));
-  const auto results = runner(world, {policy_spec(4.0)}, rollout, 1, {&rec, &mutex}, {});
+  const auto results = runner(emu)(world, {policy_spec(4.0)}, rollout, 1, {&rec, &mutex}, {});
   person_at_page.join();
   ASSERT_EQ(results.size(), 1u);
   EXPECT_TRUE(has_event(emu.summary(), "land"));
@@ -109,8 +102,6 @@ TEST_P(DroneLive, ThePagesHeldTakeoverFliesTheDroneAndLabelsTheFrames) {
 
 TEST_P(DroneLive, ThePagesEmergencyButtonCutsTheMotors) {
   RunningEmulator emu(world, GetParam(), {});
-  drivers::PersonAtKeys person;
-  LiveView live(&person);
   Page page(live);
   std::thread person_at_page([&] {
     testing::wait_for_takeoff(emu);
@@ -118,9 +109,7 @@ TEST_P(DroneLive, ThePagesEmergencyButtonCutsTheMotors) {
     page.emergency = true;
   });
   const auto start = Clock::now();
-  const FlightRunner runner =
-      person_runner(person, live, "alice", drone_runner(drone(emu.url(), person)));
-  EXPECT_THROW(runner(world, {policy_spec(40.0)}, rollout, 1, {}, {}), Error);
+  EXPECT_THROW(runner(emu)(world, {policy_spec(40.0)}, rollout, 1, {}, {}), Error);
   person_at_page.join();
   EXPECT_LT(Clock::now() - start, std::chrono::seconds(7)) << "the flight went on";
   EXPECT_TRUE(has_event(emu.summary(), "emergency"));

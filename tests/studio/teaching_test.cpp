@@ -175,8 +175,8 @@ TEST(PersonRunner, TheEmergencyButtonEndsTheFlightAndTheStage) {
   EXPECT_TRUE(pressed);
 }
 
-TEST(TeachDagger, WaitsForThePersonsRelabellingThenTrainsAndGoesOn) {
-  World w;
+// Two iterations of 3 m, one flight each, in the test world: a person's run in seconds.
+DaggerOptions taught_run(const World& w) {
   DaggerOptions o;
   o.world = w.dir.path("world.yaml");
   o.seed = 4;
@@ -191,11 +191,21 @@ TEST(TeachDagger, WaitsForThePersonsRelabellingThenTrainsAndGoesOn) {
   o.rollout.safety_takeover = false;
   o.label_source = "human";
   o.out_dir = w.dir.path("run");
+  return o;
+}
 
+StudioOptions any_port_as(const std::string& labeller) {
   StudioOptions so;
   so.port = 0;
-  so.labeller = "alice";
-  StudioServer server(so);
+  so.labeller = labeller;
+  return so;
+}
+
+TEST(TeachDagger, WaitsForThePersonsRelabellingThenTrainsAndGoesOn) {
+  World w;
+  DaggerOptions o = taught_run(w);
+
+  StudioServer server(any_port_as("alice"));
   drivers::PersonAtKeys person;
   LiveView live(&person);
   server.set_live(&live);
@@ -259,23 +269,8 @@ TEST(TeachDagger, WaitsForThePersonsRelabellingThenTrainsAndGoesOn) {
 
 TEST(TeachDagger, StoppedWhileWaitingResumesWhereTheLabelsStand) {
   World w;
-  DaggerOptions o;
-  o.world = w.dir.path("world.yaml");
-  o.seed = 4;
-  o.iterations = 2;
-  o.distance_per_iteration_m = 3.0;
-  o.flights_per_iteration = 1;
-  o.validation_distance_m = 1.5;
-  TrainerOptions t;
-  t.lambda = 10.0;
-  o.learner = std::make_shared<RidgeLearner>(t);
-  o.rollout.features = testing::small_features();
-  o.rollout.safety_takeover = false;
-  o.out_dir = w.dir.path("run");
-  StudioOptions so;
-  so.port = 0;
-  so.labeller = "alice";
-  StudioServer server(so);
+  DaggerOptions o = taught_run(w);
+  StudioServer server(any_port_as("alice"));
   drivers::PersonAtKeys person;
   LiveView live(&person);
   server.set_live(&live);
