@@ -21,9 +21,6 @@ std::string iteration_recording(const std::string& out_dir, int iteration) {
 
 namespace {
 
-std::string iteration_db(const std::string& dir, int n) {
-  return iteration_recording(dir, n);
-}
 std::string policy_path(const std::string& dir, int n) {
   return (fs::path(dir) / ("policy-" + std::to_string(n) + ".json")).string();
 }
@@ -369,7 +366,7 @@ DaggerSummary run_dagger(const DaggerOptions& given, const ProgressFn& progress)
   std::vector<std::string> dbs;
   std::string previous;  // pi_{n-1}'s policy file
   for (int it = 1; it <= options.iterations; ++it) {
-    dbs.push_back(iteration_db(options.out_dir, it));
+    dbs.push_back(iteration_recording(options.out_dir, it));
     const std::string what =
         "iteration " + std::to_string(it) + "/" + std::to_string(options.iterations);
     Stopwatch watch;
@@ -527,7 +524,7 @@ DaggerSummary run_behaviour_cloning(const DaggerOptions& given, std::int64_t fra
   IterationSummary s;
   s.iteration = 1;
   s.pilot = "expert";
-  const std::string db = iteration_db(options.out_dir, 1);
+  const std::string db = iteration_recording(options.out_dir, 1);
   s.results = fly_and_record(world, specs, options, 0.0, db, progress, "behaviour cloning");
   add_results(s, s.results);
   s.labelled = label_coverage(db, options).labelled;
