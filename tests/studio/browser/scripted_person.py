@@ -301,45 +301,53 @@ RAMP_PER_S = 2.5  # the page's arrow-key ramp (studio.js)
 RETURN_PER_S = 3.0  # and its spring back to 0
 
 
-def keys_command(holds, at_ms):
-    """The command the page's keys give at `at_ms`, from the script's own record of its key holds."""
-    events = []
-    for key, since, until in holds:
-        events.append((since, key))
-        if until is not None:
-            events.append((until, None))
-    events.sort(key=lambda e: e[0])
-    command, t, key = 0.0, None, None
-    for when, what in events + [(at_ms, key)]:
-        if when > at_ms:
-            when = at_ms
+def key_log(d):
+    """The arrow key changes the page received: {key: ArrowLeft|ArrowRight|all, down, at}."""
+    return d.execute_script("return window.studio.keyLog")
+
+
+def keys_command(keys, at_ms):
+    """The command the keys give at `at_ms` (the page's ramp), from the page's log of the key
+    changes it received."""
+    command, t, left, right = 0.0, None, False, False
+    for e in keys + [{"key": None, "down": False, "at": at_ms}]:
+        when = min(e["at"], at_ms)
         if t is not None:
             dt = (when - t) / 1000.0
-            if key == Keys.ARROW_LEFT:
-                command = min(1.0, command + RAMP_PER_S * dt)
-            elif key == Keys.ARROW_RIGHT:
-                command = max(-1.0, command - RAMP_PER_S * dt)
-            else:
-                command = max(0.0, command - RETURN_PER_S * dt) if command > 0 else min(0.0, command + RETURN_PER_S * dt)
+            target = 0.0 if left == right else (1.0 if left else -1.0)
+            rate = RETURN_PER_S if target == 0.0 else RAMP_PER_S
+            gap = target - command
+            command = target if abs(gap) <= rate * dt else command + math.copysign(rate * dt, gap)
         t = when
-        if when >= at_ms:
+        if e["at"] >= at_ms:
             break
-        key = what
+        if e["key"] in ("ArrowLeft", "all"):
+            left = e["down"] and e["key"] == "ArrowLeft"
+        if e["key"] in ("ArrowRight", "all"):
+            right = e["down"] and e["key"] == "ArrowRight"
     return command
 
 
-KEY_SLACK_MS = 150  # a key reaches the page, and a label is stamped, within this of the script's clock
+KEY_SLACK_MS = 150  # the page applies a key over the time since its last drawn frame: under this
 
 
-def check_labels_follow_keys(log, holds):
-    """How far each label is from the command the keys gave (the page's ramp) at some moment within
-    KEY_SLACK_MS of the label's time: the delivery of key events is not instant on a busy machine.
-    Returns the errors, ascending."""
+def check_labels_follow_keys(log, keys):
+    """How far each label is from the command the keys the page received gave (its ramp) at some
+    moment within KEY_SLACK_MS of the label's time. Returns the errors, ascending."""
     errors = []
     for e in log:
-        errors.append(min(abs(e["value"] - keys_command(holds, e["at"] + dt))
+        errors.append(min(abs(e["value"] - keys_command(keys, e["at"] + dt))
                           for dt in range(-KEY_SLACK_MS, KEY_SLACK_MS + 1, 10)))
     return sorted(errors)
+
+
+def check_keys_arrived(keys, holds):
+    """Every key the script pressed reached the page, in order. Returns the delivery lags (ms)."""
+    downs = [e for e in keys if e["down"]]
+    pressed = ["ArrowLeft" if key == Keys.ARROW_LEFT else "ArrowRight" for key, _, _ in holds]
+    check([e["key"] for e in downs] == pressed,
+          f"the page received the {len(pressed)} key presses in order ({len(downs)} arrived)")
+    return sorted(e["at"] - since for e, (_, since, _) in zip(downs, holds))
 
 
 def correlation(a, b):
@@ -391,6 +399,7 @@ def quick(args):
         check(state(d)["labelled"] == 0, "steering while paused labels nothing")
 
         # play a third of the flight following the expert
+        keys_before = len(key_log(d))
         person = Person(d, expert)
         third = n // 3
         play_and_follow(d, person, until_index=third)
@@ -441,11 +450,16 @@ def quick(args):
               f"the recording holds exactly the page's {len(final_page)} labels after the restart")
         check(all(stored[i] is None for i in skipped), "the 19 frames skipped on the timeline have no label")
         check(labellers_of(db, "human") == {"scripted"}, "labels are stored with the labeller's name")
-        errors = check_labels_follow_keys(log, person.held)
+        keys = key_log(d)[keys_before:]
+        with open(os.path.join(args.work, "keys.json"), "w") as f:  # to study a failure
+            json.dump({"keys": keys, "labels": log, "held": person.held}, f)
+        lags = check_keys_arrived(keys, person.held)
+        errors = check_labels_follow_keys(log, keys)
         median, p90 = errors[len(errors) // 2], errors[int(0.9 * (len(errors) - 1))]
         presses = len(person.held)
         check(presses >= 5 and median < 0.02 and p90 < 0.1,
-              f"the labels follow the {presses} key presses: the ramp the keys give within "
+              f"the labels follow the {presses} key presses (delivered in a median {lags[len(lags) // 2]:.0f} ms,"
+              f" at most {lags[-1]:.0f} ms): the ramp the page's keys give within "
               f"{KEY_SLACK_MS} ms, to {median:.3f} (median) and {p90:.3f} (90th percentile)")
         pairs = [(stored[i], expert[i]) for i in final_page]
         r = correlation([p[0] for p in pairs], [p[1] for p in pairs])

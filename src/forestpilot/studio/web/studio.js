@@ -11,7 +11,7 @@
  *
  * Lateral commands are in [-1, 1], + = left, drawn at x = width/2 - command * width/2.
  * The page uses only the HTTP API of docs/studio-api.md and standard web APIs (no libraries).
- * Test hooks: window.studio = {state(), labelLog, fps(), ready}.
+ * Test hooks: window.studio = {state(), labelLog, keyLog, fps(), ready}.
  */
 'use strict';
 
@@ -130,6 +130,7 @@
   const pendingByRecording = new Map();  // recording id -> Map(frame index -> label) not saved yet
   const saving = { inFlight: false, error: null };
   const labelLog = [];                   // every label this page made: {i, value, at}
+  const keyLog = [];                     // every arrow key change it received: {key, down, at}
 
   /** The live view. */
   const live = {
@@ -216,6 +217,7 @@
     if (event.ctrlKey || event.metaKey || event.altKey) return;
     const key = event.key.length === 1 ? event.key.toLowerCase() : event.key;
     if (key === 'ArrowLeft' || key === 'ArrowRight') {
+      if (!event.repeat) keyLog.push({ key, down: true, at: Date.now() });
       if (key === 'ArrowLeft') person.left = true; else person.right = true;
       person.device = 'keys';
     } else if (view === 'relabel' && (key === ' ' || key === 'Backspace' || key === 'r' || key === 'Home')) {
@@ -238,6 +240,7 @@
 
   function onKeyUp(event) {
     const key = event.key.length === 1 ? event.key.toLowerCase() : event.key;
+    if (key === 'ArrowLeft' || key === 'ArrowRight') keyLog.push({ key, down: false, at: Date.now() });
     if (key === 'ArrowLeft') person.left = false;
     else if (key === 'ArrowRight') person.right = false;
     else if (key === 't' || key === 'Shift') live.takeoverKeys.delete(key);
@@ -247,6 +250,7 @@
 
   /** Leaving the window: nothing stays held. */
   function releaseAll() {
+    if (person.left || person.right) keyLog.push({ key: 'all', down: false, at: Date.now() });
     person.left = person.right = false;
     live.takeoverKeys.clear();
     live.takeoverButton = false;
@@ -936,6 +940,7 @@
       };
     },
     get labelLog() { return labelLog; },
+    get keyLog() { return keyLog; },
     fps,
     get ready() { return ready; },
   };
