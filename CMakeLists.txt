@@ -27,7 +27,10 @@ find_package(spdlog REQUIRED)
 find_package(Threads REQUIRED)
 find_package(Boost 1.74 REQUIRED)  # header-only: Boost.Math for the Poisson intervals
 
+include(GNUInstallDirs)
 include(cmake/ForestpilotTargets.cmake)
+# forestpilot/core/version.hpp: the version above, for the library, the command line and Python
+configure_file(cmake/version.hpp.in ${PROJECT_BINARY_DIR}/include/forestpilot/core/version.hpp @ONLY)
 
 # the layers, lowest first; a layer links only layers listed above it
 add_subdirectory(src/forestpilot/core)
@@ -46,6 +49,36 @@ add_subdirectory(src/forestpilot/studio)
 add_subdirectory(src/forestpilot/eval)
 
 add_subdirectory(apps)
+
+# ---- install: the command line, the libraries and their headers, the CMake package, the worlds
+# (cmake --install build [--prefix P]; the Debian packages of cmake/ForestpilotPackage.cmake)
+get_property(layers GLOBAL PROPERTY FORESTPILOT_LAYERS)
+add_library(forestpilot_all INTERFACE)  # forestpilot::forestpilot: every layer
+add_library(forestpilot::forestpilot ALIAS forestpilot_all)
+set_target_properties(forestpilot_all PROPERTIES EXPORT_NAME forestpilot)
+target_link_libraries(forestpilot_all INTERFACE ${layers})
+install(TARGETS forestpilot_all EXPORT forestpilotTargets COMPONENT development)
+install(DIRECTORY src/forestpilot DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} COMPONENT development
+        FILES_MATCHING PATTERN "*.hpp" PATTERN "web" EXCLUDE)
+install(FILES ${PROJECT_BINARY_DIR}/include/forestpilot/core/version.hpp
+        DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/forestpilot/core COMPONENT development)
+set(config_dir ${CMAKE_INSTALL_LIBDIR}/cmake/forestpilot)
+install(EXPORT forestpilotTargets NAMESPACE forestpilot:: DESTINATION ${config_dir}
+        COMPONENT development)
+include(CMakePackageConfigHelpers)
+configure_package_config_file(cmake/forestpilotConfig.cmake.in
+                              ${PROJECT_BINARY_DIR}/forestpilotConfig.cmake
+                              INSTALL_DESTINATION ${config_dir})
+write_basic_package_version_file(${PROJECT_BINARY_DIR}/forestpilotConfigVersion.cmake
+                                 COMPATIBILITY SameMinorVersion)
+install(FILES ${PROJECT_BINARY_DIR}/forestpilotConfig.cmake
+              ${PROJECT_BINARY_DIR}/forestpilotConfigVersion.cmake
+        DESTINATION ${config_dir} COMPONENT development)
+install(DIRECTORY worlds/ DESTINATION ${CMAKE_INSTALL_DATADIR}/forestpilot/worlds
+        COMPONENT runtime)
+install(FILES README.md CHANGELOG.md DESTINATION ${CMAKE_INSTALL_DOCDIR} COMPONENT runtime)
+install(DIRECTORY docs/ DESTINATION ${CMAKE_INSTALL_DOCDIR}/docs COMPONENT runtime)
+include(cmake/ForestpilotPackage.cmake)
 
 if(FORESTPILOT_BUILD_TESTS)
   find_package(GTest REQUIRED)

@@ -12,6 +12,7 @@ add_executable(forestpilot
   drone_command.cpp
   studio_args.cpp
   studio_command.cpp
+  completion_command.cpp
 )
 target_include_directories(forestpilot PRIVATE ${PROJECT_SOURCE_DIR})
 target_link_libraries(forestpilot PRIVATE
@@ -33,3 +34,16 @@ target_link_libraries(forestpilot PRIVATE
 )
 forestpilot_warnings(forestpilot)
 forestpilot_sanitize(forestpilot)
+install(TARGETS forestpilot RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT runtime)
+
+# the bash completion script, generated from the command line's own definition of its options
+set(completion ${CMAKE_CURRENT_BINARY_DIR}/forestpilot.bash)
+add_custom_command(
+  OUTPUT ${completion}
+  COMMAND forestpilot completion --out ${completion}
+  DEPENDS forestpilot
+  COMMENT "Writing the bash completion of forestpilot"
+  VERBATIM)
+add_custom_target(forestpilot_completion ALL DEPENDS ${completion})
+install(FILES ${completion} DESTINATION ${CMAKE_INSTALL_DATADIR}/bash-completion/completions
+        RENAME forestpilot COMPONENT runtime)

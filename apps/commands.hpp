@@ -6,6 +6,7 @@
 #pragma once
 
 #include <CLI/CLI.hpp>
+#include <string>
 
 namespace forestpilot::app {
 
@@ -25,5 +26,9 @@ void add_reproduce_command(CLI::App& app);
 void add_emulate_command(CLI::App& app);
 void add_drone_command(CLI::App& app);
 void add_studio_command(CLI::App& app);
+void add_completion_command(CLI::App& app);  // after every other command
+
+// The bash completion script of `app`'s commands and options, for `program`.
+std::string bash_completion(const CLI::App& app, const std::string& program);
 
 }  // namespace forestpilot::app

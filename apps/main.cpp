@@ -4,13 +4,15 @@
 #include <CLI/CLI.hpp>
 #include <exception>
 #include <iostream>
+#include <string>
 
 #include "apps/commands.hpp"
 #include "forestpilot/core/error.hpp"
+#include "forestpilot/core/version.hpp"
 
 int main(int argc, char** argv) {
   CLI::App app{"forestpilot: monocular reactive flight for small drones (Ross et al., ICRA 2013)"};
-  app.set_version_flag("--version", "forestpilot 0.1.0");
+  app.set_version_flag("--version", "forestpilot " + std::string(forestpilot::kVersion));
   app.require_subcommand(1);
   forestpilot::app::add_features_command(app);
   forestpilot::app::add_train_command(app);
@@ -22,6 +24,7 @@ int main(int argc, char** argv) {
   forestpilot::app::add_emulate_command(app);
   forestpilot::app::add_drone_command(app);
   forestpilot::app::add_studio_command(app);
+  forestpilot::app::add_completion_command(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

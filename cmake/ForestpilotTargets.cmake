@@ -33,16 +33,26 @@ function(forestpilot_sanitize target)
 endfunction()
 
 # forestpilot_layer(<name> SOURCES ... [PUBLIC_DEPS ...] [PRIVATE_DEPS ...]):
-# one static library per layer, aliased as forestpilot::<name>.
+# one static library per layer, aliased as forestpilot::<name>, and installed as that target of the
+# CMake package (cmake/forestpilotConfig.cmake.in: find_package(forestpilot)). Position-independent,
+# so that a shared library or a Python module can link it.
 function(forestpilot_layer name)
   cmake_parse_arguments(ARG "" "" "SOURCES;PUBLIC_DEPS;PRIVATE_DEPS" ${ARGN})
   add_library(forestpilot_${name} STATIC ${ARG_SOURCES})
   add_library(forestpilot::${name} ALIAS forestpilot_${name})
-  target_include_directories(forestpilot_${name} PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/src>)
+  set_target_properties(forestpilot_${name} PROPERTIES EXPORT_NAME ${name}
+                                                       POSITION_INDEPENDENT_CODE ON)
+  target_include_directories(forestpilot_${name} PUBLIC
+                             $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/src>
+                             $<BUILD_INTERFACE:${PROJECT_BINARY_DIR}/include>
+                             $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
   target_compile_features(forestpilot_${name} PUBLIC cxx_std_20)
   target_link_libraries(forestpilot_${name} PUBLIC ${ARG_PUBLIC_DEPS} PRIVATE ${ARG_PRIVATE_DEPS})
   forestpilot_warnings(forestpilot_${name})
   forestpilot_sanitize(forestpilot_${name})
+  install(TARGETS forestpilot_${name} EXPORT forestpilotTargets
+          ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} COMPONENT development)
+  set_property(GLOBAL APPEND PROPERTY FORESTPILOT_LAYERS forestpilot_${name})
 endfunction()
 
 # forestpilot_test(<name> SOURCES ... DEPS ...): one GoogleTest executable registered with CTest.

@@ -13,6 +13,7 @@ packages=(
   chromium chromium-driver python3-selenium python3-pil
   clang libclang-rt-14-dev
   clang-format python3
+  dpkg-dev file
 )
 
 missing=()
