@@ -52,6 +52,7 @@ from selenium.webdriver.common.keys import Keys
 
 REACTION_S = 0.25  # the person acts on what they saw this long ago
 DEADBAND = 0.08  # no key while the command is this close to what the person wants
+MIN_HOLD_S = 0.1  # a person presses or releases a key at most ten times a second
 CYAN = (0x00, 0xE5, 0xFF)  # the feedback line (studio.css / studio.js)
 
 
@@ -199,10 +200,13 @@ class Person:
         self.shown = None  # the frame the page showed at the last look
         self.replaced = {}  # frame -> the person's command when they saw it replaced by the next
 
-    def press(self, key):
+    def press(self, key, now=False):
+        """Holds `key` (None: nothing). A person changes keys at most every MIN_HOLD_S, unless `now`."""
         if key == self.key:
             return
         now_ms = time.time() * 1000
+        if not now and self.held and now_ms - max(self.held[-1][1], self.held[-1][2] or 0) < MIN_HOLD_S * 1000:
+            return
         chain = ActionChains(self.d)
         if self.key is not None:
             chain.key_up(self.key)
@@ -233,7 +237,7 @@ class Person:
             self.press(None)
 
     def release(self):
-        self.press(None)
+        self.press(None, now=True)
 
 
 def feedback_line_x(png_path):
