@@ -18,23 +18,42 @@ bool FlightOptions::is_valid(std::string* error) const {
   return true;
 }
 
+SpineFeatures::SpineFeatures(FeatureExtractor& extractor)
+    : extractor_(extractor),
+      flight_(extractor.layout()),
+      features_(static_cast<std::size_t>(extractor.layout().dim()), 0.0f) {}
+
+bool SpineFeatures::compute(const Observation& obs, double executed) {
+  const bool new_segment = !started_ || obs.segment != segment_;
+  if (new_segment) {
+    // a new segment (start, respawn): no flow across it, no command history
+    started_ = true;
+    segment_ = obs.segment;
+    extractor_.reset();
+    flight_.reset();
+  } else {
+    // the last command held from the previous observation to this one (measured, not nominal)
+    flight_.update(executed, std::max(0.0, obs.time_s - previous_time_s_));
+  }
+  previous_time_s_ = obs.time_s;
+  extractor_.compute(obs.frame, features_);
+  flight_.write(obs, features_);
+  return new_segment;
+}
+
 namespace {
 
 // The loop itself; fly() wraps it in the fail-safe.
 FlightSummary run_loop(Vehicle& vehicle, FeatureExtractor& extractor, Pilot& pilot, Pilot* labeller,
                        SafetyMonitor* monitor, FlightObserver* observer,
                        const FlightOptions& options) {
-  const FeatureLayout& layout = extractor.layout();
-  FlightFeatures flight(layout);
-  std::vector<float> features(layout.dim(), 0.0f);
+  SpineFeatures spine(extractor);
   Rng mix_rng(options.mix_seed, "beta-mixing");
   const bool self_labelled = labeller == &pilot;
 
   FlightSummary summary;
   Observation obs;
   double executed = 0.0;
-  double previous_time_s = 0.0;
-  std::int64_t segment = -1;
   Stopwatch watch;
   while (true) {
     // 1. the vehicle's observation
@@ -46,24 +65,15 @@ FlightSummary run_loop(Vehicle& vehicle, FeatureExtractor& extractor, Pilot& pil
       break;
     }
     if (obs.time_s > options.max_time_s) break;
-    if (obs.segment != segment) {
-      // a new segment (start, respawn): no flow across it, no command history, pilots forget
-      if (segment >= 0) ++summary.segments;
-      segment = obs.segment;
-      extractor.reset();
-      flight.reset();
+
+    // 2. the feature vector; at a new segment (start, respawn) the pilots forget
+    if (spine.compute(obs, executed)) {
+      if (summary.steps > 0) ++summary.segments;
       pilot.reset();
       if (labeller && !self_labelled) labeller->reset();
       executed = 0.0;
-    } else {
-      // the last command held from the previous observation to this one (measured, not nominal)
-      flight.update(executed, std::max(0.0, obs.time_s - previous_time_s));
     }
-    previous_time_s = obs.time_s;
-
-    // 2. the feature vector
-    extractor.compute(obs.frame, features);
-    flight.write(obs, features);
+    const std::span<const float> features = spine.features();
     summary.total.features_s += watch.lap();
 
     // 3-4. the pilot in control, the label, the safety monitor

@@ -100,6 +100,30 @@ struct FlightSummary {
   bool vehicle_ended = false;      // the vehicle reported the end (goal reached, recording over)
 };
 
+// Steps 1-2 of the spine for one observation: the feature vector of its frame (visual groups) and
+// of the commands executed so far (flight groups). A new segment (the first observation, a
+// respawn) forgets flow and command history. fly() runs it every step; so does a loop driven
+// from outside, one step per call (the Python module's simulator environment).
+class SpineFeatures {
+ public:
+  explicit SpineFeatures(FeatureExtractor& extractor);
+  // Computes the features of `obs`; `executed` is the command the vehicle held since the previous
+  // observation (ignored at a new segment). Returns true when `obs` begins a new segment: pilots
+  // forget their per-flight memory then. Throws what the extractor throws (a NaN or wrong frame).
+  bool compute(const Observation& obs, double executed);
+  // The full vector of the last observation (layout().dim() values).
+  std::span<const float> features() const { return features_; }
+  const FeatureLayout& layout() const { return extractor_.layout(); }
+
+ private:
+  FeatureExtractor& extractor_;
+  FlightFeatures flight_;
+  std::vector<float> features_;
+  std::int64_t segment_ = -1;
+  bool started_ = false;
+  double previous_time_s_ = 0.0;
+};
+
 // Runs the spine until the vehicle ends, the time limit, or the observer says done. `labeller`,
 // `monitor` and `observer` may be null; `labeller` may be `&pilot` (the pilot labels its own
 // flight: a demonstration, asked once per step). The extractor's layout fixes the vector (its

@@ -78,7 +78,7 @@ class RolloutObserver : public FlightObserver {
 
   bool done() override {
     if (extra_ && extra_->done()) return true;
-    return spec_.scenario < 0 && vehicle_.distance_flown_m() >= spec_.distance_m;
+    return rollout_done(spec_, vehicle_);
   }
 
  private:
@@ -91,6 +91,32 @@ class RolloutObserver : public FlightObserver {
 
 }  // namespace
 
+sim::SimOptions rollout_vehicle_options(const RolloutSpec& spec, const RolloutOptions& options) {
+  sim::SimOptions o;
+  o.seed = derive_seed(spec.seed, "vehicle");
+  o.scenario = spec.scenario;
+  o.start_x_m = spec.start_x_m;
+  o.start_y_m = spec.start_y_m;
+  o.free_start = true;  // a test or training line never starts inside a tree
+  o.render_ids = options.render_ids || options.expert.knowledge == ExpertKnowledge::visible;
+  return o;
+}
+
+ExpertOptions rollout_expert_options(const RolloutSpec& spec, const RolloutOptions& options) {
+  ExpertOptions o = options.expert;
+  o.seed = derive_seed(spec.seed, "expert");
+  return o;
+}
+
+double rollout_time_limit_s(const sim::World& world, const RolloutSpec& spec) {
+  const double speed = world.params().vehicle.forward_speed_mps;
+  return spec.max_time_s > 0 ? spec.max_time_s : 3.0 * spec.distance_m / speed + 10.0;
+}
+
+bool rollout_done(const RolloutSpec& spec, const sim::SimVehicle& vehicle) {
+  return spec.scenario < 0 && vehicle.distance_flown_m() >= spec.distance_m;
+}
+
 FlightResult run_rollout(const sim::World& world, std::shared_ptr<const sim::Renderer> renderer,
                          const RolloutSpec& spec, const RolloutOptions& options,
                          SharedRecorder recorder, FlightObserver* extra,
@@ -99,20 +125,9 @@ FlightResult run_rollout(const sim::World& world, std::shared_ptr<const sim::Ren
   if (!options.is_valid(&error)) throw Error("rollout options: " + error);
 
   // the vehicle, the features, the pilots
-  sim::SimOptions sim_options;
-  sim_options.seed = derive_seed(spec.seed, "vehicle");
-  sim_options.scenario = spec.scenario;
-  sim_options.start_x_m = spec.start_x_m;
-  sim_options.start_y_m = spec.start_y_m;
-  sim_options.free_start = true;  // a test or training line never starts inside a tree
-  sim_options.render_ids =
-      options.render_ids || options.expert.knowledge == ExpertKnowledge::visible;
-  sim::SimVehicle vehicle(world, sim_options, std::move(renderer));
+  sim::SimVehicle vehicle(world, rollout_vehicle_options(spec, options), std::move(renderer));
   FeatureExtractor extractor(options.features);
-
-  ExpertOptions expert_options = options.expert;
-  expert_options.seed = derive_seed(spec.seed, "expert");
-  ExpertPilot expert(vehicle, expert_options);
+  ExpertPilot expert(vehicle, rollout_expert_options(spec, options));
   ExpertSupervisor supervisor(expert);
   const CameraSpec camera = vehicle.camera();
   std::unique_ptr<Pilot> flier;
@@ -126,8 +141,7 @@ FlightResult run_rollout(const sim::World& world, std::shared_ptr<const sim::Ren
   PacedVehicle paced(vehicle, options.pace);
 
   FlightOptions flight;
-  const double speed = world.params().vehicle.forward_speed_mps;
-  flight.max_time_s = spec.max_time_s > 0 ? spec.max_time_s : 3.0 * spec.distance_m / speed + 10.0;
+  flight.max_time_s = rollout_time_limit_s(world, spec);
   flight.beta = flier ? options.beta : 0.0;
   flight.mix_seed = derive_seed(spec.seed, "beta");
 

@@ -86,6 +86,15 @@ struct FlightResult {
   double imitation_mse() const;  // NaN without labels
 };
 
+// How run_rollout() sets a flight up, for a loop of its own over the same flight (the Python
+// module's environment): the simulator's options (vehicle seed, start, free start), the expert's
+// (its seed), and the time limit (s).
+sim::SimOptions rollout_vehicle_options(const RolloutSpec& spec, const RolloutOptions& options);
+ExpertOptions rollout_expert_options(const RolloutSpec& spec, const RolloutOptions& options);
+double rollout_time_limit_s(const sim::World& world, const RolloutSpec& spec);
+// True when an outdoor flight has flown its distance (an arena flight ends at its goal instead).
+bool rollout_done(const RolloutSpec& spec, const sim::SimVehicle& vehicle);
+
 // Gives flight `index` an extra observer of every step, with read access to the vehicle's ground
 // truth (evaluation metrics); the caller owns it. May return null.
 using ObserverFactory =
