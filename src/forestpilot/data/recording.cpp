@@ -684,6 +684,14 @@ FramesSql frames_sql(int version, const SampleFilter& filter) {
     }
     where += ")";
   }
+  if (!filter.segments.empty()) {
+    where += " AND s.segment_id IN (";
+    for (std::size_t i = 0; i < filter.segments.size(); ++i) {
+      if (i > 0) where += ",";
+      where += std::to_string(filter.segments[i]);
+    }
+    where += ")";
+  }
   if (!filter.pilots.empty()) {
     where += " AND s.pilot IN (";
     for (std::size_t i = 0; i < filter.pilots.size(); ++i) {
@@ -741,7 +749,9 @@ std::int64_t RecordingReader::for_each_sample(
   const FramesSql q = frames_sql(version_, filter);
   const std::string sql = "SELECT f.features, " + q.label +
                           ", f.command, s.flight_id, s.iteration, f.frame_index, "
-                          "f.intervention, s.segment_id " +
+                          "f.intervention, s.segment_id, f.time_s, f.policy_command, f.x_m, f.y_m, "
+                          "f.yaw_rad, f.lateral_velocity_mps, f.roll_rad, f.collision_obstacle, "
+                          "f.collision_kind " +
                           q.from_where + " ORDER BY s.flight_id, s.segment_index, f.frame_index";
   Stmt s = prepare(db_, path_, sql, q, filter);
   const int d = layout_.dim();
@@ -776,6 +786,16 @@ std::int64_t RecordingReader::for_each_sample(
                        : sqlite3_column_double(r, 1);
     sample.command = sqlite3_column_double(r, 2);
     sample.intervention = sqlite3_column_int(r, 6) != 0;
+    sample.time_s = sqlite3_column_double(r, 8);
+    if (sqlite3_column_type(r, 9) != SQLITE_NULL) sample.policy_command = sqlite3_column_double(r, 9);
+    if (sqlite3_column_type(r, 10) != SQLITE_NULL)
+      sample.state = VehicleStateRecord{sqlite3_column_double(r, 10), sqlite3_column_double(r, 11),
+                                        sqlite3_column_double(r, 12), sqlite3_column_double(r, 13),
+                                        sqlite3_column_double(r, 14)};
+    if (sqlite3_column_type(r, 15) != SQLITE_NULL) {
+      const auto* kind = reinterpret_cast<const char*>(sqlite3_column_text(r, 16));
+      sample.collision = CollisionRecord{sqlite3_column_int64(r, 15), kind ? kind : ""};
+    }
     visit(sample);
     ++count;
   }

@@ -216,6 +216,7 @@ struct FlightRecord {
 struct SampleFilter {
   std::vector<int> iterations{};        // empty = every iteration
   std::vector<std::string> pilots{};    // segments flown by these pilots only; empty = any pilot
+  std::vector<std::int64_t> segments{};  // these segments only (segment_id); empty = every one
   std::string label_source = "expert";  // Sample::label is this source's label
   bool require_label = true;            // only frames with a label of label_source
 };
@@ -230,6 +231,10 @@ struct Sample {
   int iteration = 0;
   std::int64_t frame_index = 0;
   bool intervention = false;
+  double time_s = 0.0;                         // flight time (s)
+  std::optional<double> policy_command{};      // none when no policy flew
+  std::optional<VehicleStateRecord> state{};   // ground truth; none on a real drone
+  std::optional<CollisionRecord> collision{};  // the frame's collision, if any
 };
 
 // A frame as a person relabelling it sees it (the studio): no feature vector.
