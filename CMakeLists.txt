@@ -12,6 +12,8 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 option(FORESTPILOT_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(FORESTPILOT_BUILD_BENCH "Build the Google Benchmark programs" ON)
 option(FORESTPILOT_WERROR "Treat warnings as errors" OFF)
+# the Python module (python/, docs/python.md); never with the sanitizers
+option(FORESTPILOT_BUILD_PYTHON "Build the Python module (pybind11)" ON)
 # AddressSanitizer + UndefinedBehaviorSanitizer, assertions on whatever the build type (-O1 -g);
 # scripts/test.sh builds and tests this way in build-asan/ too
 option(FORESTPILOT_SANITIZE "Build with ASan and UBSan, assertions on" OFF)
@@ -49,6 +51,12 @@ add_subdirectory(src/forestpilot/studio)
 add_subdirectory(src/forestpilot/eval)
 
 add_subdirectory(apps)
+if(FORESTPILOT_BUILD_TESTS)
+  enable_testing()  # before python/, which registers its tests
+endif()
+if(FORESTPILOT_BUILD_PYTHON AND NOT FORESTPILOT_SANITIZE)
+  add_subdirectory(python)
+endif()
 
 # ---- install: the command line, the libraries and their headers, the CMake package, the worlds
 # (cmake --install build [--prefix P]; the Debian packages of cmake/ForestpilotPackage.cmake)
@@ -83,7 +91,6 @@ include(cmake/ForestpilotPackage.cmake)
 if(FORESTPILOT_BUILD_TESTS)
   find_package(GTest REQUIRED)
   include(GoogleTest)
-  enable_testing()
   add_subdirectory(tests)
 endif()
 

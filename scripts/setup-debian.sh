@@ -14,6 +14,7 @@ packages=(
   clang libclang-rt-14-dev
   clang-format python3
   dpkg-dev file
+  pybind11-dev python3-dev python3-numpy python3-pytest python3-matplotlib
 )
 
 missing=()

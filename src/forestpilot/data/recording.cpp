@@ -787,7 +787,8 @@ std::int64_t RecordingReader::for_each_sample(
     sample.command = sqlite3_column_double(r, 2);
     sample.intervention = sqlite3_column_int(r, 6) != 0;
     sample.time_s = sqlite3_column_double(r, 8);
-    if (sqlite3_column_type(r, 9) != SQLITE_NULL) sample.policy_command = sqlite3_column_double(r, 9);
+    if (sqlite3_column_type(r, 9) != SQLITE_NULL)
+      sample.policy_command = sqlite3_column_double(r, 9);
     if (sqlite3_column_type(r, 10) != SQLITE_NULL)
       sample.state = VehicleStateRecord{sqlite3_column_double(r, 10), sqlite3_column_double(r, 11),
                                         sqlite3_column_double(r, 12), sqlite3_column_double(r, 13),

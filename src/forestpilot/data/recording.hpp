@@ -214,11 +214,11 @@ struct FlightRecord {
 };
 
 struct SampleFilter {
-  std::vector<int> iterations{};        // empty = every iteration
-  std::vector<std::string> pilots{};    // segments flown by these pilots only; empty = any pilot
+  std::vector<int> iterations{};         // empty = every iteration
+  std::vector<std::string> pilots{};     // segments flown by these pilots only; empty = any pilot
   std::vector<std::int64_t> segments{};  // these segments only (segment_id); empty = every one
-  std::string label_source = "expert";  // Sample::label is this source's label
-  bool require_label = true;            // only frames with a label of label_source
+  std::string label_source = "expert";   // Sample::label is this source's label
+  bool require_label = true;             // only frames with a label of label_source
 };
 
 // One frame as the learner sees it.
