@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
-# Builds forestpilot's Debian packages into dist/: forestpilot (the command line) and
-# libforestpilot-dev (the C++ library and its CMake package). With --install, installs both with
-# apt (which pulls their dependencies) and runs the main job from PATH:
+# Builds forestpilot's Debian packages into dist/: forestpilot (the command line),
+# libforestpilot-dev (the C++ library and its CMake package) and python3-forestpilot (the Python
+# module). With --install, installs them with apt (which pulls their dependencies) and runs the
+# main job from PATH:
 #     forestpilot --version && forestpilot reproduce --quick --out runs/package-check
 # Usage: scripts/package.sh [--install]
 set -euo pipefail
@@ -20,7 +21,7 @@ ls -1 dist/*.deb
 if [ $install = 1 ]; then
   sudo=""
   [ "$(id -u)" -ne 0 ] && sudo=sudo
-  $sudo apt-get install -y ./dist/forestpilot_*.deb ./dist/libforestpilot-dev_*.deb
+  $sudo apt-get install -y ./dist/*.deb
   command -v forestpilot
   forestpilot --version
   forestpilot reproduce --quick --out runs/package-check
