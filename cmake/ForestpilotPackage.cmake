@@ -11,7 +11,10 @@
 set(CPACK_GENERATOR DEB)
 set(CPACK_PACKAGE_NAME forestpilot)
 set(CPACK_PACKAGE_VENDOR forestpilot)
-set(CPACK_PACKAGE_CONTACT "forestpilot maintainers <forestpilot@localhost>")
+# who answers for the packages you build: set your own name and address when you publish them
+set(FORESTPILOT_PACKAGE_MAINTAINER "forestpilot developers <forestpilot@localhost>" CACHE STRING
+    "Maintainer field of the Debian packages")
+set(CPACK_PACKAGE_CONTACT "${FORESTPILOT_PACKAGE_MAINTAINER}")
 set(CPACK_PACKAGE_DESCRIPTION_SUMMARY "${PROJECT_DESCRIPTION}")
 set(CPACK_PACKAGE_VERSION ${PROJECT_VERSION})
 set(CPACK_PACKAGING_INSTALL_PREFIX /usr)
