@@ -161,6 +161,40 @@ TEST(Recording, RoundTripsEveryField) {
   EXPECT_EQ(reader.for_each_sample({}, [](const Sample&) {}), 12 + 6);
 }
 
+TEST(Recording, SamplesCarryTimePosePolicyAndCollisionAndASegmentReadsAlone) {
+  const std::string path = fresh_path("sample_fields");
+  {
+    Recorder rec(path, tiny_layout(), {.world = "forest", .seed = 1});
+    record_segment(rec, 1, 1, 0, 10);
+    record_segment(rec, 2, 2, 0, 8);
+  }
+  const RecordingReader reader(path);
+  const auto segments = reader.segments();
+  ASSERT_EQ(segments.size(), 2u);
+  std::int64_t seen = 0;
+  SampleFilter second{.segments = {segments[1].segment_id}, .require_label = false};
+  reader.for_each_sample(second, [&](const Sample& s) {
+    EXPECT_EQ(s.segment_id, segments[1].segment_id);
+    EXPECT_DOUBLE_EQ(s.time_s, 0.1 * static_cast<double>(s.frame_index));
+    ASSERT_TRUE(s.policy_command.has_value());  // iteration 2: a policy flew
+    EXPECT_EQ(*s.policy_command, -0.25);
+    ASSERT_TRUE(s.state.has_value());
+    EXPECT_EQ(s.state->x_m, static_cast<double>(s.frame_index));
+    EXPECT_EQ(s.state->y_m, -0.5);
+    EXPECT_EQ(s.state->yaw_rad, 0.1);
+    EXPECT_EQ(s.collision.has_value(), s.frame_index == 6);
+    if (s.collision) {
+      EXPECT_EQ(s.collision->obstacle_id, 42);
+      EXPECT_EQ(s.collision->kind, "trunk");
+    }
+    ++seen;
+  });
+  EXPECT_EQ(seen, 8);
+  reader.for_each_sample({.segments = {segments[0].segment_id}, .require_label = false},
+                         [](const Sample& s) { EXPECT_FALSE(s.policy_command.has_value()); });
+  EXPECT_EQ(reader.for_each_sample({.segments = {12345}}, [](const Sample&) {}), 0);
+}
+
 // a smooth colour gradient with one odd pixel: PNG keeps it exactly, JPEG nearly
 cv::Mat test_image(int width, int height) {
   cv::Mat image(height, width, CV_8UC3);
