@@ -7,8 +7,10 @@
 //   SimEnv             the simulator, one control step per step(action), in the Gymnasium shape
 //   Recording          a recording's frames as numpy arrays, one segment at a time
 // The GIL is released while frames are rendered, features extracted, models trained and
-// recordings read. Errors a user can cause raise ValueError (wrong shapes and types, NaN
-// actions) or RuntimeError (forestpilot::Error: missing files, wrong layouts), naming the fix.
+// recordings read; each object then holds its own mutex (taken after the GIL is released, so the
+// two never wait on each other), so Python threads may share an object. Errors a user can cause
+// raise ValueError (wrong shapes and types, NaN actions) or RuntimeError (forestpilot::Error:
+// missing files, wrong layouts), naming the fix.
 //
 // Layer: a front end like apps/ (it links every layer, and nothing links it).
 #include <pybind11/numpy.h>
@@ -18,6 +20,7 @@
 #include <cmath>
 #include <map>
 #include <memory>
+#include <mutex>
 #include <optional>
 #include <string>
 #include <vector>
@@ -57,12 +60,6 @@ cv::Mat frame_view(const py::array& array, const char* what) {
                           "numpy.ascontiguousarray(frame)");
   return cv::Mat(static_cast<int>(array.shape(0)), static_cast<int>(array.shape(1)), CV_8UC3,
                  const_cast<void*>(array.data()));
-}
-
-py::array_t<float> to_numpy(std::span<const float> values) {
-  py::array_t<float> out(static_cast<py::ssize_t>(values.size()));
-  std::copy(values.begin(), values.end(), out.mutable_data());
-  return out;
 }
 
 template <typename T>
@@ -116,14 +113,20 @@ class PyFeatureExtractor {
     const std::span<float> values(out.mutable_data(), static_cast<std::size_t>(out.size()));
     {
       py::gil_scoped_release release;
+      std::lock_guard<std::mutex> lock(mutex_);
       extractor_->compute(bgr, values);
     }
     return out;
   }
-  void reset() { extractor_->reset(); }
+  void reset() {
+    py::gil_scoped_release release;
+    std::lock_guard<std::mutex> lock(mutex_);
+    extractor_->reset();
+  }
 
  private:
   std::unique_ptr<FeatureExtractor> extractor_;
+  std::mutex mutex_;  // the extractor is not thread-safe
 };
 
 // ------------------------------------------------------------------------------ policies
@@ -143,9 +146,12 @@ class PyPolicy {
       const float* x = m.data();
       double* y = out.mutable_data();
       const auto rows = m.shape(0);
-      py::gil_scoped_release release;
-      for (py::ssize_t i = 0; i < rows; ++i)
-        y[i] = policy_->predict(std::span<const float>(x + i * dim, static_cast<std::size_t>(dim)));
+      {
+        py::gil_scoped_release release;  // predict() is thread-safe (learning/policy.hpp)
+        for (py::ssize_t i = 0; i < rows; ++i)
+          y[i] =
+              policy_->predict(std::span<const float>(x + i * dim, static_cast<std::size_t>(dim)));
+      }
       return out;
     }
     const auto v = feature_vector(features, dim, "features");
@@ -189,6 +195,8 @@ struct EnvOptions {
 // One simulated flight driven one control step at a time: the flight `forestpilot fly --world W
 // --seed S --distance D` flies (its start line, vehicle and expert seeds), with the spine's
 // features (SpineFeatures, as fly() computes them) and the expert's command for each observation.
+// Everything the flight holds is touched only under mutex_ with the GIL released; what a call
+// returns is copied out there (a Snapshot) and turned into Python objects afterwards.
 class SimEnv {
  public:
   explicit SimEnv(EnvOptions o) : options_(std::move(o)) {
@@ -201,23 +209,21 @@ class SimEnv {
     if (!f.is_valid(&why)) throw Error("grid: " + why);
     if (!(options_.distance_m > 0)) throw Error("distance_m must be positive (m)");
     layout_ = f.layout();
+    load_world(0);  // an unknown world or a bad file is an error here, not at reset()
   }
 
   py::tuple reset(std::optional<std::uint64_t> seed) {
-    const std::uint64_t s = seed.value_or(seed_ ? *seed_ : 0);
+    Snapshot now;
     {
       py::gil_scoped_release release;
-      if (!world_ || s != world_seed_) {
-        vehicle_.reset();
-        world_ = std::make_unique<sim::World>(sim::World::load(options_.world, s));
-        renderer_ = std::make_shared<const sim::Renderer>(*world_);
-        world_seed_ = s;
-      }
+      std::lock_guard<std::mutex> lock(mutex_);
+      const std::uint64_t s = seed.value_or(last_seed_);
+      end_flight();
+      if (s != world_seed_) load_world(s);
       DaggerOptions lines;  // DAgger's first iteration's start line, as `fly` chooses it
       lines.seed = s;
       lines.flights_per_iteration = 1;
       spec_ = iteration_flights(*world_, lines, 1, options_.distance_m).front();
-      expert_.reset();
       vehicle_ = std::make_unique<sim::SimVehicle>(
           *world_, rollout_vehicle_options(spec_, rollout_), renderer_);
       extractor_ = std::make_unique<FeatureExtractor>(rollout_.features);
@@ -226,23 +232,30 @@ class SimEnv {
         expert_ = std::make_unique<ExpertPilot>(*vehicle_, rollout_expert_options(spec_, rollout_));
       time_limit_s_ = rollout_time_limit_s(*world_, spec_);
       executed_ = 0.0;
-      ended_ = false;
-      if (!vehicle_->next_observation(obs_)) throw Error("the flight ended before it began");
+      if (!vehicle_->next_observation(obs_)) {
+        end_flight();
+        throw Error("the flight ended before it began");
+      }
       observe();
+      ended_ = false;
+      last_seed_ = s;
+      now = snapshot(false);
     }
-    seed_ = s;
-    return py::make_tuple(observation(), info(false));
+    return py::make_tuple(observation(now), info(now));
   }
 
   py::tuple step(double action) {
-    if (!vehicle_) throw py::value_error("call reset() before step()");
-    if (ended_) throw py::value_error("the flight has ended: call reset() to fly another");
     if (!std::isfinite(action))
       throw py::value_error("action must be a finite lateral command in [-1, 1] (+ = left)");
+    Snapshot now;
     bool terminated = false, truncated = false;
     double reward = 0.0;
     {
       py::gil_scoped_release release;
+      std::lock_guard<std::mutex> lock(mutex_);
+      if (!vehicle_ || ended_)
+        throw py::value_error(vehicle_ ? "the flight has ended: call reset() to fly another"
+                                       : "call reset() before step()");
       const double before = vehicle_->distance_flown_m();
       executed_ = std::clamp(action, -1.0, 1.0);
       vehicle_->send_command(executed_);
@@ -254,23 +267,80 @@ class SimEnv {
       }
       const auto collisions = static_cast<double>(vehicle_->collisions_last_step().size());
       reward = vehicle_->distance_flown_m() - before - options_.collision_penalty * collisions;
+      ended_ = terminated || truncated;
+      now = snapshot(true);
     }
-    ended_ = terminated || truncated;
-    return py::make_tuple(observation(), reward, terminated, truncated, info(true));
+    return py::make_tuple(observation(now), reward, terminated, truncated, info(now));
   }
 
   const FeatureLayout& layout() const { return layout_; }
-  py::dict camera() const {
-    if (!vehicle_) throw py::value_error("call reset() first");
-    return camera_dict(vehicle_->camera());
+  py::dict camera() {
+    CameraSpec c;
+    {
+      py::gil_scoped_release release;
+      std::lock_guard<std::mutex> lock(mutex_);
+      if (!vehicle_) throw py::value_error("call reset() first");
+      c = vehicle_->camera();
+    }
+    return camera_dict(c);
   }
-  double control_period_s() const {
+  double control_period_s() {
+    py::gil_scoped_release release;
+    std::lock_guard<std::mutex> lock(mutex_);
     if (!vehicle_) throw py::value_error("call reset() first");
     return vehicle_->control_period_s();
   }
 
  private:
-  // Features of the observation just taken, and the expert's command for it (GIL released).
+  // What reset() and step() return, copied out of the flight under the lock.
+  struct Snapshot {
+    cv::Mat frame;
+    std::vector<float> features;
+    double time_s = 0.0;
+    double distance_m = 0.0;
+    std::vector<sim::CollisionEvent> collisions;  // of this step
+    int collision_count = 0;
+    double x_m = 0.0, y_m = 0.0, yaw_rad = 0.0;
+    std::int64_t segment = 0, step = 0;
+    std::optional<double> expert_action;
+  };
+
+  Snapshot snapshot(bool stepped) const {
+    Snapshot n;
+    n.frame = obs_.frame.clone();
+    const auto f = spine_->features();
+    n.features.assign(f.begin(), f.end());
+    n.time_s = obs_.time_s;
+    n.distance_m = vehicle_->distance_flown_m();
+    if (stepped) n.collisions = vehicle_->collisions_last_step();
+    n.collision_count = vehicle_->collision_count();
+    const auto& state = vehicle_->state();
+    n.x_m = state.x_m;
+    n.y_m = state.y_m;
+    n.yaw_rad = state.yaw_rad;
+    n.segment = obs_.segment;
+    n.step = obs_.frame_index;
+    if (expert_) n.expert_action = expert_action_;
+    return n;
+  }
+
+  // The pilots, features and vehicle of the last flight, gone (each before what it refers to);
+  // step() refuses until the next reset().
+  void end_flight() {
+    ended_ = true;
+    expert_.reset();
+    spine_.reset();
+    extractor_.reset();
+    vehicle_.reset();
+  }
+
+  void load_world(std::uint64_t seed) {
+    world_ = std::make_unique<sim::World>(sim::World::load(options_.world, seed));
+    renderer_ = std::make_shared<const sim::Renderer>(*world_);
+    world_seed_ = seed;
+  }
+
+  // Features of the observation just taken, and the expert's command for it.
   void observe() {
     if (spine_->compute(obs_, executed_)) {
       executed_ = 0.0;
@@ -282,38 +352,37 @@ class SimEnv {
     }
   }
 
-  py::dict observation() const {
-    const auto& f = spine_->features();
+  py::dict observation(const Snapshot& n) const {
     const int yaw = layout_.find_group(kYawDeviation);
     const int drift = layout_.find_group(kDrift);
-    return py::dict("frame"_a = frame_to_numpy(obs_.frame), "features"_a = to_numpy(f),
+    const auto& f = n.features;
+    return py::dict("frame"_a = frame_to_numpy(n.frame), "features"_a = to_numpy(f),
                     "lateral_velocity_mps"_a = drift >= 0 ? f[layout_.offset(drift)] : 0.0f,
                     "yaw_deviation_rad"_a = yaw >= 0 ? f[layout_.offset(yaw)] : 0.0f,
-                    "time_s"_a = obs_.time_s);
+                    "time_s"_a = n.time_s);
   }
 
-  py::dict info(bool stepped) const {
+  static py::dict info(const Snapshot& n) {
     py::list collisions;
-    if (stepped)
-      for (const auto& c : vehicle_->collisions_last_step())
-        collisions.append(py::dict("obstacle_id"_a = c.obstacle_id,
-                                   "kind"_a = std::string(sim::to_string(c.kind)), "x_m"_a = c.x_m,
-                                   "y_m"_a = c.y_m));
-    const auto& s = vehicle_->state();
-    py::dict d("distance_m"_a = vehicle_->distance_flown_m(), "collisions"_a = collisions,
-               "collision_count"_a = vehicle_->collision_count(),
-               "pose"_a = py::dict("x_m"_a = s.x_m, "y_m"_a = s.y_m, "yaw_rad"_a = s.yaw_rad),
-               "segment"_a = obs_.segment, "step"_a = obs_.frame_index);
-    if (expert_) d["expert_action"] = expert_action_;
+    for (const auto& c : n.collisions)
+      collisions.append(py::dict("obstacle_id"_a = c.obstacle_id,
+                                 "kind"_a = std::string(sim::to_string(c.kind)), "x_m"_a = c.x_m,
+                                 "y_m"_a = c.y_m));
+    py::dict d("distance_m"_a = n.distance_m, "collisions"_a = collisions,
+               "collision_count"_a = n.collision_count,
+               "pose"_a = py::dict("x_m"_a = n.x_m, "y_m"_a = n.y_m, "yaw_rad"_a = n.yaw_rad),
+               "segment"_a = n.segment, "step"_a = n.step);
+    if (n.expert_action) d["expert_action"] = *n.expert_action;
     return d;
   }
 
   EnvOptions options_;
   RolloutOptions rollout_;
   FeatureLayout layout_ = FeatureLayout::paper();
+  std::mutex mutex_;  // guards everything below: the flight is not thread-safe
   std::unique_ptr<sim::World> world_;
   std::uint64_t world_seed_ = 0;
-  std::optional<std::uint64_t> seed_;
+  std::uint64_t last_seed_ = 0;
   std::shared_ptr<const sim::Renderer> renderer_;
   RolloutSpec spec_;
   std::unique_ptr<sim::SimVehicle> vehicle_;
@@ -324,7 +393,7 @@ class SimEnv {
   double executed_ = 0.0;
   double expert_action_ = 0.0;
   double time_limit_s_ = 0.0;
-  bool ended_ = false;
+  bool ended_ = true;
 };
 
 // ------------------------------------------------------------------------------ recordings
@@ -335,12 +404,14 @@ class PyRecording {
       : reader_(std::make_unique<RecordingReader>(path)) {}
 
   const FeatureLayout& layout() const { return reader_->layout(); }
-  py::dict run() const {
+  py::dict run() {
+    std::lock_guard<std::mutex> lock(mutex_);
     const RunInfo r = reader_->run();
     return py::dict("world"_a = r.world, "seed"_a = r.seed,
                     "camera"_a = r.camera ? py::object(camera_dict(*r.camera)) : py::none());
   }
-  py::list segments() const {
+  py::list segments() {
+    std::lock_guard<std::mutex> lock(mutex_);
     py::list out;
     for (const auto& s : reader_->segments())
       out.append(py::dict("segment_id"_a = s.segment_id, "flight_id"_a = s.flight_id,
@@ -349,11 +420,14 @@ class PyRecording {
                           "start_time_s"_a = s.start_time_s, "frames"_a = s.frames));
     return out;
   }
-  std::vector<std::string> label_sources() const { return reader_->label_sources(); }
+  std::vector<std::string> label_sources() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return reader_->label_sources();
+  }
 
   // The frames of one segment as numpy arrays (features n x dim float32; the rest n values; NaN
   // where a frame has no label, no policy command or no ground truth).
-  py::dict read_segment(std::int64_t segment_id, const std::string& label_source) const {
+  py::dict read_segment(std::int64_t segment_id, const std::string& label_source) {
     SampleFilter filter;
     filter.segments = {segment_id};
     filter.label_source = label_source;
@@ -366,6 +440,7 @@ class PyRecording {
     std::vector<std::uint8_t> intervention;
     {
       py::gil_scoped_release release;
+      std::lock_guard<std::mutex> lock(mutex_);
       reader_->for_each_sample(filter, [&](const Sample& s) {
         features.insert(features.end(), s.features.begin(), s.features.end());
         labels.push_back(s.label);
@@ -393,10 +468,11 @@ class PyRecording {
                     "poses"_a = pose);
   }
 
-  py::object frame_image(std::int64_t segment_id, std::int64_t frame_index) const {
+  py::object frame_image(std::int64_t segment_id, std::int64_t frame_index) {
     cv::Mat image;
     {
       py::gil_scoped_release release;
+      std::lock_guard<std::mutex> lock(mutex_);
       image = reader_->frame_image(segment_id, frame_index);
     }
     return frame_to_numpy(image);
@@ -404,6 +480,7 @@ class PyRecording {
 
  private:
   std::unique_ptr<RecordingReader> reader_;
+  std::mutex mutex_;  // one SQLite connection
 };
 
 // ------------------------------------------------------------------------------ training
@@ -572,7 +649,8 @@ PYBIND11_MODULE(_forestpilot, m) {
   py::class_<SimEnv>(m, "_SimEnv")
       .def(py::init([](const std::string& world, double distance_m, std::pair<int, int> grid,
                        const std::string& flow, bool expert, double collision_penalty) {
-             return SimEnv({world, distance_m, grid, flow, expert, collision_penalty});
+             return std::make_unique<SimEnv>(
+                 EnvOptions{world, distance_m, grid, flow, expert, collision_penalty});
            }),
            "world"_a = "park", "distance_m"_a = 100.0, "grid"_a = std::make_pair(15, 7),
            "flow"_a = "dis", "expert"_a = true, "collision_penalty"_a = 10.0)

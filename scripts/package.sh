@@ -8,7 +8,8 @@
 #   --clean-room  then does the same in a fresh, minimal Debian 12 made by debootstrap (root, and
 #                 deb.debian.org reachable): apt pulls every dependency there, the main job runs
 #                 from PATH, Python imports the module, and examples/replay_policy builds against
-#                 the installed package. The machine itself is left as it was.
+#                 the installed package. Nothing is installed on this machine but debootstrap
+#                 itself; the Debian made for the check is removed afterwards.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 mode=${1:-}
@@ -37,20 +38,39 @@ if [ "$mode" = --install ]; then
   main_job ""
 elif [ "$mode" = --clean-room ]; then
   [ "$(id -u)" -eq 0 ] || { echo "error: --clean-room needs root (debootstrap, chroot)" >&2; exit 1; }
-  command -v debootstrap >/dev/null || apt-get install -y -qq --no-install-recommends debootstrap
+  if ! command -v debootstrap >/dev/null; then
+    apt-get update -qq
+    apt-get install -y -qq --no-install-recommends debootstrap >/dev/null
+  fi
   root=$(mktemp -d /tmp/forestpilot-clean-room.XXXXXX)
-  trap 'umount "$root/proc" "$root/dev" 2>/dev/null || true' EXIT
+  log=$root.log
+  clean_up() {  # unmount, and only then remove the chroot (never the host's /proc or /dev)
+    local m
+    for m in "$root/proc" "$root/dev"; do
+      if mountpoint -q "$m" && ! umount "$m" && ! umount -l "$m"; then
+        echo "error: cannot unmount $m; remove $root by hand once it is unmounted" >&2
+        return
+      fi
+    done
+    rm -rf "$root" "$log"
+  }
+  trap clean_up EXIT
+  fail_with_log() { echo "error: $1; the end of $log:" >&2; tail -n 20 "$log" >&2; exit 1; }
   echo "forestpilot: a minimal Debian 12 in $root (debootstrap)" >&2
-  debootstrap --variant=minbase bookworm "$root" http://deb.debian.org/debian >"$root.log"
+  debootstrap --variant=minbase bookworm "$root" http://deb.debian.org/debian >"$log" 2>&1 ||
+    fail_with_log "debootstrap failed"
   mount --bind /proc "$root/proc"
   mount --bind /dev "$root/dev"
   cp dist/*.deb "$root/tmp/"
-  chroot "$root" apt-get update -qq
-  chroot "$root" env DEBIAN_FRONTEND=noninteractive sh -c 'apt-get install -y -qq /tmp/*.deb' >"$root/tmp/apt.log"
+  chroot "$root" apt-get update -qq >>"$log" 2>&1 || fail_with_log "apt-get update failed"
+  chroot "$root" env DEBIAN_FRONTEND=noninteractive sh -c 'apt-get install -y -qq /tmp/*.deb' \
+    >>"$log" 2>&1 || fail_with_log "installing the packages failed"
+  echo "apt set up $(grep -c '^Setting up' "$log") packages"
   echo "installed: $(chroot "$root" dpkg-query -W -f '${Package} ' forestpilot libforestpilot-dev python3-forestpilot)"
   main_job "$root"
   # a program of one's own, against the installed package (a compiler is the user's to install)
-  chroot "$root" env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq g++ ninja-build >/dev/null
+  chroot "$root" env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq g++ ninja-build \
+    >>"$log" 2>&1 || fail_with_log "installing g++ failed"
   cp -r examples "$root/tmp/"
   chroot "$root" bash -euo pipefail -c 'cd /tmp && cmake -S examples/replay_policy -B build-example -G Ninja >/dev/null &&
     cmake --build build-example >/dev/null && echo "example: built /tmp/build-example/replay_policy"'

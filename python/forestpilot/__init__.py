@@ -162,12 +162,16 @@ class Recording:
     def read(self, label_source="expert", iterations=None):
         """Every frame at once (the arrays of all batches, concatenated)."""
         parts = list(self.batches(label_source, iterations))
+        if not parts:  # nothing selected: the same arrays, empty
+            empty = {"features": _np.zeros((0, self.layout.dim), _np.float32),
+                     "poses": _np.zeros((0, 3)), "intervention": _np.zeros(0, bool)}
+            for key in ("labels", "commands", "policy_commands", "time_s"):
+                empty[key] = _np.zeros(0)
+            for key in ("frame_index", "collision_obstacle", "segment_id", "flight_id", "iteration"):
+                empty[key] = _np.zeros(0, _np.int64)
+            return empty
         keys = ["features", "labels", "commands", "policy_commands", "time_s", "frame_index",
                 "intervention", "collision_obstacle", "poses"]
-        if not parts:
-            dim = self.layout.dim
-            return {"features": _np.zeros((0, dim), _np.float32),
-                    **{k: _np.zeros((0, 3) if k == "poses" else 0) for k in keys[1:]}}
         out = {k: _np.concatenate([p[k] for p in parts]) for k in keys}
         for key in ("segment_id", "flight_id", "iteration"):
             out[key] = _np.concatenate(

@@ -169,6 +169,9 @@ def test_a_recording_reads_one_segment_at_a_time(work):
     np.testing.assert_array_equal(whole["features"], np.concatenate([b["features"] for b in batches]))
     assert not np.isnan(whole["labels"]).any()  # the expert labelled every frame
     assert np.isnan(rec.read(label_source="human")["labels"]).all()
+    none = rec.read(iterations=[9])  # nothing selected: the same keys and types, empty
+    assert set(none) == set(whole) and none["features"].shape == (0, 6099)
+    assert all(none[k].dtype == whole[k].dtype for k in whole)
     assert not np.isnan(whole["poses"]).any()
     assert rec.label_sources() == ["expert"]
     assert rec.frame_image(segments[0]["segment_id"], 0) is None  # flown without --frames
@@ -176,6 +179,30 @@ def test_a_recording_reads_one_segment_at_a_time(work):
     assert image.shape == (240, 320, 3)
     with pytest.raises(fp.Error, match="absent.db"):
         fp.Recording(work / "absent.db")
+
+
+def test_threads_may_share_an_environment():
+    """Two threads stepping one environment wait for each other instead of racing."""
+    env = fp.SimEnv(world="park", distance_m=1000)
+    env.reset(seed=2)
+    errors = []
+
+    def fly():
+        try:
+            for _ in range(30):
+                obs, *_ = env.step(0.1)
+                assert obs["features"].shape == (6099,)
+        except Exception as e:  # noqa: BLE001 (reported below)
+            errors.append(e)
+
+    threads = [threading.Thread(target=fly) for _ in range(2)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert not errors
+    obs, *_ = env.step(0.0)
+    assert obs["time_s"] == pytest.approx(61 * env.control_period_s)
 
 
 def test_the_gil_is_released_while_features_are_computed():

@@ -16,6 +16,7 @@ set_tests_properties(bash_completion PROPERTIES LABELS package TIMEOUT 60)
 if(NOT FORESTPILOT_SANITIZE)
   add_test(NAME debian_package
     COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/debian_package_test.sh ${PROJECT_BINARY_DIR}
-            ${CMAKE_CURRENT_BINARY_DIR}/debian ${PROJECT_VERSION})
+            ${CMAKE_CURRENT_BINARY_DIR}/debian ${PROJECT_VERSION}
+            $<IF:$<TARGET_EXISTS:forestpilot_python>,python,no-python>)
   set_tests_properties(debian_package PROPERTIES LABELS package TIMEOUT 600)
 endif()

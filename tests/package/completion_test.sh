@@ -38,7 +38,10 @@ expect fly --world "" --   # a value: bash's file names
 expect studio "" --        # a positional (a recording): file names
 
 # every subcommand the binary lists is offered at the top
-for command in $("$fp" --help | awk '/^Subcommands:/ { on = 1; next } on && NF { print $1 }'); do
+help=$("$fp" --help)
+commands=$(awk '/^Subcommands:/ { on = 1; next } on && NF { print $1 }' <<<"$help")
+[ "$(wc -w <<<"$commands")" -ge 10 ] || fail "--help lists too few subcommands: '$commands'"
+for command in $commands; do
   case " $(complete_words "") " in
     *" $command "*) ;;
     *) fail "subcommand '$command' of --help is not completed" ;;

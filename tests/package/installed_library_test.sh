@@ -41,11 +41,14 @@ warnings=$(grep -c "warning:" "$work/example-build.log" || true)
 [ "$warnings" = 0 ] || { cat "$work/example-build.log" >&2; fail "the example builds with $warnings warnings"; }
 echo "ok: examples/replay_policy builds against the installed package, without warnings"
 
-"$work/example/replay_policy" "$work/policy.json" "$work/policy.db" >"$work/replay.txt"
+"$work/example/replay_policy" "$work/policy.json" "$work/policy.db" >"$work/replay.txt" ||
+  fail "the example failed: $(cat "$work/replay.txt")"
 summary=$(tail -n 1 "$work/replay.txt")
-steps=$(grep -vc '^#' "$work/replay.txt")
+steps=$(grep -vc '^#' "$work/replay.txt" || true)
 frames=$(sqlite3 "$work/policy.db" "select count(*) from frames")
 [ "$steps" = "$frames" ] || fail "the example replayed $steps of the recording's $frames frames"
 awk '!/^#/ { d = $2 - $3; if (d < 0) d = -d; if (d > 1e-6) bad++ } END { exit bad > 0 }' \
   "$work/replay.txt" || fail "the example's commands differ from the recorded ones: $summary"
+[[ "$summary" == *"largest difference from the recording 0" ]] ||
+  fail "the example's commands are not exactly the recorded ones: $summary"
 echo "ok: the example's commands on the $frames frames are the recorded ones ($summary)"
