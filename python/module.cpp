@@ -97,15 +97,21 @@ py::dict camera_dict(const CameraSpec& c) {
 
 // ------------------------------------------------------------------------------ features
 
+// The features of a window grid (nx, ny) and an optical flow method ("dis", "farneback", "tvl1").
+FeatureOptions feature_options(std::pair<int, int> grid, const std::string& flow) {
+  FeatureOptions o;
+  o.grid_x = grid.first;
+  o.grid_y = grid.second;
+  o.flow_method = parse_flow_method(flow, "flow");
+  std::string why;
+  if (!o.is_valid(&why)) throw Error("grid: " + why);
+  return o;
+}
+
 class PyFeatureExtractor {
  public:
-  PyFeatureExtractor(std::pair<int, int> grid, const std::string& flow) {
-    FeatureOptions o;
-    o.grid_x = grid.first;
-    o.grid_y = grid.second;
-    o.flow_method = parse_flow_method(flow, "flow");
-    extractor_ = std::make_unique<FeatureExtractor>(o);
-  }
+  PyFeatureExtractor(std::pair<int, int> grid, const std::string& flow)
+      : extractor_(std::make_unique<FeatureExtractor>(feature_options(grid, flow))) {}
   const FeatureLayout& layout() const { return extractor_->layout(); }
   py::array_t<float> compute(const py::array& frame) {
     const cv::Mat bgr = frame_view(frame, "frame");
@@ -200,15 +206,9 @@ struct EnvOptions {
 class SimEnv {
  public:
   explicit SimEnv(EnvOptions o) : options_(std::move(o)) {
-    FeatureOptions f;
-    f.grid_x = options_.grid.first;
-    f.grid_y = options_.grid.second;
-    f.flow_method = parse_flow_method(options_.flow, "flow");
-    rollout_.features = f;
-    std::string why;
-    if (!f.is_valid(&why)) throw Error("grid: " + why);
+    rollout_.features = feature_options(options_.grid, options_.flow);
     if (!(options_.distance_m > 0)) throw Error("distance_m must be positive (m)");
-    layout_ = f.layout();
+    layout_ = rollout_.features.layout();
     load_world(0);  // an unknown world or a bad file is an error here, not at reset()
   }
 

@@ -16,8 +16,6 @@ Frames are HxWx3 uint8 numpy arrays in BGR order (as OpenCV gives them); feature
 float32 arrays in the layout's order; commands are lateral, in [-1, 1], positive to the left.
 """
 
-import math as _math
-
 import numpy as _np
 
 from ._forestpilot import (  # noqa: F401  (the public API)
@@ -107,9 +105,7 @@ class SimEnv:
         clipped to [-1, 1]). Returns (observation, reward, terminated, truncated, info)."""
         value = float(_np.asarray(action, dtype=_np.float64).reshape(-1)[0]) \
             if _np.ndim(action) else float(action)
-        if not _math.isfinite(value):
-            raise ValueError(f"action {action!r} is not a finite number: give a lateral command in [-1, 1]")
-        return self._env.step(value)
+        return self._env.step(value)  # a NaN or infinite action is a ValueError there
 
     @property
     def camera(self):

@@ -658,6 +658,18 @@ struct FramesSql {
   bool binds_source = false;
 };
 
+// " AND column IN (1,2,3)" for a non-empty list of numbers; "" for an empty one.
+template <typename Number>
+std::string numbers_in(const std::string& and_column, const std::vector<Number>& values) {
+  if (values.empty()) return "";
+  std::string sql = and_column + " IN (";
+  for (std::size_t i = 0; i < values.size(); ++i) {
+    if (i > 0) sql += ",";
+    sql += std::to_string(values[i]);
+  }
+  return sql + ")";
+}
+
 FramesSql frames_sql(int version, const SampleFilter& filter) {
   FramesSql q;
   // CROSS JOIN fixes the loop order (SQLite never reorders it): segments in (flight, segment)
@@ -676,22 +688,8 @@ FramesSql frames_sql(int version, const SampleFilter& filter) {
     q.label = filter.label_source == "expert" ? "f.expert_label" : "NULL";
     if (filter.require_label) where += " AND " + q.label + " IS NOT NULL";
   }
-  if (!filter.iterations.empty()) {
-    where += " AND s.iteration IN (";
-    for (std::size_t i = 0; i < filter.iterations.size(); ++i) {
-      if (i > 0) where += ",";
-      where += std::to_string(filter.iterations[i]);
-    }
-    where += ")";
-  }
-  if (!filter.segments.empty()) {
-    where += " AND s.segment_id IN (";
-    for (std::size_t i = 0; i < filter.segments.size(); ++i) {
-      if (i > 0) where += ",";
-      where += std::to_string(filter.segments[i]);
-    }
-    where += ")";
-  }
+  where += numbers_in(" AND s.iteration", filter.iterations);
+  where += numbers_in(" AND s.segment_id", filter.segments);
   if (!filter.pilots.empty()) {
     where += " AND s.pilot IN (";
     for (std::size_t i = 0; i < filter.pilots.size(); ++i) {
