@@ -1,5 +1,6 @@
 // Benchmarks of the learner at the paper's dimension (d = 6099): accumulating sufficient
-// statistics (samples per second), one ridge solve, and training end to end from a recording.
+// statistics (samples per second), one ridge solve, one merge of two flights' statistics (the
+// reduction over MPI ranks), and training end to end from a recording.
 //
 //     build/bench/learning_bench --benchmark_filter=Accumulate
 //     build/bench/learning_bench --benchmark_filter=TrainRecording/100000   # 2.4 GB of /tmp
@@ -12,10 +13,12 @@
 
 #include <algorithm>
 #include <filesystem>
+#include <optional>
 #include <vector>
 
 #include "forestpilot/core/rng.hpp"
 #include "forestpilot/data/datasets.hpp"
+#include "forestpilot/learning/flight_tree.hpp"
 #include "forestpilot/learning/ridge.hpp"
 #include "forestpilot/learning/statistics.hpp"
 #include "forestpilot/learning/trainer.hpp"
@@ -83,6 +86,34 @@ void BM_RidgeSolve(benchmark::State& state) {
   state.counters["peak_rss_mb"] = peak_rss_mb();
 }
 BENCHMARK(BM_RidgeSolve)->Unit(benchmark::kMillisecond)->Iterations(3)->UseRealTime();
+
+// One step of the reduction over flights (learning/flight_tree.hpp) at d = 6099: a node absorbs
+// another (re-referenced sums, the d x d matrix added). What a rank adds per node it receives.
+void BM_MergeNodes(benchmark::State& state) {
+  Frames f;
+  const int d = f.layout.dim();
+  auto node = [&](std::int64_t first) {
+    std::optional<StatisticsPair> n(SufficientStatistics::make_pair(d));
+    for (std::int64_t i = first; i < first + 256; ++i) {
+      const double y = f.make(i);
+      (i % 5 == 0 ? n->second : n->first).add(f.x, y);
+    }
+    n->first.release_buffers();
+    n->second.release_buffers();
+    return n;
+  };
+  std::optional<StatisticsPair> left = node(0);
+  std::int64_t next = 256;
+  for (auto _ : state) {
+    state.PauseTiming();
+    std::optional<StatisticsPair> right = node(next);
+    next += 256;
+    state.ResumeTiming();
+    merge_nodes(left, right);
+  }
+  state.counters["peak_rss_mb"] = peak_rss_mb();
+}
+BENCHMARK(BM_MergeNodes)->Unit(benchmark::kMillisecond)->Iterations(5)->UseRealTime();
 
 // Training end to end on a recording of range(0) frames in 50 flights: reading, statistics, the
 // lambda trials on held-out flights (counter `trials`: 17 on the full grid), refit. The recording

@@ -4,6 +4,7 @@ forestpilot_test(learning_tests
     ridge_test.cpp
     linear_model_test.cpp
     trainer_test.cpp
+    flight_tree_test.cpp
   DEPS
     forestpilot::learning
     nlohmann_json::nlohmann_json

@@ -2,6 +2,7 @@ forestpilot_layer(core
   SOURCES
     camera.cpp
     rng.cpp
+    team.cpp
   PUBLIC_DEPS
     opencv_core
     nlohmann_json::nlohmann_json

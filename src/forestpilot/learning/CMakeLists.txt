@@ -7,6 +7,7 @@ forestpilot_layer(learning
   SOURCES
     blas.cpp
     statistics.cpp
+    flight_tree.cpp
     normalization.cpp
     ridge.cpp
     linear_model.cpp

@@ -1,5 +1,6 @@
 #include "forestpilot/learning/learner.hpp"
 
+#include <cmath>
 #include <map>
 #include <mutex>
 
@@ -20,21 +21,56 @@ nlohmann::json RidgeLearner::fingerprint() const {
           {"heldout_fraction", options_.heldout_fraction}};
 }
 
-TrainingResult RidgeLearner::fit_model(const Dataset& data, const ProgressFn& progress) const {
+void Dataset::for_each_in(int first, int last, const Visit& visit) const {
+  for_each([&](int flight, std::span<const float> features, double label) {
+    if (flight >= first && flight < last) visit(flight, features, label);
+  });
+}
+
+nlohmann::json to_json(const FitSummary& f) {
+  auto number = [](double v) { return std::isnan(v) ? nlohmann::json() : nlohmann::json(v); };
+  return {{"learner", f.learner},
+          {"policy", f.policy_path},
+          {"samples", f.samples},
+          {"heldout_mse", number(f.heldout_mse)},
+          {"train_mse", number(f.train_mse)},
+          {"details", f.details}};
+}
+
+FitSummary fit_summary_from_json(const nlohmann::json& j) {
+  auto number = [&](const char* key) {
+    return j.at(key).is_null() ? std::nan("") : j.at(key).get<double>();
+  };
+  FitSummary f;
+  f.learner = j.at("learner");
+  f.policy_path = j.at("policy");
+  f.samples = j.at("samples");
+  f.heldout_mse = number("heldout_mse");
+  f.train_mse = number("train_mse");
+  f.details = j.at("details");
+  return f;
+}
+
+std::optional<TrainingResult> RidgeLearner::fit_model(const Dataset& data,
+                                                      const ProgressFn& progress,
+                                                      const Team& team) const {
   const std::vector<FlightInfo> flights = data.flights();
   std::int64_t total = 0;
   for (const auto& f : flights) total += f.frames;
   if (progress)
     progress(std::to_string(total) + " labelled frames in " + std::to_string(flights.size()) +
-             " flight(s)");
+             " flight(s)" +
+             (team.size() > 1 ? ", shared by " + std::to_string(team.size()) + " ranks" : ""));
   if (total == 0) throw Error("the data hold no labelled frame; label the frames first");
   RidgeTrainer trainer(data.layout(), flights, options_);
   std::int64_t done = 0;
-  data.for_each([&](int flight, std::span<const float> features, double label) {
-    trainer.add(flight, features, label);
-    if (++done % 20000 == 0 && progress)
-      progress("read " + std::to_string(done) + " / " + std::to_string(total) + " frames");
+  trainer.accumulate(team, [&](int first, int last) {
+    data.for_each_in(first, last, [&](int flight, std::span<const float> features, double label) {
+      trainer.add(flight, features, label);
+      if (++done % 20000 == 0 && progress) progress("read " + std::to_string(done) + " frames");
+    });
   });
+  if (!team.leader()) return std::nullopt;
   TrainingResult result = trainer.finish(progress);
   result.model.camera = data.camera();
   result.model.training.sources = data.sources();
@@ -43,24 +79,38 @@ TrainingResult RidgeLearner::fit_model(const Dataset& data, const ProgressFn& pr
 }
 
 FitSummary RidgeLearner::fit(const Dataset& data, const std::string& policy_path,
-                             const ProgressFn& progress) const {
-  const TrainingResult r = fit_model(data, progress);
-  r.model.save(policy_path);
-  FitSummary s;
-  s.learner = name();
-  s.policy_path = policy_path;
-  s.samples = r.summary.samples;
-  s.heldout_mse = r.summary.heldout_mse;
-  s.train_mse = r.summary.train_mse;
-  nlohmann::json trials = nlohmann::json::array();
-  for (const auto& t : r.summary.trials)
-    trials.push_back({t.lambda, std::isfinite(t.heldout_mse) ? nlohmann::json(t.heldout_mse)
-                                                             : nlohmann::json()});
-  s.details = {{"lambda", r.summary.lambda},
-               {"lambda_chosen", r.summary.lambda_chosen},
-               {"trials", trials},
-               {"split_rule", r.summary.split_rule}};
-  s.brief = r.summary.brief();
+                             const ProgressFn& progress, const Team& team) const {
+  // rank 0 solves and writes; the others learn the summary from it
+  std::string message;
+  if (team.leader()) {
+    const TrainingResult r = *fit_model(data, progress, team);
+    r.model.save(policy_path);
+    FitSummary s;
+    s.learner = name();
+    s.policy_path = policy_path;
+    s.samples = r.summary.samples;
+    s.heldout_mse = r.summary.heldout_mse;
+    s.train_mse = r.summary.train_mse;
+    nlohmann::json trials = nlohmann::json::array();
+    for (const auto& t : r.summary.trials)
+      trials.push_back({t.lambda, std::isfinite(t.heldout_mse) ? nlohmann::json(t.heldout_mse)
+                                                               : nlohmann::json()});
+    s.details = {{"lambda", r.summary.lambda},
+                 {"lambda_chosen", r.summary.lambda_chosen},
+                 {"trials", trials},
+                 {"split_rule", r.summary.split_rule}};
+    s.brief = r.summary.brief();
+    if (team.size() == 1) return s;
+    nlohmann::json j = to_json(s);
+    j["brief"] = s.brief;
+    message = j.dump();
+  } else {
+    fit_model(data, {}, team);
+  }
+  team.broadcast(message);
+  const nlohmann::json j = nlohmann::json::parse(message);
+  FitSummary s = fit_summary_from_json(j);
+  s.brief = j.at("brief");
   return s;
 }
 

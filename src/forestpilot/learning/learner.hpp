@@ -22,6 +22,7 @@
 
 #include "forestpilot/core/camera.hpp"
 #include "forestpilot/core/progress.hpp"
+#include "forestpilot/core/team.hpp"
 #include "forestpilot/learning/trainer.hpp"
 #include "forestpilot/vision/layout.hpp"
 
@@ -40,6 +41,9 @@ class Dataset {
   // Streams every labelled sample: index into flights(), its feature vector, its label.
   using Visit = std::function<void(int flight, std::span<const float> features, double label)>;
   virtual void for_each(const Visit& visit) const = 0;
+  // The samples of flights [first, last) only (a rank's share of the flights). By default
+  // for_each() with the others skipped; a source that can seek overrides it.
+  virtual void for_each_in(int first, int last, const Visit& visit) const;
 };
 
 struct FitSummary {
@@ -59,10 +63,21 @@ class Learner {
   // The learner and its options: what must not change when a DAgger run is resumed.
   virtual nlohmann::json fingerprint() const = 0;
   // Fits a policy to `data` and writes it to `policy_path`. Throws forestpilot::Error when `data`
-  // has no labelled sample, or on what the data source reports.
+  // has no labelled sample, or on what the data source reports. On a team of several ranks
+  // (an MPI job) every rank calls fit() with the same data and may do part of the work; rank 0
+  // writes the file and every rank returns its summary. A learner that does not share its work
+  // fits on rank 0 alone and broadcasts the summary (Team::broadcast).
   virtual FitSummary fit(const Dataset& data, const std::string& policy_path,
-                         const ProgressFn& progress = {}) const = 0;
+                         const ProgressFn& progress, const Team& team) const = 0;
+  FitSummary fit(const Dataset& data, const std::string& policy_path,
+                 const ProgressFn& progress = {}) const {
+    return fit(data, policy_path, progress, solo_team());
+  }
 };
+
+// A FitSummary as JSON (a DAgger run's state, a summary sent between ranks) and back.
+nlohmann::json to_json(const FitSummary& summary);
+FitSummary fit_summary_from_json(const nlohmann::json& j);
 
 // The paper's learner: grouped ridge regression (trainer.hpp), lambda chosen on held-out flights
 // unless fixed; writes a linear model file (linear_model.hpp).
@@ -71,10 +86,16 @@ class RidgeLearner : public Learner {
   explicit RidgeLearner(TrainerOptions options = {});
   std::string name() const override { return "ridge"; }
   nlohmann::json fingerprint() const override;
-  FitSummary fit(const Dataset& data, const std::string& policy_path,
-                 const ProgressFn& progress = {}) const override;
-  // The model itself, not written (train, the feature ablation).
-  TrainingResult fit_model(const Dataset& data, const ProgressFn& progress = {}) const;
+  using Learner::fit;
+  FitSummary fit(const Dataset& data, const std::string& policy_path, const ProgressFn& progress,
+                 const Team& team) const override;
+  // The model itself, not written (train, the feature ablation): on rank 0 of `team`; nullopt on
+  // the other ranks, which add their share of the statistics.
+  std::optional<TrainingResult> fit_model(const Dataset& data, const ProgressFn& progress,
+                                          const Team& team) const;
+  TrainingResult fit_model(const Dataset& data, const ProgressFn& progress = {}) const {
+    return *fit_model(data, progress, solo_team());
+  }
   const TrainerOptions& options() const { return options_; }
 
  private:

@@ -64,11 +64,6 @@ const Eigen::MatrixXd& SufficientStatistics::gram_storage() const {
   return shared_->gram;
 }
 
-double* SufficientStatistics::gram_entry(int i, int j) {
-  assert(i < j);
-  return upper_ ? &shared_->gram(i, j) : &shared_->gram(j, i);
-}
-
 double SufficientStatistics::gram(int i, int j) const {
   if (i == j) return diag_[i];
   if (i > j) std::swap(i, j);
@@ -172,17 +167,86 @@ void SufficientStatistics::merge(SufficientStatistics& other) {
   const Eigen::VectorXd delta = other.reference() - sh.reference;
   const double no = static_cast<double>(other.count_);
   const Eigen::VectorXd& so = other.sum_x_;
-  for (int j = 0; j < dim_; ++j) {
-    for (int i = 0; i < j; ++i)
-      *gram_entry(i, j) +=
-          other.gram(i, j) + delta[i] * so[j] + so[i] * delta[j] + no * delta[i] * delta[j];
-    diag_[j] += other.diag_[j] + 2.0 * delta[j] * so[j] + no * delta[j] * delta[j];
+  // M_ij += O_ij + delta_i so_j + so_i delta_j + no delta_i delta_j, symmetric in i and j; with
+  // t = so + no delta it is O_ij + delta_i t_j + so_i delta_j, formed column by column over this
+  // object's triangle of the storage (rows above the diagonal, or below it)
+  const Eigen::VectorXd t = so + no * delta;
+  const std::size_t d = static_cast<std::size_t>(dim_);
+  double* g = sh.gram.data();
+  const double* o = other.shared_->gram.data();
+  const double* dl = delta.data();
+  const double* s = so.data();
+  for (std::size_t c = 0; c < d; ++c) {
+    const std::size_t lo = upper_ ? 0 : c + 1;
+    const std::size_t hi = upper_ ? c : d;
+    const double tc = t[static_cast<Eigen::Index>(c)], dc = dl[c];
+    double* gc = g + c * d;
+    if (other.upper_ == upper_) {
+      const double* oc = o + c * d;
+      for (std::size_t r = lo; r < hi; ++r) gc[r] += oc[r] + dl[r] * tc + s[r] * dc;
+    } else {  // the other triangle: O's entry (r, c) is stored at (c, r)
+      for (std::size_t r = lo; r < hi; ++r) gc[r] += o[r * d + c] + dl[r] * tc + s[r] * dc;
+    }
+    diag_[c] += other.diag_[c] + 2.0 * dc * s[c] + no * dc * dc;
   }
   sum_xy_ += other.sum_xy_ + delta * other.sum_y_;
   sum_x_ += so + no * delta;
   sum_y_ += other.sum_y_;
   sum_yy_ += other.sum_yy_;
   count_ += other.count_;
+}
+
+std::size_t SufficientStatistics::pair_state_size(int dim) {
+  const std::size_t d = static_cast<std::size_t>(dim);
+  return 1 + d + 2 * (3 + 3 * d);
+}
+
+std::span<double> SufficientStatistics::shared_matrix() {
+  return {shared_->gram.data(), static_cast<std::size_t>(shared_->gram.size())};
+}
+
+std::vector<double> SufficientStatistics::pair_state(SufficientStatistics& first,
+                                                     SufficientStatistics& second) {
+  assert(first.shared_ == second.shared_);
+  first.flush();
+  second.flush();
+  std::vector<double> out;
+  out.reserve(pair_state_size(first.dim_));
+  out.push_back(first.shared_->has_reference ? 1.0 : 0.0);
+  const Eigen::VectorXd& c = first.shared_->reference;
+  out.insert(out.end(), c.data(), c.data() + c.size());
+  for (const SufficientStatistics* s : {&first, &second}) {
+    out.push_back(static_cast<double>(s->count_));
+    out.push_back(s->sum_y_);
+    out.push_back(s->sum_yy_);
+    for (const Eigen::VectorXd* v : {&s->sum_x_, &s->sum_xy_, &s->diag_})
+      out.insert(out.end(), v->data(), v->data() + v->size());
+  }
+  return out;
+}
+
+void SufficientStatistics::restore_pair_state(SufficientStatistics& first,
+                                              SufficientStatistics& second,
+                                              std::span<const double> state) {
+  const int d = first.dim_;
+  if (state.size() != pair_state_size(d) || second.dim_ != d || first.shared_ != second.shared_)
+    throw Error("statistics: a received state of " + std::to_string(state.size()) +
+                " numbers does not fit " + std::to_string(d) + "-feature statistics");
+  std::size_t at = 0;
+  first.shared_->has_reference = state[at++] != 0.0;
+  auto take = [&](Eigen::VectorXd& v) {
+    for (int i = 0; i < d; ++i) v[i] = state[at++];
+  };
+  take(first.shared_->reference);
+  for (SufficientStatistics* s : {&first, &second}) {
+    s->count_ = static_cast<std::int64_t>(state[at++]);
+    s->sum_y_ = state[at++];
+    s->sum_yy_ = state[at++];
+    take(s->sum_x_);
+    take(s->sum_xy_);
+    take(s->diag_);
+    s->pending_ = 0;
+  }
 }
 
 Eigen::VectorXd SufficientStatistics::mean() const {

@@ -58,6 +58,15 @@ class SufficientStatistics {
   // Adds `other`'s samples to these (flushes both). Reference points may differ.
   void merge(SufficientStatistics& other);
 
+  // A pair (make_pair) between processes (learning/flight_tree.hpp): pair_state() flushes both
+  // and returns everything but the shared d x d matrix (pair_state_size(dim) numbers);
+  // restore_pair_state() sets a fresh pair from them. The matrix travels as shared_matrix().
+  static std::vector<double> pair_state(SufficientStatistics& first, SufficientStatistics& second);
+  static void restore_pair_state(SufficientStatistics& first, SufficientStatistics& second,
+                                 std::span<const double> state);
+  static std::size_t pair_state_size(int dim);
+  std::span<double> shared_matrix();
+
   int dim() const { return dim_; }
   // Number of samples folded in so far (flushed ones).
   std::int64_t count() const { return count_; }
@@ -87,7 +96,6 @@ class SufficientStatistics {
   struct Shared;
   SufficientStatistics(int dim, const StatisticsOptions& options, std::shared_ptr<Shared> shared,
                        bool upper);
-  double* gram_entry(int i, int j);  // i < j, in this object's triangle
 
   int dim_ = 0;
   StatisticsOptions options_;

@@ -64,7 +64,7 @@ RidgeTrainer::RidgeTrainer(FeatureLayout layout, std::vector<FlightInfo> flights
     : layout_(std::move(layout)),
       flights_(std::move(flights)),
       options_(std::move(options)),
-      stats_(SufficientStatistics::make_pair(layout_.dim(), options_.statistics)) {
+      tree_(layout_.dim(), options_.statistics, 0) {
   std::string why;
   if (!options_.is_valid(&why)) throw Error("training options: " + why);
   seen_.assign(flights_.size(), 0);
@@ -107,10 +107,25 @@ void RidgeTrainer::add(int flight, std::span<const float> features, double label
     throw Error(flights_[flight].name + ", sample " + std::to_string(seen_[flight]) +
                 ": the label is not finite");
   Stopwatch watch;
-  (heldout(flight) ? stats_.second : stats_.first).add(features, label);
+  StatisticsPair& leaf = tree_.flight(flight);
+  (heldout(flight) ? leaf.second : leaf.first).add(features, label);
   ++seen_[flight];
   ++added_;
   accumulate_seconds_ += watch.elapsed();
+}
+
+void RidgeTrainer::accumulate(const Team& team,
+                              const std::function<void(int first, int last)>& stream) {
+  Stopwatch watch;
+  const int dim = layout_.dim();
+  root_ = reduce_flight_tree(static_cast<int>(flights_.size()), dim, options_.statistics, team,
+                             [&](int lo, int hi) {
+                               tree_ = FlightTree(dim, options_.statistics, lo);
+                               stream(lo, hi);
+                               return tree_.fold(hi);
+                             });
+  reduced_ = true;
+  accumulate_seconds_ = watch.elapsed();
 }
 
 TrainingResult RidgeTrainer::finish(const std::function<void(std::string_view)>& progress) {
@@ -118,18 +133,21 @@ TrainingResult RidgeTrainer::finish(const std::function<void(std::string_view)>&
     if (progress) progress(line);
   };
   Stopwatch watch;
-  SufficientStatistics& train = stats_.first;
-  SufficientStatistics& held = stats_.second;
-  train.release_buffers();
-  held.release_buffers();
+  if (!reduced_) {
+    root_ = tree_.fold(static_cast<int>(flights_.size()));
+    reduced_ = true;
+  }
   accumulate_seconds_ += watch.lap();
-  if (added_ == 0)
+  if (!root_ || root_->first.count() + root_->second.count() == 0)
     throw Error(
         "no labelled samples to train on; record expert-labelled flights first (or check "
         "the --iterations filter)");
+  SufficientStatistics& train = root_->first;
+  SufficientStatistics& held = root_->second;
+  const std::int64_t total = train.count() + held.count();
 
   TrainingSummary summary;
-  summary.samples = added_;
+  summary.samples = total;
   summary.flights = static_cast<int>(flights_.size());
   summary.accumulate_seconds = accumulate_seconds_;
   if (flights_.size() >= 2) {
@@ -151,7 +169,7 @@ TrainingResult RidgeTrainer::finish(const std::function<void(std::string_view)>&
   summary.heldout_samples = held.count();
 
   // lambda on the held-out data, from the training-only system
-  double lambda = options_.lambda.value_or(1e-3 * static_cast<double>(added_));
+  double lambda = options_.lambda.value_or(1e-3 * static_cast<double>(total));
   summary.heldout_mse = std::numeric_limits<double>::quiet_NaN();
   std::string lambda_rule = options_.lambda ? "fixed" : "default (no held-out data)";
   if (n_train > 0 && held.count() > 0) {
@@ -201,7 +219,7 @@ TrainingResult RidgeTrainer::finish(const std::function<void(std::string_view)>&
   }
 
   // refit on everything with the chosen lambda (the statistics' float scratch is no longer needed)
-  say("refitting on all " + std::to_string(added_) + " samples at lambda " + format_double(lambda));
+  say("refitting on all " + std::to_string(total) + " samples at lambda " + format_double(lambda));
   RidgeSolution final_solution;
   {
     RidgeSystem system(all_parts, norm, penalty);
@@ -224,13 +242,13 @@ TrainingResult RidgeTrainer::finish(const std::function<void(std::string_view)>&
   const double train_mse_h = held.count() ? mean_squared_error(held, norm, final_solution) : 0.0;
   summary.train_mse = (train_mse_t * static_cast<double>(n_train) +
                        train_mse_h * static_cast<double>(held.count())) /
-                      static_cast<double>(added_);
+                      static_cast<double>(total);
   if (n_train == 0) summary.train_mse = train_mse_h;
   summary.lambda = lambda;
   summary.solve_seconds = watch.lap();
 
   LinearModel model{layout_, norm, final_solution.weights, final_solution.bias, lambda, {}, {}};
-  model.training.samples = added_;
+  model.training.samples = total;
   model.training.heldout_samples = held.count();
   model.training.flights = summary.flights;
   model.training.heldout_flights = summary.heldout_flights;

@@ -11,7 +11,11 @@
 // block is held out: neighbouring frames are correlated, so this estimate is weaker, and the
 // summary says so.
 //
-// Training and held-out statistics share one d x d matrix (SufficientStatistics::make_pair).
+// Training and held-out statistics share one d x d matrix (SufficientStatistics::make_pair). Each
+// flight's samples go into statistics of their own, added up in the fixed tree of flight_tree.hpp:
+// the model depends on the flights and their samples only, never on how many processes or threads
+// accumulated them. accumulate() spreads the flights over the ranks of a Team (an MPI job) and
+// reduces their statistics onto rank 0, which solves.
 // lambda: a log grid lambda = n_train * 10^e, every decade e = 2, 1, ..., -12 (largest first; the
 // held-out error need not be unimodal in lambda), then e +- 0.5 around the best: 17 trials, each
 // one Cholesky factorization (about 1 s at d = 6099). The smallest held-out mean squared error (of
@@ -21,9 +25,10 @@
 // with that lambda; a fixed lambda skips the grid but still reports the held-out error of the
 // training-only fit.
 //
-// Memory: one d x d matrix of doubles for the statistics, one d x d float scratch while
-// accumulating (released before solving) and one d x d matrix of doubles for the solves: a peak
-// of 650-700 MB resident at d = 6099, whatever the number of samples.
+// Memory: one d x d matrix of doubles per level of the flight tree while accumulating (at most
+// log2(flights) + 1, 298 MB each at d = 6099), one d x d float scratch (freed after each flight),
+// then the root's matrix and one d x d matrix of doubles for the solves (650-700 MB), whatever the
+// number of samples: a peak of 1.93 GB for 50 flights (bench/learning_bench TrainRecording).
 #pragma once
 
 #include <cstdint>
@@ -34,6 +39,8 @@
 #include <string_view>
 #include <vector>
 
+#include "forestpilot/core/team.hpp"
+#include "forestpilot/learning/flight_tree.hpp"
 #include "forestpilot/learning/linear_model.hpp"
 #include "forestpilot/learning/statistics.hpp"
 #include "forestpilot/vision/layout.hpp"
@@ -86,9 +93,16 @@ class RidgeTrainer {
   RidgeTrainer(FeatureLayout layout, std::vector<FlightInfo> flights, TrainerOptions options = {});
 
   // Adds one labelled sample of flight `flight` (index into the flights given). Samples of one
-  // flight come in their recorded order. Throws forestpilot::Error on a non-finite value or a
-  // dimension other than the layout's.
+  // flight come together in their recorded order, flights in increasing order. Throws
+  // forestpilot::Error on a non-finite value, a dimension other than the layout's, or a flight
+  // that comes back after a later one.
   void add(int flight, std::span<const float> features, double label);
+
+  // The flights of this rank's share (Team::share) through `stream(first, last)`, which add()s the
+  // samples of flights [first, last), called a few times in increasing order; the statistics of
+  // every rank are then reduced onto rank 0, which alone may call finish(). Replaces add() calls
+  // made before.
+  void accumulate(const Team& team, const std::function<void(int first, int last)>& stream);
 
   // Solves and returns the model; `progress` (optional) gets one line per step. Throws
   // forestpilot::Error when no sample was added.
@@ -105,7 +119,9 @@ class RidgeTrainer {
   std::vector<std::int64_t> seen_;  // samples so far per flight
   std::vector<bool> heldout_flight_;
   int k_ = 5;
-  std::pair<SufficientStatistics, SufficientStatistics> stats_;  // training, held-out
+  FlightTree tree_;                     // this process's flights, folded as they come
+  std::optional<StatisticsPair> root_;  // every flight's (after accumulate(), on rank 0)
+  bool reduced_ = false;
   std::int64_t added_ = 0;
   double accumulate_seconds_ = 0.0;
 };
