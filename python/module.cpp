@@ -546,11 +546,15 @@ py::dict fit(const py::array& features, const py::array& labels, const py::array
   std::optional<TrainingResult> trained;
   {
     py::gil_scoped_release release;
+    // flight by flight (the trainer takes each flight's rows together), rows in their order
+    std::vector<std::vector<py::ssize_t>> rows(infos.size());
+    for (py::ssize_t i = 0; i < n; ++i) rows[flight_of[static_cast<std::size_t>(i)]].push_back(i);
     RidgeTrainer trainer(layout, infos, options);
-    for (py::ssize_t i = 0; i < n; ++i)
-      trainer.add(flight_of[static_cast<std::size_t>(i)],
-                  std::span<const float>(x.data() + i * dim, static_cast<std::size_t>(dim)),
-                  y.data()[i]);
+    for (std::size_t flight = 0; flight < rows.size(); ++flight)
+      for (const py::ssize_t i : rows[flight])
+        trainer.add(static_cast<int>(flight),
+                    std::span<const float>(x.data() + i * dim, static_cast<std::size_t>(dim)),
+                    y.data()[i]);
     trained.emplace(trainer.finish());
     trained->model.camera = spec;
     trained->model.save(out);

@@ -5,10 +5,12 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cstdint>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
 
+#include "../support/thread_team.hpp"
 #include "forestpilot/core/error.hpp"
 #include "forestpilot/core/rng.hpp"
 
@@ -64,9 +66,10 @@ std::vector<std::vector<Row>> make_flights(int flights, int frames, std::uint64_
 }
 
 void write_recording(const std::string& path, const FeatureLayout& layout,
-                     const std::vector<std::vector<Row>>& flights) {
+                     const std::vector<std::vector<Row>>& flights, std::size_t first = 0,
+                     std::size_t last = SIZE_MAX) {
   Recorder rec(path, layout, {});
-  for (std::size_t f = 0; f < flights.size(); ++f) {
+  for (std::size_t f = first; f < std::min(last, flights.size()); ++f) {
     rec.begin_segment({.flight_id = static_cast<std::int64_t>(f + 1), .iteration = 1});
     for (std::size_t i = 0; i < flights[f].size(); ++i) {
       rec.add_frame({.frame_index = static_cast<std::int64_t>(i),
@@ -111,6 +114,64 @@ TEST(Datasets, TrainingOnRecordingsEqualsFeedingTheTrainerDirectly) {
                 std::to_string(r.model.lambda),
             train_directly(a, b));
   EXPECT_NEAR(r.model.weights[0] / r.model.normalization.scale[0], 0.3, 0.02);
+}
+
+TEST(Datasets, ShardsOfARecordingTrainTheModelOfOneFileOnAnyNumberOfRanks) {
+  const auto flights = make_flights(7, 30, 3);
+  const std::string one = fresh_path("one.db"), sharded = fresh_path("s.db");
+  write_recording(one, small_layout(), flights);
+  // the ranks of a job of 2: flights 1-4 and 5-7
+  const std::string shard0 = fresh_path("s.rank-0-of-2.db"),
+                    shard1 = fresh_path("s.rank-1-of-2.db");
+  write_recording(shard1, small_layout(), flights, 4, 7);
+  write_recording(shard0, small_layout(), flights, 0, 4);
+  EXPECT_EQ(recording_files(sharded), (std::vector<std::string>{shard0, shard1}));
+  EXPECT_EQ(recording_files(one), (std::vector<std::string>{one}));
+  auto weights = [](const TrainingResult& r) {
+    return r.model.to_json()["weights"].dump() + " " + std::to_string(r.model.lambda);
+  };
+  const TrainingResult from_one = train_on_recordings({one}, {}, {});
+  const TrainingResult from_shards = train_on_recordings({sharded}, {}, {});
+  EXPECT_EQ(weights(from_shards), weights(from_one));
+  EXPECT_EQ(from_shards.model.training.sources, (std::vector<std::string>{sharded}));
+  for (int ranks = 2; ranks <= 3; ++ranks) {
+    std::optional<TrainingResult> shared;
+    testing::run_thread_team(ranks, [&](const Team& team) {
+      auto r = train_on_recordings({sharded}, {}, {}, {}, team);
+      if (team.leader()) shared = std::move(r);
+    });
+    ASSERT_TRUE(shared.has_value());
+    EXPECT_EQ(weights(*shared), weights(from_one)) << ranks << " ranks";
+  }
+  // one reader on the name says what it is; a missing shard is named with its rank
+  try {
+    RecordingReader reader(sharded);
+    FAIL() << "opened a sharded recording as one file";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("stored as 2 shards"), std::string::npos) << e.what();
+  }
+  std::filesystem::rename(shard1, shard1 + ".moved");
+  try {
+    train_on_recordings({sharded}, {}, {});
+    FAIL() << "trained without a shard";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("the part of rank 1 of 2 (" + shard1 + ") is missing"),
+              std::string::npos)
+        << e.what();
+  }
+  std::filesystem::rename(shard1 + ".moved", shard1);
+  // a shard of another job beside them
+  const std::string stray = fresh_path("s.rank-2-of-3.db");
+  write_recording(stray, small_layout(), flights, 0, 1);
+  try {
+    recording_files(sharded);
+    FAIL() << "mixed shard sets accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("shards of jobs of 2 and 3 ranks"), std::string::npos)
+        << e.what();
+  }
+  remove_recording(sharded);
+  for (const auto& f : {shard0, shard1, stray}) EXPECT_FALSE(std::filesystem::exists(f)) << f;
 }
 
 TEST(Datasets, EvaluatesAPolicyOnRecordedFramesByPilot) {

@@ -40,12 +40,16 @@ void split(std::string_view line, std::vector<std::string_view>& out) {
 RecordingDataset::RecordingDataset(std::vector<std::string> paths, SampleFilter filter)
     : paths_(std::move(paths)), filter_(std::move(filter)) {
   if (paths_.empty()) throw Error("no recording given; pass --data FILE.db");
-  for (const auto& p : paths_) {
+  // a recording of an MPI job is several shard files: the readers are per file, in rank order
+  std::vector<std::string> files;
+  for (const auto& given : paths_)
+    for (const auto& f : recording_files(given)) files.push_back(f);
+  for (const auto& p : files) {
     readers_.push_back(std::make_unique<RecordingReader>(p));
     const RecordingReader& r = *readers_.back();
     if (!(r.layout() == readers_.front()->layout()))
       throw Error(p + ": its features have the layout '" + r.layout().describe() + "' but " +
-                  paths_.front() + " has '" + readers_.front()->layout().describe() +
+                  files.front() + " has '" + readers_.front()->layout().describe() +
                   "'; train on recordings of one layout only");
     const auto camera = r.run().camera;
     if (readers_.size() == 1) {
@@ -55,7 +59,7 @@ RecordingDataset::RecordingDataset(std::vector<std::string> paths, SampleFilter 
       auto name = [](const std::optional<CameraSpec>& c) {
         return c ? c->str() : std::string("an unknown camera");
       };
-      throw Error(p + ": recorded with " + name(camera) + " but " + paths_.front() + " with " +
+      throw Error(p + ": recorded with " + name(camera) + " but " + files.front() + " with " +
                   name(camera_) + "; train on recordings of one camera only");
     }
   }
@@ -64,7 +68,7 @@ RecordingDataset::RecordingDataset(std::vector<std::string> paths, SampleFilter 
   for (std::size_t r = 0; r < readers_.size(); ++r)
     for (const FlightRecord& f : readers_[r]->flights(filter_)) {
       index_[r][f.flight_id] = static_cast<int>(flights_.size());
-      flights_.push_back({paths_[r] + "#" + std::to_string(f.flight_id), f.samples});
+      flights_.push_back({files[r] + "#" + std::to_string(f.flight_id), f.samples});
       samples_ += f.samples;
     }
 }
@@ -92,15 +96,35 @@ void RecordingDataset::for_each(const Visit& visit) const {
         filter_, [&](const Sample& s) { visit(index_[r].at(s.flight_id), s.features, s.label); });
 }
 
-TrainingResult train_on_recordings(const std::vector<std::string>& paths,
-                                   const SampleFilter& filter, const TrainerOptions& options,
-                                   const ProgressFn& progress) {
+void RecordingDataset::for_each_in(int first, int last, const Visit& visit) const {
+  // each file's flights of the range, read by flight id
+  for (std::size_t r = 0; r < readers_.size(); ++r) {
+    SampleFilter filter = filter_;
+    for (const auto& [flight_id, index] : index_[r])
+      if (index >= first && index < last) filter.flights.push_back(flight_id);
+    if (filter.flights.empty()) continue;
+    std::sort(filter.flights.begin(), filter.flights.end());
+    readers_[r]->for_each_sample(
+        filter, [&](const Sample& s) { visit(index_[r].at(s.flight_id), s.features, s.label); });
+  }
+}
+
+std::optional<TrainingResult> train_on_recordings(const std::vector<std::string>& paths,
+                                                  const SampleFilter& filter,
+                                                  const TrainerOptions& options,
+                                                  const ProgressFn& progress, const Team& team) {
   const RecordingDataset data(paths, filter);
   if (data.samples() == 0)
     throw Error("the recordings hold no frame labelled by '" + filter.label_source + "'" +
                 std::string(filter.iterations.empty() ? "" : " in the selected iterations") +
                 "; record labelled flights first");
-  return RidgeLearner(options).fit_model(data, progress);
+  return RidgeLearner(options).fit_model(data, progress, team);
+}
+
+TrainingResult train_on_recordings(const std::vector<std::string>& paths,
+                                   const SampleFilter& filter, const TrainerOptions& options,
+                                   const ProgressFn& progress) {
+  return *train_on_recordings(paths, filter, options, progress, solo_team());
 }
 
 PolicyEvaluation evaluate_policy(const Policy& policy, const std::vector<std::string>& paths,
@@ -189,6 +213,8 @@ TrainingResult CsvDataset::train(const FeatureLayout& layout, const TrainerOptio
   // pass 1: the flights in order of first appearance and their row counts
   std::vector<FlightInfo> flights;
   std::map<std::string, int> flight_index;
+  bool contiguous = true;  // each flight's rows together
+  int last_flight = -1;
   std::string line;
   std::vector<std::string_view> cols;
   {
@@ -209,49 +235,57 @@ TrainingResult CsvDataset::train(const FeatureLayout& layout, const TrainerOptio
       }
       auto [it, fresh] = flight_index.emplace(key, static_cast<int>(flights.size()));
       if (fresh) flights.push_back({path_ + "#" + key, 0});
+      contiguous = contiguous && (fresh || it->second == last_flight);
+      last_flight = it->second;
       ++flights[it->second].frames;
     }
   }
   if (flights.empty()) throw Error(path_ + ": the CSV file has a header but no data row");
   if (progress) progress(path_ + ": " + std::to_string(flights.size()) + " flight(s)");
 
-  // pass 2: parse and train
+  // pass 2: parse and train; the trainer takes each flight's rows together, so a file whose
+  // flights interleave is read once per flight
   RidgeTrainer trainer(layout, flights, options);
-  std::ifstream in(path_);
-  std::getline(in, line);
   std::vector<float> x(layout.dim());
-  std::int64_t row = 0;
-  while (std::getline(in, line)) {
-    ++row;
-    if (trim(line).empty()) continue;
-    split(line, cols);
-    if (static_cast<int>(cols.size()) != columns_)
-      throw Error(path_ + ": row " + std::to_string(row) + " has " + std::to_string(cols.size()) +
-                  " columns, the header " + std::to_string(columns_));
-    int k = 0;
-    double label = 0.0;
-    for (int c = 0; c < columns_; ++c) {
-      if (c == flight_column_) continue;
-      const std::string_view v = cols[c];
-      double value = 0.0;
-      const auto [end, ec] = std::from_chars(v.data(), v.data() + v.size(), value);
-      const bool is_nan = v == "nan" || v == "NaN" || v == "-nan";
-      if (!is_nan && (ec != std::errc() || end != v.data() + v.size()))
-        throw Error(path_ + ": row " + std::to_string(row) + ", column " + std::to_string(c + 1) +
-                    ": '" + std::string(v) + "' is not a number");
-      if (is_nan) value = std::numeric_limits<double>::quiet_NaN();
-      if (c == label_column_)
-        label = value;
-      else
-        x[k++] = static_cast<float>(value);
+  const int passes = contiguous ? 1 : static_cast<int>(flights.size());
+  for (int pass = 0; pass < passes; ++pass) {
+    std::ifstream in(path_);
+    std::getline(in, line);
+    std::int64_t row = 0;
+    while (std::getline(in, line)) {
+      ++row;
+      if (trim(line).empty()) continue;
+      split(line, cols);
+      if (static_cast<int>(cols.size()) != columns_)
+        throw Error(path_ + ": row " + std::to_string(row) + " has " + std::to_string(cols.size()) +
+                    " columns, the header " + std::to_string(columns_));
+      int k = 0;
+      double label = 0.0;
+      for (int c = 0; c < columns_; ++c) {
+        if (c == flight_column_) continue;
+        const std::string_view v = cols[c];
+        double value = 0.0;
+        const auto [end, ec] = std::from_chars(v.data(), v.data() + v.size(), value);
+        const bool is_nan = v == "nan" || v == "NaN" || v == "-nan";
+        if (!is_nan && (ec != std::errc() || end != v.data() + v.size()))
+          throw Error(path_ + ": row " + std::to_string(row) + ", column " + std::to_string(c + 1) +
+                      ": '" + std::string(v) + "' is not a number");
+        if (is_nan) value = std::numeric_limits<double>::quiet_NaN();
+        if (c == label_column_)
+          label = value;
+        else
+          x[k++] = static_cast<float>(value);
+      }
+      const std::string key = flight_column_ >= 0 ? std::string(cols[flight_column_]) : "all";
+      const int flight = flight_index.at(key);
+      if (!contiguous && flight != pass) continue;
+      try {
+        trainer.add(flight, x, label);
+      } catch (const Error& e) {
+        throw Error("row " + std::to_string(row) + " of " + std::string(e.what()));
+      }
+      if (row % kProgressEvery == 0 && progress) progress("read " + std::to_string(row) + " rows");
     }
-    const std::string key = flight_column_ >= 0 ? std::string(cols[flight_column_]) : "all";
-    try {
-      trainer.add(flight_index.at(key), x, label);
-    } catch (const Error& e) {
-      throw Error("row " + std::to_string(row) + " of " + std::string(e.what()));
-    }
-    if (row % kProgressEvery == 0 && progress) progress("read " + std::to_string(row) + " rows");
   }
   TrainingResult result = trainer.finish(progress);
   result.model.training.sources = {path_};

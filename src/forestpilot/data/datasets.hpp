@@ -35,6 +35,7 @@ class RecordingDataset : public Dataset {
   std::vector<std::string> sources() const override { return paths_; }
   std::vector<int> iterations() const override;
   void for_each(const Visit& visit) const override;
+  void for_each_in(int first, int last, const Visit& visit) const override;
   std::int64_t samples() const { return samples_; }
 
  private:
@@ -54,6 +55,12 @@ class RecordingDataset : public Dataset {
 TrainingResult train_on_recordings(const std::vector<std::string>& paths,
                                    const SampleFilter& filter, const TrainerOptions& options,
                                    const ProgressFn& progress = {});
+// The same over the ranks of `team` (each adds its share of the flights): the model on rank 0,
+// nullopt on the others.
+std::optional<TrainingResult> train_on_recordings(const std::vector<std::string>& paths,
+                                                  const SampleFilter& filter,
+                                                  const TrainerOptions& options,
+                                                  const ProgressFn& progress, const Team& team);
 
 // How well a policy imitates the expert on recorded frames (labelled frames passing the filter).
 struct PolicyEvaluation {

@@ -6,6 +6,7 @@
 #include <bit>
 #include <cassert>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <limits>
@@ -215,8 +216,13 @@ std::optional<CameraSpec> read_camera(sqlite3* db, const std::string& path) {
 }
 
 sqlite3* open_database(const std::string& path, bool create) {
-  if (!create && !std::filesystem::exists(path))
-    throw Error(path + ": no such recording; check the path");
+  if (!create && !std::filesystem::exists(path)) {
+    // no such file: say so, or that a job's ranks stored it as shards (or that one is missing)
+    const std::vector<std::string> shards = recording_files(path);
+    throw Error(path + ": stored as " + std::to_string(shards.size()) +
+                " shards by the ranks of an MPI job (" + shards.front() +
+                ", ...); open one shard, or read them together (train --data, RecordingDataset)");
+  }
   sqlite3* db = nullptr;
   const int flags = create ? SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE : SQLITE_OPEN_READONLY;
   if (sqlite3_open_v2(path.c_str(), &db, flags, nullptr) != SQLITE_OK) {
@@ -690,6 +696,7 @@ FramesSql frames_sql(int version, const SampleFilter& filter) {
   }
   where += numbers_in(" AND s.iteration", filter.iterations);
   where += numbers_in(" AND s.segment_id", filter.segments);
+  where += numbers_in(" AND s.flight_id", filter.flights);
   if (!filter.pilots.empty()) {
     where += " AND s.pilot IN (";
     for (std::size_t i = 0; i < filter.pilots.size(); ++i) {
@@ -913,6 +920,92 @@ cv::Mat RecordingReader::frame_image(std::int64_t segment_id, std::int64_t frame
     throw Error(path_ + ": the stored image of " + frame_name(segment_id, frame_index) +
                 " cannot be decoded (" + std::to_string(bytes) + " bytes); the file is corrupt");
   return image;
+}
+
+namespace {
+
+// The shards of `path` beside it: (rank, ranks, file), of any job.
+struct ShardFile {
+  int index = 0, of = 0;
+  std::string path;
+};
+
+std::vector<ShardFile> shards_of(const std::string& path) {
+  namespace fs = std::filesystem;
+  const fs::path p(path);
+  const std::string prefix = p.stem().string() + ".rank-";
+  std::vector<ShardFile> found;
+  const fs::path dir = p.has_parent_path() ? p.parent_path() : fs::path(".");
+  std::error_code ec;
+  for (const auto& entry : fs::directory_iterator(dir, ec)) {
+    const std::string name = entry.path().filename().string();
+    if (name.rfind(prefix, 0) != 0 || name.size() < 3 || name.substr(name.size() - 3) != ".db")
+      continue;
+    int index = 0, of = 0;
+    char tail = 0;
+    const std::string rest = name.substr(prefix.size());
+    if (std::sscanf(rest.c_str(), "%d-of-%d.d%c", &index, &of, &tail) != 3 || tail != 'b' ||
+        rest != std::to_string(index) + "-of-" + std::to_string(of) + ".db")
+      continue;
+    found.push_back({index, of, entry.path().string()});
+  }
+  std::sort(found.begin(), found.end(),
+            [](const ShardFile& a, const ShardFile& b) { return a.index < b.index; });
+  return found;
+}
+
+}  // namespace
+
+std::string recording_shard(const std::string& path, int rank, int ranks) {
+  namespace fs = std::filesystem;
+  const fs::path p(path);
+  return (p.parent_path() / (p.stem().string() + ".rank-" + std::to_string(rank) + "-of-" +
+                             std::to_string(ranks) + ".db"))
+      .string();
+}
+
+std::vector<std::string> recording_files(const std::string& path) {
+  if (std::filesystem::exists(path)) return {path};
+  const std::vector<ShardFile> shards = shards_of(path);
+  if (shards.empty()) throw Error(path + ": no such recording (nor shards of one); check the path");
+  const int of = shards.front().of;
+  std::vector<std::string> files;
+  for (int index = 0; index < of; ++index) {
+    const auto it = std::find_if(shards.begin(), shards.end(), [&](const ShardFile& s) {
+      return s.index == index && s.of == of;
+    });
+    if (it == shards.end())
+      throw Error(path + ": the part of rank " + std::to_string(index) + " of " +
+                  std::to_string(of) + " (" + recording_shard(path, index, of) +
+                  ") is missing: that rank did not finish it, or the file was moved; put it back, "
+                  "or fly the stage again (a DAgger run: --resume)");
+    files.push_back(it->path);
+  }
+  for (const auto& s : shards)
+    if (s.of != of)
+      throw Error(path + ": shards of jobs of " + std::to_string(of) + " and " +
+                  std::to_string(s.of) + " ranks lie beside it (" + s.path +
+                  "); remove the set that does not belong");
+  return files;
+}
+
+void remove_recording(const std::string& path) {
+  std::vector<std::string> files = {path};
+  for (const auto& s : shards_of(path)) files.push_back(s.path);
+  // unfinished shards: STEM.rank-R-of-N.db.partial
+  namespace fs = std::filesystem;
+  const fs::path p(path);
+  const std::string prefix = p.stem().string() + ".rank-";
+  std::error_code ec;
+  for (const auto& entry :
+       fs::directory_iterator(p.has_parent_path() ? p.parent_path() : fs::path("."), ec)) {
+    const std::string name = entry.path().filename().string();
+    if (name.rfind(prefix, 0) == 0 && name.find(".db.partial") != std::string::npos)
+      fs::remove(entry.path(), ec);
+  }
+  for (const auto& f : files)
+    for (const char* suffix : {"", "-wal", "-shm", ".partial", ".partial-wal", ".partial-shm"})
+      fs::remove(f + suffix, ec);
 }
 
 }  // namespace forestpilot

@@ -217,6 +217,7 @@ struct SampleFilter {
   std::vector<int> iterations{};         // empty = every iteration
   std::vector<std::string> pilots{};     // segments flown by these pilots only; empty = any pilot
   std::vector<std::int64_t> segments{};  // these segments only (segment_id); empty = every one
+  std::vector<std::int64_t> flights{};   // these flights only (flight_id); empty = every one
   std::string label_source = "expert";   // Sample::label is this source's label
   bool require_label = true;             // only frames with a label of label_source
 };
@@ -253,6 +254,18 @@ struct EncodedImage {
   std::string encoding;
   std::vector<unsigned char> data;  // empty: the frame has no image
 };
+
+// A recording written by the ranks of an MPI job is a set of shards beside its name: rank r of N
+// (0-based, as mpirun counts) writes STEM.rank-r-of-N.db for STEM.db, each with a contiguous part
+// of the flights.
+// recording_files(path) is `path` when it exists, else its complete set of shards in rank order
+// (so that flights listed file by file are in flight order). Throws forestpilot::Error when
+// neither exists, naming a missing shard.
+std::string recording_shard(const std::string& path, int rank, int ranks);
+std::vector<std::string> recording_files(const std::string& path);
+// Removes `path` and any shards of it, with their SQLite side files and unfinished (.partial)
+// versions.
+void remove_recording(const std::string& path);
 
 // How many frames have a label of one source.
 struct LabelCoverage {
