@@ -49,6 +49,7 @@ add_subdirectory(src/forestpilot/dagger)
 add_subdirectory(src/forestpilot/field)
 add_subdirectory(src/forestpilot/studio)
 add_subdirectory(src/forestpilot/eval)
+add_subdirectory(src/forestpilot/cluster)
 
 add_subdirectory(apps)
 if(FORESTPILOT_BUILD_TESTS)

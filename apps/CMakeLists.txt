@@ -21,6 +21,7 @@ target_link_libraries(forestpilot PRIVATE
   forestpilot::pilots
   forestpilot::dagger
   forestpilot::eval
+  forestpilot::cluster
   forestpilot::field
   forestpilot::emulators
   forestpilot::studio

@@ -16,6 +16,7 @@
 #include "apps/run_options.hpp"
 #include "apps/studio_args.hpp"
 #include "apps/vehicle_args.hpp"
+#include "forestpilot/cluster/mpi_team.hpp"
 #include "forestpilot/core/error.hpp"
 #include "forestpilot/dagger/dagger.hpp"
 #include "forestpilot/field/drone_flight.hpp"
@@ -271,6 +272,7 @@ DaggerOptions dagger_options(const DaggerArgs& a, drivers::PersonAtKeys* person)
   o.label_fraction = a.label_fraction;
   o.recording = a.frames.options();
   o.threads = a.threads;
+  o.team = &process_team();  // the ranks of an mpirun job, or this process
   o.rollout.features = a.features.options();
   o.rollout.expert = a.expert.options();
   o.rollout.safety_takeover = !a.no_takeover;

@@ -11,6 +11,7 @@
 #include "apps/commands.hpp"
 #include "apps/run_options.hpp"
 #include "apps/vehicle_args.hpp"
+#include "forestpilot/cluster/mpi_team.hpp"
 #include "forestpilot/core/error.hpp"
 #include "forestpilot/eval/reproduce.hpp"
 #include "forestpilot/field/drone_flight.hpp"
@@ -117,6 +118,8 @@ void run_evaluate_drone(const EvaluateArgs& a) {
 }
 
 void run_evaluate(const EvaluateArgs& a) {
+  if (a.vehicle.is_drone() && process_team().size() > 1)
+    throw Error("evaluate on a drone runs in one process; start it without mpirun");
   if (a.vehicle.is_drone()) return run_evaluate_drone(a);
   cv::setNumThreads(0);
   if (!(a.distance_m > 0)) throw Error("--distance must be positive (m)");
@@ -127,6 +130,7 @@ void run_evaluate(const EvaluateArgs& a) {
   eo.threads = a.threads;
   eo.rollout.features = a.features.options();
   eo.rollout.expert = a.expert.options();
+  eo.team = &process_team();  // under mpirun the ranks share the test lines
   std::string error;
   if (!eo.is_valid(&error)) throw Error("evaluate: " + error);
   const sim::World world = sim::World::load(a.world, a.world_seed);
@@ -134,6 +138,7 @@ void run_evaluate(const EvaluateArgs& a) {
   const PilotFactory pilot =
       a.pilot.factory(eo.rollout.features.layout(), world_camera(world), &name);
   const EvaluationResult r = evaluate(world, pilot, name, eo, progress_line);
+  if (!eo.team->leader()) return;  // rank 0 has every flight
   if (!a.out.empty()) {
     std::ofstream out(a.out);
     out << r.to_json().dump(2) << "\n";
@@ -162,6 +167,7 @@ void run_reproduce(const ReproduceArgs& a) {
   o.out_dir = a.out;
   o.seed = a.seed;
   o.threads = a.threads;
+  o.team = &process_team();
   if (!a.experiments.empty()) o.experiments = a.experiments;
   std::string error;
   if (!o.is_valid(&error))  // name the option of what the options refuse
@@ -170,6 +176,7 @@ void run_reproduce(const ReproduceArgs& a) {
   progress_line(std::string("reproducing the paper's experiments") + (a.quick ? " (quick)" : "") +
                 " into " + a.out);
   const ReproduceResult r = reproduce(o, progress_line);
+  if (!o.team->leader()) return;
   for (const auto& ex : r.experiments) {
     std::printf("\n%s (%s):\n", ex.name.c_str(), ex.world.c_str());
     std::fputs(metrics_table(ex.test).c_str(), stdout);

@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <filesystem>
 
+#include "forestpilot/cluster/mpi_team.hpp"
 #include "forestpilot/core/error.hpp"
 #include "forestpilot/pilots/policy_pilot.hpp"
 #include "forestpilot/vision/windows.hpp"
@@ -173,6 +174,7 @@ RecorderOptions FrameArgs::options() const {
 }
 
 void progress_line(std::string_view line) {
+  if (!process_team().leader()) return;  // under mpirun: rank 0 speaks for the job
   static const auto start = std::chrono::steady_clock::now();
   const double t = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   std::fprintf(stderr, "[%7.1f s] %.*s\n", t, static_cast<int>(line.size()), line.data());

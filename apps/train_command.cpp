@@ -17,6 +17,7 @@
 
 #include "apps/commands.hpp"
 #include "apps/run_options.hpp"
+#include "forestpilot/cluster/mpi_team.hpp"
 #include "forestpilot/core/error.hpp"
 #include "forestpilot/core/stopwatch.hpp"
 #include "forestpilot/data/datasets.hpp"
@@ -61,19 +62,30 @@ void run_train(const TrainArgs& a) {
   const auto log = std::make_shared<spdlog::logger>(
       "train", std::make_shared<spdlog::sinks::stderr_color_sink_mt>());
   const auto progress = [&](std::string_view line) {
-    if (!a.quiet) log->info("{}", line);
+    if (!a.quiet && process_team().leader()) log->info("{}", line);
   };
   Stopwatch watch;
-  TrainingResult result = [&] {
+  // under mpirun the ranks share the recordings' flights; rank 0 solves and writes the model
+  const Team& team = process_team();
+  std::optional<TrainingResult> trained = [&]() -> std::optional<TrainingResult> {
     if (!a.csv.empty()) {
+      if (team.size() > 1)
+        throw Error("--csv: a CSV file is read by one process; train on it without mpirun");
       const CsvDataset csv(a.csv);
       const auto [nx, ny] = grid_of(a.grid.empty() ? "15x7" : a.grid);
       return csv.train(csv.paper_layout(nx, ny), options, progress);
     }
+    for (const auto& p : a.data) {
+      try {
+        recording_files(p);
+      } catch (const Error& e) {
+        throw Error(std::string("--data: ") + e.what());
+      }
+    }
     if (!a.grid.empty()) {
       const auto [nx, ny] = grid_of(a.grid);
       for (const auto& p : a.data) {
-        const RecordingReader reader(p);
+        const RecordingReader reader(recording_files(p).front());
         if (reader.layout().grid_x() != nx || reader.layout().grid_y() != ny)
           throw Error(p + ": holds features of layout '" + reader.layout().describe() +
                       "', not of a " + a.grid + " grid; drop --grid or record with that grid");
@@ -82,8 +94,10 @@ void run_train(const TrainArgs& a) {
     SampleFilter filter;
     filter.iterations = a.iterations;
     filter.label_source = a.label_source;
-    return train_on_recordings(a.data, filter, options, progress);
+    return train_on_recordings(a.data, filter, options, progress, team);
   }();
+  if (!trained) return;  // a rank other than 0: its share is in rank 0's model
+  TrainingResult& result = *trained;
   result.model.save(a.out);
 
   const TrainingSummary& s = result.summary;
@@ -98,8 +112,9 @@ void add_train_command(CLI::App& app) {
   auto args = std::make_shared<TrainArgs>();
   auto* cmd = app.add_subcommand(
       "train", "Train the linear controller by grouped ridge regression on recorded flights");
-  cmd->add_option("--data", args->data, "Recordings (SQLite) to train on, all of one layout")
-      ->check(CLI::ExistingFile);
+  cmd->add_option("--data", args->data,
+                  "Recordings (SQLite) to train on, all of one layout; a recording an MPI job "
+                  "wrote as shards (NAME.rank-R-of-N.db) by its NAME.db");
   cmd->add_option("--csv", args->csv,
                   "CSV of feature vectors instead: header 'radon[0],...,[flight,]label'")
       ->check(CLI::ExistingFile);

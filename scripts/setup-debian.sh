@@ -15,6 +15,7 @@ packages=(
   clang-format python3
   dpkg-dev file
   pybind11-dev python3-dev python3-numpy python3-pytest python3-matplotlib
+  libopenmpi-dev openmpi-bin
 )
 
 missing=()

@@ -417,7 +417,10 @@ class MeanLearner : public Learner {
  public:
   std::string name() const override { return "mean"; }
   nlohmann::json fingerprint() const override { return {{"learner", "mean"}}; }
-  FitSummary fit(const Dataset& data, const std::string& path, const ProgressFn&) const override {
+  // (one process only: a learner that shares its work over the ranks of an MPI job uses the team)
+  using Learner::fit;
+  FitSummary fit(const Dataset& data, const std::string& path, const ProgressFn&,
+                 const Team&) const override {
     double sum = 0.0;
     std::int64_t n = 0;
     data.for_each([&](int, std::span<const float>, double label) {

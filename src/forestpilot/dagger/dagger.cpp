@@ -1,5 +1,6 @@
 #include "forestpilot/dagger/dagger.hpp"
 
+#include <chrono>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -25,8 +26,8 @@ std::string policy_path(const std::string& dir, int n) {
   return (fs::path(dir) / ("policy-" + std::to_string(n) + ".json")).string();
 }
 
-void remove_db(const std::string& path) {
-  for (const char* suffix : {"", "-wal", "-shm"}) fs::remove(path + suffix);
+const Team& team_of(const DaggerOptions& options) {
+  return options.team ? *options.team : solo_team();
 }
 
 nlohmann::json expert_json(const ExpertOptions& e) {
@@ -75,30 +76,6 @@ nlohmann::json to_json(const IterationSummary& s) {
           {"imitation_mse",
            std::isnan(s.imitation_mse) ? nlohmann::json() : nlohmann::json(s.imitation_mse)},
           {"seconds", s.seconds}};
-}
-
-nlohmann::json to_json(const FitSummary& f) {
-  return {
-      {"learner", f.learner},
-      {"policy", f.policy_path},
-      {"samples", f.samples},
-      {"heldout_mse", std::isnan(f.heldout_mse) ? nlohmann::json() : nlohmann::json(f.heldout_mse)},
-      {"train_mse", std::isnan(f.train_mse) ? nlohmann::json() : nlohmann::json(f.train_mse)},
-      {"details", f.details}};
-}
-
-FitSummary fit_from_json(const nlohmann::json& j) {
-  auto number = [&](const char* key) {
-    return j.at(key).is_null() ? std::nan("") : j.at(key).get<double>();
-  };
-  FitSummary f;
-  f.learner = j.at("learner");
-  f.policy_path = j.at("policy");
-  f.samples = j.at("samples");
-  f.heldout_mse = number("heldout_mse");
-  f.train_mse = number("train_mse");
-  f.details = j.at("details");
-  return f;
 }
 
 IterationSummary iteration_from_json(const nlohmann::json& j) {
@@ -154,15 +131,26 @@ std::string fmt(double v, int precision = 1) {
   return os.str();
 }
 
-// Flies `specs` into a fresh recording `db` (complete only once renamed from .partial).
+// Flies `specs` into a fresh recording `db` (each file complete only once renamed from .partial).
+// On a team each rank flies its share into its shard of `db`; the results of every flight, in
+// order, are returned on rank 0 (the others get their own).
 std::vector<FlightResult> fly_and_record(const sim::World& world,
-                                         const std::vector<RolloutSpec>& specs,
+                                         const std::vector<RolloutSpec>& all_specs,
                                          const DaggerOptions& options, double beta,
                                          const std::string& db, const ProgressFn& progress,
-                                         const std::string& what) {
-  const std::string partial = db + ".partial";
-  remove_db(partial);
-  remove_db(db);
+                                         const std::string& given_what) {
+  const Team& team = team_of(options);
+  if (team.leader()) remove_recording(db);  // whatever an interrupted attempt left
+  team.barrier();
+  const auto [first, last] = team.share(static_cast<int>(all_specs.size()));
+  const std::vector<RolloutSpec> specs(all_specs.begin() + first, all_specs.begin() + last);
+  const std::string file = team.size() == 1 ? db : recording_shard(db, team.rank(), team.size());
+  const std::string what = team.size() == 1
+                               ? given_what
+                               : given_what + " (rank 0 of " + std::to_string(team.size()) + ", " +
+                                     std::to_string(specs.size()) + " of " +
+                                     std::to_string(all_specs.size()) + " flights)";
+  const std::string partial = file + ".partial";
   RolloutOptions ro = options.rollout;
   ro.beta = beta;
   std::vector<FlightResult> results;
@@ -184,7 +172,7 @@ std::vector<FlightResult> fly_and_record(const sim::World& world,
     results =
         runner(world, specs, ro, options.threads, {&recorder, &mutex}, [&](const FlightResult& r) {
           ++done;
-          if (progress)
+          if (progress && team.leader())
             progress(what + ": flight " + std::to_string(done) + "/" +
                      std::to_string(specs.size()) + " done, " + fmt(r.distance_m) + " m, " +
                      std::to_string(r.collisions.size()) + " collisions, " +
@@ -194,7 +182,15 @@ std::vector<FlightResult> fly_and_record(const sim::World& world,
   // the recording is complete: a resumed run may use it from here on (its WAL, if SQLite left
   // one, moves with it)
   for (const char* suffix : {"-wal", "-shm", ""})
-    if (fs::exists(partial + suffix)) fs::rename(partial + suffix, db + suffix);
+    if (fs::exists(partial + suffix)) fs::rename(partial + suffix, file + suffix);
+  if (team.size() == 1) return results;
+  nlohmann::json mine = nlohmann::json::array();
+  for (const auto& r : results) mine.push_back(to_json(r));
+  const std::vector<std::string> parts = team.gather(mine.dump());
+  if (!team.leader()) return results;
+  results.clear();
+  for (const auto& part : parts)
+    for (const auto& r : nlohmann::json::parse(part)) results.push_back(flight_result_from_json(r));
   return results;
 }
 
@@ -204,12 +200,44 @@ FitSummary train(const std::vector<std::string>& dbs, const DaggerOptions& optio
   SampleFilter filter;
   filter.label_source = options.label_source;
   const RecordingDataset data(dbs, filter);
-  return options.learner->fit(data, policy, progress);
+  const Team& team = team_of(options);
+  return options.learner->fit(data, policy, team.leader() ? progress : ProgressFn(), team);
 }
 
-// The label stage: how many of the frames of `db` have a label of the run's source.
+// The label stage: how many of the frames of `db` (all its shards) have a label of the run's
+// source.
 LabelCoverage label_coverage(const std::string& db, const DaggerOptions& options) {
-  return RecordingReader(db).label_coverage(options.label_source);
+  LabelCoverage total;
+  for (const auto& file : recording_files(db)) {
+    const LabelCoverage c = RecordingReader(file).label_coverage(options.label_source);
+    total.frames += c.frames;
+    total.labelled += c.labelled;
+  }
+  return total;
+}
+
+// The directory of the run is one that every rank sees: rank 0 writes a token there, which every
+// other rank must read back.
+void check_shared_directory(const DaggerOptions& options) {
+  const Team& team = team_of(options);
+  if (team.size() == 1) return;
+  const fs::path check = fs::path(options.out_dir) / ".ranks";
+  std::string token;
+  if (team.leader()) {
+    token = std::to_string(std::chrono::steady_clock::now().time_since_epoch().count());
+    std::ofstream(check) << token;
+  }
+  team.broadcast(token);
+  team.barrier();
+  std::string seen;
+  std::ifstream(check) >> seen;
+  if (seen != token)
+    throw Error("rank " + std::to_string(team.rank()) + " of " + std::to_string(team.size()) +
+                " does not see " + check.string() +
+                " that rank 0 wrote: --out must be a directory every rank shares (a network "
+                "filesystem on a cluster; docs/cluster.md)");
+  team.barrier();
+  if (team.leader()) fs::remove(check);
 }
 
 }  // namespace
@@ -232,6 +260,12 @@ bool DaggerOptions::is_valid(std::string* error) const {
   std::string why;
   if (!rollout.is_valid(&why)) return fail("rollout: " + why);
   if (!recording.is_valid(&why)) return fail("recording: " + why);
+  if (team && team->size() > 1 && runner)
+    return fail("a drone flies in one process: start the run without mpirun");
+  if (team && team->size() > 1 && label_source != "expert")
+    return fail("labels of '" + label_source +
+                "' are written in one process (a person relabels in the studio): start the run "
+                "without mpirun");
   return true;
 }
 
@@ -351,15 +385,34 @@ DaggerSummary run_dagger(const DaggerOptions& given, const ProgressFn& progress)
   // every training line is in the training area, before anything is flown
   if (!world.params().arena)
     iteration_flights(world, options, options.iterations, options.distance_per_iteration_m);
+  const Team& team = team_of(options);
+  const ProgressFn say = team.leader() ? progress : ProgressFn();
   fs::create_directories(options.out_dir);
-  nlohmann::json state = load_state(options);
-  if (options.resume && progress) {
+  check_shared_directory(options);
+  // rank 0 keeps the state; every change reaches the other ranks
+  nlohmann::json state;
+  auto commit = [&] {
+    std::string text;
+    if (team.leader()) {
+      write_state(options.out_dir, state);
+      text = state.dump();
+    }
+    if (team.size() == 1) return;
+    team.broadcast(text);
+    state = nlohmann::json::parse(text);
+  };
+  {
+    std::string text;
+    if (team.leader()) text = load_state(options).dump();
+    team.broadcast(text);
+    state = nlohmann::json::parse(text);
+  }
+  if (options.resume && say) {
     int it = 1;
     while (it <= options.iterations && pending_stage(state, it).empty()) ++it;
-    progress(it > options.iterations
-                 ? "resuming " + options.out_dir + ": every iteration is done"
-                 : "resuming " + options.out_dir + " at iteration " + std::to_string(it) +
-                       ", stage " + pending_stage(state, it));
+    say(it > options.iterations ? "resuming " + options.out_dir + ": every iteration is done"
+                                : "resuming " + options.out_dir + " at iteration " +
+                                      std::to_string(it) + ", stage " + pending_stage(state, it));
   }
 
   DaggerSummary summary;
@@ -375,10 +428,13 @@ DaggerSummary run_dagger(const DaggerOptions& given, const ProgressFn& progress)
     // 1. collect
     if (it <= static_cast<int>(state["iterations"].size())) {
       s = iteration_from_json(state["iterations"][it - 1]["collect"]);
-      if (!fs::exists(dbs.back()))
+      try {
+        recording_files(dbs.back());
+      } catch (const Error& e) {
         throw Error(options.out_dir + ": iteration " + std::to_string(it) +
-                    " is recorded as collected but " + dbs.back() +
-                    " is missing; remove the directory to start over");
+                    " is recorded as collected but its recording is missing (" + e.what() +
+                    "); restore it or remove the directory to start over");
+      }
     } else {
       s.iteration = it;
       auto specs = iteration_flights(world, options, it, options.distance_per_iteration_m);
@@ -391,56 +447,58 @@ DaggerSummary run_dagger(const DaggerOptions& given, const ProgressFn& progress)
       }
       const double beta =
           it >= 2 && it - 2 < static_cast<int>(options.beta.size()) ? options.beta[it - 2] : 0.0;
-      s.results = fly_and_record(world, specs, options, beta, dbs.back(), progress,
+      s.results = fly_and_record(world, specs, options, beta, dbs.back(), say,
                                  what + " (" + s.pilot + " flies)");
       add_results(s, s.results);
       s.seconds = watch.elapsed();
       state["iterations"].push_back({{"iteration", it}, {"collect", to_json(s)}});
-      write_state(options.out_dir, state);
+      commit();
+      if (!team.leader()) s = iteration_from_json(state["iterations"][it - 1]["collect"]);
     }
-    auto& entry = state["iterations"][it - 1];
+    // (looked up again after every commit: a rank other than 0 gets a new state object)
+    auto entry = [&]() -> nlohmann::json& { return state["iterations"][it - 1]; };
 
     // 2. label: every frame (or label_fraction of them) labelled by the run's source
     const LabelCoverage coverage = label_coverage(dbs.back(), options);
     s.labelled = coverage.labelled;
     if (static_cast<double>(coverage.labelled) <
         options.label_fraction * static_cast<double>(coverage.frames)) {
-      entry.erase("label");
-      entry.erase("train");
-      write_state(options.out_dir, state);
+      entry().erase("label");
+      entry().erase("train");
+      commit();
       summary.pending = what + " waits for labels: " + std::to_string(coverage.labelled) + " of " +
                         std::to_string(coverage.frames) + " frames of " + dbs.back() +
                         " are labelled by '" + options.label_source + "' (" +
                         fmt(100 * options.label_fraction, 0) +
                         "% needed); add them to its labels table, then run again with --resume";
-      if (progress) progress(summary.pending);
+      if (say) say(summary.pending);
       summary.iterations.push_back(std::move(s));
       summary.seconds = total.elapsed();
       return summary;
     }
-    if (!entry.contains("label")) {
-      entry["label"] = {{"source", options.label_source},
-                        {"frames", coverage.frames},
-                        {"labelled", coverage.labelled}};
-      write_state(options.out_dir, state);
+    if (!entry().contains("label")) {
+      entry()["label"] = {{"source", options.label_source},
+                          {"frames", coverage.frames},
+                          {"labelled", coverage.labelled}};
+      commit();
     }
 
     // 3. train pi_it on everything so far
     s.model_path = policy_path(options.out_dir, it);
-    if (entry.contains("train") && fs::exists(s.model_path)) {
-      s.training = fit_from_json(entry["train"]);
-      if (progress) progress(what + ": done before, resumed");
+    if (entry().contains("train") && fs::exists(s.model_path)) {
+      s.training = fit_summary_from_json(entry()["train"]);
+      if (say) say(what + ": done before, resumed");
     } else {
       s.training = train(dbs, options, s.model_path, progress);
       s.seconds += watch.elapsed();
-      entry["collect"]["seconds"] = s.seconds;
-      entry["train"] = to_json(s.training);
-      write_state(options.out_dir, state);
-      if (progress)
-        progress(what + ": " + fmt(s.distance_m) + " m, " + std::to_string(s.collisions) +
-                 " collisions, " + std::to_string(s.interventions) + " interventions; trained " +
-                 s.model_path + " on " + std::to_string(s.training.samples) + " frames (" +
-                 s.training.learner + ")");
+      entry()["collect"]["seconds"] = s.seconds;
+      entry()["train"] = to_json(s.training);
+      commit();
+      if (say)
+        say(what + ": " + fmt(s.distance_m) + " m, " + std::to_string(s.collisions) +
+            " collisions, " + std::to_string(s.interventions) + " interventions; trained " +
+            s.model_path + " on " + std::to_string(s.training.samples) + " frames (" +
+            s.training.learner + ")");
     }
     previous = s.model_path;
     summary.iterations.push_back(std::move(s));
@@ -467,16 +525,16 @@ DaggerSummary run_dagger(const DaggerOptions& given, const ProgressFn& progress)
       spec.pilot_name = name;
     }
     const auto results = fly_and_record(world, specs, options, 0.0,
-                                        (fs::path(options.out_dir) / "validation.db").string(),
-                                        progress, "validation of " + name);
+                                        (fs::path(options.out_dir) / "validation.db").string(), say,
+                                        "validation of " + name);
     IterationSummary v;
     v.iteration = last;
     v.pilot = name;
     add_results(v, results);
     state["validation"] = to_json(v);
     state["validation"]["policy"] = last;
-    summary.validation = std::move(v);
-    write_state(options.out_dir, state);
+    commit();
+    summary.validation = team.leader() ? std::move(v) : iteration_from_json(state["validation"]);
   }
   summary.policy_scores.push_back(summary.validation.imitation_mse);
   // the best score; none known (no expert labels: a person teaches): the last policy

@@ -18,6 +18,12 @@
 //             simulated expert's labels (a person teaches) the scores are unknown: the last
 //             policy is returned.
 //
+// On the ranks of an MPI job (options.team; docs/cluster.md) every rank flies its contiguous share
+// of each stage's flights into its own shard of the recording (recording_shard()), rank 0 gathers
+// the results and keeps state.json, the learner reduces the statistics of every rank (the same
+// model bit for bit as one process), and every rank reads the policy for the next stage from
+// OUT_DIR, which must be a directory all ranks share.
+//
 // state.json records each finished stage. --resume continues at whichever stage is pending and
 // says which; a resumed run repeats no finished stage and gives the same policies as an
 // uninterrupted one; the thread count changes nothing either.
@@ -30,6 +36,7 @@
 #include <vector>
 
 #include "forestpilot/core/progress.hpp"
+#include "forestpilot/core/team.hpp"
 #include "forestpilot/dagger/rollout.hpp"
 #include "forestpilot/data/recording.hpp"
 #include "forestpilot/learning/learner.hpp"
@@ -59,6 +66,9 @@ struct DaggerOptions {
   // (recorded in the recordings, so the policies carry it); empty = the world's.
   FlightRunner runner;
   std::optional<CameraSpec> camera;
+  // The processes of the run (core/team.hpp): null = this one alone. Every rank calls run_dagger
+  // with the same options; the summary is complete on rank 0.
+  const Team* team = nullptr;
   bool is_valid(std::string* error) const;
   // JPEG frames (quality 90) at the camera size: what a person needs to relabel a flight.
   static RecorderOptions default_recording();

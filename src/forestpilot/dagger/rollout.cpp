@@ -202,4 +202,70 @@ std::vector<FlightResult> run_rollouts(const sim::World& world,
   return results;
 }
 
+nlohmann::json to_json(const FlightResult& r) {
+  const RolloutSpec& s = r.spec;
+  nlohmann::json collisions = nlohmann::json::array();
+  for (const auto& c : r.collisions)
+    collisions.push_back({c.obstacle_id, static_cast<int>(c.kind), c.thin_tree, c.time_s, c.x_m,
+                          c.y_m, c.obstacle_x_m, c.obstacle_y_m, c.respawn_x_m, c.respawn_y_m});
+  nlohmann::json trajectory = nlohmann::json::array();
+  for (const auto& p : r.trajectory)
+    trajectory.push_back({p.time_s, p.x_m, p.y_m, p.command, p.intervention});
+  return {{"spec",
+           {s.flight_id, s.iteration, s.seed, s.scenario, s.start_x_m, s.start_y_m, s.distance_m,
+            s.max_time_s, s.pilot_name}},
+          {"distance_m", r.distance_m},
+          {"flight_time_s", r.flight_time_s},
+          {"steps", r.steps},
+          {"interventions", r.interventions},
+          {"segments", r.segments},
+          {"goal_reached", r.goal_reached},
+          {"collisions", collisions},
+          {"imitation_sse", r.imitation_sse},
+          {"labelled", r.labelled},
+          {"trajectory", trajectory},
+          {"times", {r.times.features_s, r.times.pilot_s, r.times.vehicle_s}}};
+}
+
+FlightResult flight_result_from_json(const nlohmann::json& j) {
+  FlightResult r;
+  const auto& s = j.at("spec");
+  r.spec.flight_id = s.at(0);
+  r.spec.iteration = s.at(1);
+  r.spec.seed = s.at(2);
+  r.spec.scenario = s.at(3);
+  r.spec.start_x_m = s.at(4);
+  r.spec.start_y_m = s.at(5);
+  r.spec.distance_m = s.at(6);
+  r.spec.max_time_s = s.at(7);
+  r.spec.pilot_name = s.at(8);
+  r.distance_m = j.at("distance_m");
+  r.flight_time_s = j.at("flight_time_s");
+  r.steps = j.at("steps");
+  r.interventions = j.at("interventions");
+  r.segments = j.at("segments");
+  r.goal_reached = j.at("goal_reached");
+  for (const auto& c : j.at("collisions")) {
+    sim::CollisionEvent e;
+    e.obstacle_id = c.at(0);
+    e.kind = static_cast<sim::ObstacleKind>(c.at(1).get<int>());
+    e.thin_tree = c.at(2);
+    e.time_s = c.at(3);
+    e.x_m = c.at(4);
+    e.y_m = c.at(5);
+    e.obstacle_x_m = c.at(6);
+    e.obstacle_y_m = c.at(7);
+    e.respawn_x_m = c.at(8);
+    e.respawn_y_m = c.at(9);
+    r.collisions.push_back(e);
+  }
+  r.imitation_sse = j.at("imitation_sse");
+  r.labelled = j.at("labelled");
+  for (const auto& p : j.at("trajectory"))
+    r.trajectory.push_back({p.at(0), p.at(1), p.at(2), p.at(3), p.at(4)});
+  const auto& t = j.at("times");
+  r.times = {t.at(0), t.at(1), t.at(2)};
+  return r;
+}
+
 }  // namespace forestpilot

@@ -14,6 +14,7 @@
 #include <functional>
 #include <memory>
 #include <mutex>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 #include <vector>
@@ -89,6 +90,11 @@ struct FlightResult {
 // How run_rollout() sets a flight up, for a loop of its own over the same flight (the Python
 // module's environment): the simulator's options (vehicle seed, start, free start), the expert's
 // (its seed), and the time limit (s).
+// A flight's result as JSON and back (exactly: results travel between the ranks of an MPI job).
+// The spec's pilot factory does not travel: the result's spec has none.
+nlohmann::json to_json(const FlightResult& result);
+FlightResult flight_result_from_json(const nlohmann::json& j);
+
 sim::SimOptions rollout_vehicle_options(const RolloutSpec& spec, const RolloutOptions& options);
 ExpertOptions rollout_expert_options(const RolloutSpec& spec, const RolloutOptions& options);
 double rollout_time_limit_s(const sim::World& world, const RolloutSpec& spec);

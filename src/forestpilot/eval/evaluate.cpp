@@ -74,13 +74,43 @@ std::vector<RolloutSpec> test_flights(const sim::World& world, const EvaluationO
   return specs;
 }
 
+namespace {
+
+nlohmann::json metrics_json(const MetricsTotals& m) {
+  return {m.flights,          m.distance_m,
+          m.failures,         m.trees_passed,
+          m.actively_avoided, m.flights_with_intervention,
+          m.interventions,    m.steps,
+          m.strong_steps};
+}
+
+MetricsTotals metrics_from_json(const nlohmann::json& j) {
+  MetricsTotals m;
+  m.flights = j.at(0);
+  m.distance_m = j.at(1);
+  m.failures = j.at(2);
+  m.trees_passed = j.at(3);
+  m.actively_avoided = j.at(4);
+  m.flights_with_intervention = j.at(5);
+  m.interventions = j.at(6);
+  m.steps = j.at(7);
+  m.strong_steps = j.at(8);
+  return m;
+}
+
+}  // namespace
+
 EvaluationResult evaluate(const sim::World& world, const PilotFactory& pilot,
                           const std::string& name, const EvaluationOptions& options,
                           const ProgressFn& progress) {
   std::string error;
   if (!options.is_valid(&error)) throw Error("evaluation options: " + error);
   Stopwatch watch;
-  auto specs = test_flights(world, options);
+  const Team& team = options.team ? *options.team : solo_team();
+  const std::vector<RolloutSpec> all_specs = test_flights(world, options);
+  const auto [first, last] = team.share(static_cast<int>(all_specs.size()));
+  std::vector<RolloutSpec> specs(all_specs.begin() + first, all_specs.begin() + last);
+  const std::int64_t first_id = specs.empty() ? 0 : specs.front().flight_id;
   for (auto& s : specs) {
     s.pilot = pilot;
     s.pilot_name = name;
@@ -102,21 +132,44 @@ EvaluationResult evaluate(const sim::World& world, const PilotFactory& pilot,
   result.flights = run_rollouts(
       world, specs, options.rollout, options.threads, {}, make, [&](const FlightResult& r) {
         // the flight is over: its observer can be read now
-        const std::size_t i = static_cast<std::size_t>(r.spec.flight_id - 500001);
+        const std::size_t i = static_cast<std::size_t>(r.spec.flight_id - first_id);
         per_flight[i] = observers[i]->finish(r.distance_m);
         per_flight[i].flights_with_intervention = r.interventions > 0;
         types[i] = observers[i]->failure_types();
         observers[i].reset();
         ++done;
-        if (progress)
+        if (progress && team.leader())
           progress("evaluate " + name + ": flight " + std::to_string(done) + "/" +
-                   std::to_string(specs.size()) + ", " +
-                   std::to_string(per_flight[i].failure_count()) + " failures in " +
+                   std::to_string(specs.size()) + (team.size() > 1 ? " (rank 0's share)" : "") +
+                   ", " + std::to_string(per_flight[i].failure_count()) + " failures in " +
                    std::to_string(static_cast<int>(r.distance_m)) + " m");
       });
+  if (team.size() > 1) {
+    // every rank's flights, in flight order, on rank 0
+    nlohmann::json mine = nlohmann::json::array();
+    for (std::size_t i = 0; i < specs.size(); ++i) {
+      nlohmann::json kinds = nlohmann::json::array();
+      for (FailureType t : types[i]) kinds.push_back(static_cast<int>(t));
+      mine.push_back({{"flight", forestpilot::to_json(result.flights[i])},
+                      {"metrics", metrics_json(per_flight[i])},
+                      {"failure_types", kinds}});
+    }
+    const std::vector<std::string> parts = team.gather(mine.dump());
+    if (!team.leader()) return result;
+    result.flights.clear();
+    per_flight.clear();
+    types.clear();
+    for (const auto& part : parts)
+      for (const auto& f : nlohmann::json::parse(part)) {
+        result.flights.push_back(flight_result_from_json(f.at("flight")));
+        per_flight.push_back(metrics_from_json(f.at("metrics")));
+        types.emplace_back();
+        for (int t : f.at("failure_types")) types.back().push_back(static_cast<FailureType>(t));
+      }
+  }
   double sse = 0.0;
   std::int64_t labelled = 0;
-  for (std::size_t i = 0; i < specs.size(); ++i) {
+  for (std::size_t i = 0; i < result.flights.size(); ++i) {
     result.totals += per_flight[i];
     result.failure_types.insert(result.failure_types.end(), types[i].begin(), types[i].end());
     sse += result.flights[i].imitation_sse;

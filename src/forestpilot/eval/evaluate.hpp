@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "forestpilot/core/progress.hpp"
+#include "forestpilot/core/team.hpp"
 #include "forestpilot/dagger/rollout.hpp"
 #include "forestpilot/eval/metrics.hpp"
 
@@ -24,6 +25,9 @@ struct EvaluationOptions {
   int flights_per_seed = 1;
   int threads = 2;
   RolloutOptions rollout;  // features, expert (labels); takeover off by default
+  // The processes of the run (core/team.hpp): null = this one. Each rank flies its contiguous
+  // share of the test lines; the result is complete on rank 0 (the same as one process gives).
+  const Team* team = nullptr;
   EvaluationOptions();
   bool is_valid(std::string* error) const;
 };

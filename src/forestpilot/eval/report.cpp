@@ -200,21 +200,21 @@ cv::Mat contribution_by_strength(const Policy& policy, const FeatureAttribution&
                                          "0..0.25", "0.25..0.5",   ">0.5"};
   std::vector<std::vector<double>> sums(groups, std::vector<double>(bins.size(), 0.0));
   std::vector<int> counts(bins.size(), 0);
-  RecordingReader reader(db);
   std::int64_t n = 0;
-  reader.for_each_sample({}, [&](const Sample& s) {
-    const double u = policy.predict(s.features);
-    const int b = u < -0.5 ? 0 : u < -0.25 ? 1 : u < 0 ? 2 : u < 0.25 ? 3 : u < 0.5 ? 4 : 5;
-    const auto c = window_contributions(attribution, layout, s.features);
-    for (int gi = 0; gi < groups; ++gi) {
-      double total = 0.0;
-      for (int k = 0; k <= layout.window_count(); ++k)
-        total += c[static_cast<std::size_t>(k) * groups + gi];
-      sums[gi][b] += std::abs(total);
-    }
-    ++counts[b];
-    ++n;
-  });
+  for (const auto& file : recording_files(db))  // one file, or the shards of an MPI job
+    RecordingReader(file).for_each_sample({}, [&](const Sample& s) {
+      const double u = policy.predict(s.features);
+      const int b = u < -0.5 ? 0 : u < -0.25 ? 1 : u < 0 ? 2 : u < 0.25 ? 3 : u < 0.5 ? 4 : 5;
+      const auto c = window_contributions(attribution, layout, s.features);
+      for (int gi = 0; gi < groups; ++gi) {
+        double total = 0.0;
+        for (int k = 0; k <= layout.window_count(); ++k)
+          total += c[static_cast<std::size_t>(k) * groups + gi];
+        sums[gi][b] += std::abs(total);
+      }
+      ++counts[b];
+      ++n;
+    });
   std::vector<plots::Series> series;
   const cv::Scalar colors[] = {{180, 110, 40}, {40, 140, 250},  {40, 200, 230}, {70, 170, 70},
                                {150, 80, 150}, {120, 120, 120}, {60, 60, 200}};
@@ -502,7 +502,13 @@ void write_report(const ReproduceResult& result, const std::string& dir,
       const fs::path last_db =
           fs::path(ex.dagger.iterations.back().model_path).parent_path() /
           ("iteration-" + std::to_string(ex.dagger.iterations.back().iteration) + ".db");
-      if (attribution && fs::exists(last_db)) {
+      bool recorded = true;
+      try {
+        recording_files(last_db.string());
+      } catch (const Error&) {
+        recorded = false;
+      }
+      if (attribution && recorded) {
         std::string note;
         save(out / "figures" / ("contribution_by_strength_" + tag + ".png"),
              contribution_by_strength(*policy, *attribution, last_db.string(), &note));

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <nlohmann/json.hpp>
 
 #include "forestpilot/core/error.hpp"
@@ -88,8 +89,9 @@ ExperimentResult run_experiment(const std::string& name, const std::string& worl
     throw Error(name + ": world '" + world_name + "' " +
                 (world.params().arena ? "is an arena" : "is not an arena (arena: true)"));
   ex.speed_mps = world.params().vehicle.forward_speed_mps;
+  const Team& team = options.team ? *options.team : solo_team();
   auto say = [&](const std::string& line) {
-    if (progress) progress(name + ": " + line);
+    if (progress && team.leader()) progress(name + ": " + line);
   };
 
   // DAgger, then behaviour cloning with as many labelled frames
@@ -103,13 +105,15 @@ ExperimentResult run_experiment(const std::string& name, const std::string& worl
   d.rollout.features.grid_x = scale.grid_x;
   d.rollout.features.grid_y = scale.grid_y;
   d.out_dir = (dir / "dagger").string();
+  d.team = options.team;
   d.resume = fs::exists(dir / "dagger" / "state.json");
   ex.dagger = run_dagger(d, [&](std::string_view l) { say(std::string(l)); });
   if (!ex.dagger.pending.empty()) throw Error(name + ": " + ex.dagger.pending);
   DaggerOptions bc = d;
   bc.out_dir = (dir / "cloning").string();
   bc.resume = false;
-  fs::remove_all(bc.out_dir);
+  if (team.leader()) fs::remove_all(bc.out_dir);
+  team.barrier();
   ex.cloning = run_behaviour_cloning(bc, ex.dagger.labelled_frames,
                                      [&](std::string_view l) { say(std::string(l)); });
 
@@ -118,6 +122,7 @@ ExperimentResult run_experiment(const std::string& name, const std::string& worl
   eo.rollout.features = d.rollout.features;
   eo.rollout.expert = d.rollout.expert;
   eo.threads = options.threads;
+  eo.team = options.team;
   // the test seeds: the run's, and in the arena one more per extra pass over the scenarios
   eo.seeds = {options.seed};
   if (world.params().arena)
@@ -156,7 +161,7 @@ ExperimentResult run_experiment(const std::string& name, const std::string& worl
   for (const auto& r : ex.per_iteration) j["per_iteration"].push_back(r.to_json());
   for (const auto& r : ex.test) j["test"].push_back(r.to_json());
   for (const auto& r : ex.test_second) j["test_" + second_world].push_back(r.to_json());
-  save_json(dir / "evaluation.json", j);
+  if (team.leader()) save_json(dir / "evaluation.json", j);
   say("\n" + metrics_table(ex.test));
   return ex;
 }
@@ -179,7 +184,10 @@ class WithoutGroup : public Dataset {
   std::vector<std::string> sources() const override { return data_.sources(); }
   std::vector<int> iterations() const override { return data_.iterations(); }
   void for_each(const Visit& visit) const override {
-    data_.for_each([&](int flight, std::span<const float> features, double label) {
+    for_each_in(0, std::numeric_limits<int>::max(), visit);
+  }
+  void for_each_in(int first, int last, const Visit& visit) const override {
+    data_.for_each_in(first, last, [&](int flight, std::span<const float> features, double label) {
       std::copy(features.begin(), features.end(), x_.begin());
       for (int i : zero_) x_[i] = 0.0f;
       visit(flight, x_, label);
@@ -195,7 +203,8 @@ class WithoutGroup : public Dataset {
 }  // namespace
 
 std::vector<AblationRow> feature_ablation(const std::vector<std::string>& recordings,
-                                          const std::function<void(std::string_view)>& progress) {
+                                          const std::function<void(std::string_view)>& progress,
+                                          const Team& team) {
   if (recordings.empty()) throw Error("feature ablation: no recordings");
   const RecordingDataset data(recordings, SampleFilter{});
   std::vector<AblationRow> rows;
@@ -203,14 +212,19 @@ std::vector<AblationRow> feature_ablation(const std::vector<std::string>& record
   for (const std::string removed : {"none", "radon", "structure_tensor", "laws", "flow"}) {
     const int group = data.layout().find_group(removed);
     if (removed != "none" && group < 0) continue;
-    const TrainingResult result = group < 0 ? RidgeLearner(to).fit_model(data)
-                                            : RidgeLearner(to).fit_model(WithoutGroup(data, group));
+    // on a team every rank adds its share of the flights; rank 0 solves (the lambda it fixes for
+    // the next fits changes nothing in the other ranks' part)
+    const std::optional<TrainingResult> fitted =
+        group < 0 ? RidgeLearner(to).fit_model(data, {}, team)
+                  : RidgeLearner(to).fit_model(WithoutGroup(data, group), {}, team);
+    if (!fitted) continue;
+    const TrainingResult& result = *fitted;
     if (!to.lambda) to.lambda = result.summary.lambda;
     AblationRow row;
     row.removed = removed;
     row.heldout_mse = result.summary.heldout_mse;
     rows.push_back(row);
-    if (progress)
+    if (progress && team.leader())
       progress("ablation: without " + removed + ": held-out MSE " +
                std::to_string(row.heldout_mse));
   }
@@ -229,6 +243,7 @@ ReproduceResult reproduce(const ReproduceOptions& options,
                  : options.quick ? ExperimentScale::quick()
                                  : ExperimentScale::paper();
   const auto& s = result.scale;
+  const Team& team = options.team ? *options.team : solo_team();
   fs::create_directories(options.out_dir);
   auto wants = [&](const std::string& e) {
     return std::find(options.experiments.begin(), options.experiments.end(), e) !=
@@ -249,11 +264,11 @@ ReproduceResult reproduce(const ReproduceOptions& options,
     std::vector<std::string> dbs;
     for (int it = 1; it <= 3; ++it)
       dbs.push_back((dagger / ("iteration-" + std::to_string(it) + ".db")).string());
-    result.ablation = feature_ablation(dbs, progress);
+    result.ablation = feature_ablation(dbs, progress, team);
     result.ablation_data = "the arena's three DAgger iterations, lambda of the full model";
   }
   result.seconds = watch.elapsed();
-  write_report(result, options.out_dir, progress);
+  if (team.leader()) write_report(result, options.out_dir, progress);
   return result;
 }
 

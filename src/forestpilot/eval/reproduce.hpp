@@ -54,6 +54,9 @@ struct ReproduceOptions {
   std::uint64_t seed = 1;
   int threads = 2;
   std::vector<std::string> experiments = {"arena", "park", "dense", "features"};
+  // The processes of the run (core/team.hpp): null = this one. Every rank calls reproduce();
+  // rank 0 writes the report.
+  const Team* team = nullptr;
   bool is_valid(std::string* error) const;
 };
 
@@ -95,7 +98,9 @@ ReproduceResult reproduce(const ReproduceOptions& options,
 
 // The ablation: ridge on `recordings` with each visual group's features held constant (so its
 // weights are 0), held-out MSE against the full model. Same split and lambda rule as training.
+// On a team (an MPI job) every rank calls it; the rows are rank 0's (empty on the others).
 std::vector<AblationRow> feature_ablation(const std::vector<std::string>& recordings,
-                                          const std::function<void(std::string_view)>& progress);
+                                          const std::function<void(std::string_view)>& progress,
+                                          const Team& team = solo_team());
 
 }  // namespace forestpilot

@@ -534,17 +534,22 @@ def controls(args):
         check(s["device"] == "gamepad" and abs(s["command"] + 0.5) < 0.1,
               f"a gamepad's stick half right commands {s['command']:.2f} (-0.5)")
         d.execute_script("navigator.getGamepads = () => [];")
-        # slowdown: frames per second at 1x and 5x slower (10 Hz control)
+        # slowdown: frames per second at 1x and 5x slower (10 Hz control), from the page's own
+        # times of the frame changes (each change labels the frame it replaces), so that the
+        # window's edges do not count: a 2 s window at 2 frames/s holds 3 to 5 changes
         rates = {}
-        for slowdown in ("1", "5"):
+        for slowdown, window_s in (("1", 1.5), ("5", 3.5)):
             d.execute_script("const s = document.getElementById('slowdown'); s.value = arguments[0];"
                              "s.dispatchEvent(new Event('change', {bubbles: true}));", slowdown)
             d.execute_script("document.getElementById('home').click()")
+            before = d.execute_script("return window.studio.labelLog.length")
             ActionChains(d).send_keys(" ").perform()
-            start_index, start = state(d)["index"], time.time()
-            time.sleep(2.0)
-            rates[slowdown] = (state(d)["index"] - start_index) / (time.time() - start)
+            time.sleep(window_s)
             ActionChains(d).send_keys(" ").perform()
+            changes = d.execute_script("return window.studio.labelLog.slice(arguments[0])", before)
+            times = [c["at"] for c in changes]
+            rates[slowdown] = ((len(times) - 1) * 1000.0 / (times[-1] - times[0])
+                               if len(times) >= 3 else 0.0)
         check(7.0 < rates["1"] < 11.0 and 1.5 < rates["5"] < 2.3,
               f"replayed at {rates['1']:.1f} frames/s at 1x and {rates['5']:.1f} at 5x slower (10 and 2)")
         # rewind 2 s while playing: 20 frames back, still playing; replayed frames are labelled again
