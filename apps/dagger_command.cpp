@@ -237,8 +237,7 @@ struct DaggerArgs {
   double distance_m = 400.0;
   int flights = 4;
   std::vector<double> beta;
-  std::string learner = "ridge";
-  std::string lambda = "auto";
+  LearnerArgs learner;
   std::string label_source = "expert";
   double label_fraction = 1.0;
   int threads = 2;
@@ -261,13 +260,7 @@ DaggerOptions dagger_options(const DaggerArgs& a, drivers::PersonAtKeys* person)
   o.distance_per_iteration_m = a.distance_m;
   o.flights_per_iteration = a.flights;
   o.beta = a.beta;
-  nlohmann::json learner_options = nlohmann::json::object();
-  if (const auto lambda = parse_lambda(a.lambda)) learner_options["lambda"] = *lambda;
-  try {
-    o.learner = make_learner(a.learner, learner_options);
-  } catch (const Error& e) {
-    throw Error(std::string("--learner: ") + e.what());
-  }
+  o.learner = a.learner.make();
   o.label_source = a.label_source;
   o.label_fraction = a.label_fraction;
   o.recording = a.frames.options();
@@ -368,10 +361,7 @@ void add_dagger_command(CLI::App& app) {
   cmd->add_option("--flights", a->flights, "Flights per iteration (outdoors)")
       ->capture_default_str();
   cmd->add_option("--beta", a->beta, "beta_n for iterations 2, 3, ... (default 0)")->delimiter(',');
-  cmd->add_option("--learner", a->learner, "The train stage's learner: ridge")
-      ->capture_default_str();
-  cmd->add_option("--lambda", a->lambda, "Ridge lambda: auto (held-out flights) or a value")
-      ->capture_default_str();
+  a->learner.add_to(*cmd);
   cmd->add_option("--label-source", a->label_source,
                   "Labels to learn from: expert (the simulated expert, written while flying) or "
                   "a source that labels the recordings later, e.g. human")

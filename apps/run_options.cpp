@@ -115,6 +115,41 @@ std::optional<double> parse_lambda(const std::string& text) {
   return v;
 }
 
+void LearnerArgs::add_to(CLI::App& cmd) {
+  cmd.add_option("--learner", learner,
+                 "The learner: ridge (the paper's grouped ridge regression) or boosted "
+                 "(gradient-boosted trees, docs/learners.md)")
+      ->capture_default_str();
+  cmd.add_option("--learner-options", options,
+                 "The learner's options as a JSON object, e.g. '{\"rounds\": 200}' for boosted")
+      ->capture_default_str();
+  cmd.add_option("--lambda", lambda,
+                 "Ridge strength: 'auto' (chosen on held-out flights) or a "
+                 "number >= 0")
+      ->capture_default_str();
+}
+
+std::unique_ptr<Learner> LearnerArgs::make() const {
+  nlohmann::json o;
+  try {
+    o = nlohmann::json::parse(options);
+  } catch (const nlohmann::json::exception&) {
+    throw Error("--learner-options '" + options +
+                "' is not JSON; write an object, e.g. '{\"rounds\": 200}'");
+  }
+  if (!o.is_object()) throw Error("--learner-options '" + options + "' must be a JSON object");
+  if (const auto value = parse_lambda(lambda)) {
+    if (learner != "ridge")
+      throw Error("--lambda is ridge's; learner " + learner + " takes --learner-options");
+    o["lambda"] = *value;
+  }
+  try {
+    return make_learner(learner, o);
+  } catch (const Error& e) {
+    throw Error(std::string("--learner: ") + e.what());
+  }
+}
+
 void PilotArgs::add_to(CLI::App& cmd) {
   cmd.add_option("--policy", policy, "Policy file to fly (written by train or dagger)");
   cmd.add_option("--pilot", pilot, "expert, straight, flow-balance, or human (with --studio)");

@@ -3,12 +3,14 @@
 #pragma once
 
 #include <CLI/CLI.hpp>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
 
 #include "forestpilot/data/recording.hpp"
 #include "forestpilot/experts/expert_pilot.hpp"
+#include "forestpilot/learning/learner.hpp"
 #include "forestpilot/pilots/pilot_factory.hpp"
 #include "forestpilot/sim/world.hpp"
 #include "forestpilot/vision/feature_extractor.hpp"
@@ -60,6 +62,16 @@ struct FrameArgs {
 
 // "--lambda": "auto" (empty: choose on held-out flights) or a finite number >= 0; throws Error.
 std::optional<double> parse_lambda(const std::string& text);
+
+// --learner NAME --learner-options JSON [--lambda auto|VALUE, ridge's]: the train stage's
+// learner (dagger, train).
+struct LearnerArgs {
+  std::string learner = "ridge";
+  std::string options = "{}";
+  std::string lambda = "auto";
+  void add_to(CLI::App& cmd);
+  std::unique_ptr<Learner> make() const;  // throws Error naming the option and the fix
+};
 
 // Progress lines on stderr, prefixed with the elapsed time.
 void progress_line(std::string_view line);

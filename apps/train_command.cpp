@@ -1,9 +1,11 @@
 // forestpilot train --data a.db [b.db ...] --out model.json [--lambda auto|VALUE]
+// forestpilot train --data a.db --out trees.json --learner boosted [--learner-options JSON]
 // forestpilot train --csv features.csv --out model.json [--grid 15x7]
 //
 // Grouped ridge regression (docs/spec/learning.md) on recorded or CSV feature vectors, streamed
 // through sufficient statistics: memory depends on the feature dimension, not on the number of
-// frames.
+// frames. Another learner (--learner, docs/learners.md) trains on the recordings through the
+// Learner interface, as DAgger's train stage does.
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 
@@ -30,7 +32,7 @@ struct TrainArgs {
   std::vector<std::string> data;
   std::string csv;
   std::string out;
-  std::string lambda = "auto";
+  LearnerArgs learner;
   std::string grid;  // "NXxNY"; empty = the data's own (recordings) or 15x7 (CSV)
   std::vector<int> iterations;
   std::string label_source = "expert";
@@ -49,7 +51,7 @@ void run_train(const TrainArgs& a) {
   if (a.data.empty() == a.csv.empty())
     throw Error("train: pass either --data FILE.db [FILE.db ...] or --csv FILE.csv");
   TrainerOptions options;
-  options.lambda = parse_lambda(a.lambda);
+  options.lambda = parse_lambda(a.learner.lambda);
   options.heldout_fraction = a.heldout_fraction;
   if (a.precision == "float64")
     options.statistics.precision = BatchPrecision::kFloat64;
@@ -69,6 +71,11 @@ void run_train(const TrainArgs& a) {
   const Team& team = process_team();
   std::optional<TrainingResult> trained = [&]() -> std::optional<TrainingResult> {
     if (!a.csv.empty()) {
+      if (a.learner.learner != "ridge")
+        throw Error(
+            "--csv: only the ridge learner trains on a CSV file; pass recordings with "
+            "--data to train learner " +
+            a.learner.learner);
       if (team.size() > 1)
         throw Error("--csv: a CSV file is read by one process; train on it without mpirun");
       const CsvDataset csv(a.csv);
@@ -94,9 +101,19 @@ void run_train(const TrainArgs& a) {
     SampleFilter filter;
     filter.iterations = a.iterations;
     filter.label_source = a.label_source;
+    if (a.learner.learner != "ridge") {
+      const auto learner = a.learner.make();
+      const RecordingDataset data(a.data, filter);
+      const FitSummary s = learner->fit(data, a.out, progress, team);
+      if (team.leader())
+        std::cout << "trained " << a.out << " (" << data.layout().describe() << ")\n"
+                  << s.brief << "\n"
+                  << "total " << watch.elapsed() << " s\n";
+      return std::nullopt;
+    }
     return train_on_recordings(a.data, filter, options, progress, team);
   }();
-  if (!trained) return;  // a rank other than 0: its share is in rank 0's model
+  if (!trained) return;  // another learner, or a rank other than 0 (its share is in the model)
   TrainingResult& result = *trained;
   result.model.save(a.out);
 
@@ -111,7 +128,9 @@ void run_train(const TrainArgs& a) {
 void add_train_command(CLI::App& app) {
   auto args = std::make_shared<TrainArgs>();
   auto* cmd = app.add_subcommand(
-      "train", "Train the linear controller by grouped ridge regression on recorded flights");
+      "train",
+      "Train a controller on recorded flights: grouped ridge regression (the paper's), or "
+      "another learner (--learner)");
   cmd->add_option("--data", args->data,
                   "Recordings (SQLite) to train on, all of one layout; a recording an MPI job "
                   "wrote as shards (NAME.rank-R-of-N.db) by its NAME.db");
@@ -119,9 +138,7 @@ void add_train_command(CLI::App& app) {
                   "CSV of feature vectors instead: header 'radon[0],...,[flight,]label'")
       ->check(CLI::ExistingFile);
   cmd->add_option("--out", args->out, "Model file to write (JSON)")->required();
-  cmd->add_option("--lambda", args->lambda,
-                  "Ridge strength: 'auto' (chosen on held-out flights) or a number >= 0")
-      ->capture_default_str();
+  args->learner.add_to(*cmd);
   cmd->add_option("--grid", args->grid,
                   "Window grid NXxNY: the CSV's (default 15x7), or a check of the recordings'");
   cmd->add_option("--iterations", args->iterations,

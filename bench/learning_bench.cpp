@@ -1,9 +1,11 @@
-// Benchmarks of the learner at the paper's dimension (d = 6099): accumulating sufficient
+// Benchmarks of the learners at the paper's dimension (d = 6099): accumulating sufficient
 // statistics (samples per second), one ridge solve, one merge of two flights' statistics (the
-// reduction over MPI ranks), and training end to end from a recording.
+// reduction over MPI ranks), training end to end from a recording, the boosted learner's fit, and
+// one control step's prediction of a linear policy and of a tree ensemble.
 //
 //     build/bench/learning_bench --benchmark_filter=Accumulate
 //     build/bench/learning_bench --benchmark_filter=TrainRecording/100000   # 2.4 GB of /tmp
+//     build/bench/learning_bench --benchmark_filter=Predict
 //
 // Times are wall-clock (OpenBLAS runs on 2 threads). Peak memory (resident set, MB) is reported as
 // the counter peak_rss_mb of the process so far.
@@ -18,10 +20,13 @@
 
 #include "forestpilot/core/rng.hpp"
 #include "forestpilot/data/datasets.hpp"
+#include "forestpilot/learning/boosted_learner.hpp"
 #include "forestpilot/learning/flight_tree.hpp"
+#include "forestpilot/learning/linear_model.hpp"
 #include "forestpilot/learning/ridge.hpp"
 #include "forestpilot/learning/statistics.hpp"
 #include "forestpilot/learning/trainer.hpp"
+#include "forestpilot/learning/tree_ensemble.hpp"
 
 namespace forestpilot {
 namespace {
@@ -115,34 +120,39 @@ void BM_MergeNodes(benchmark::State& state) {
 }
 BENCHMARK(BM_MergeNodes)->Unit(benchmark::kMillisecond)->Iterations(5)->UseRealTime();
 
+// A recording of `frames` synthetic frames in 50 flights in /tmp, written once and reused.
+std::string bench_recording(std::int64_t frames) {
+  Frames f;
+  const std::string path = (std::filesystem::temp_directory_path() /
+                            ("forestpilot_learning_bench_" + std::to_string(frames) + ".db"))
+                               .string();
+  if (std::filesystem::exists(path)) return path;
+  // written under another name and renamed when complete, so an interrupted run is not reused
+  const std::string partial = path + ".partial";
+  for (const char* ext : {"", "-wal", "-shm"}) std::filesystem::remove(partial + ext);
+  {
+    Recorder rec(partial, f.layout, {.world = "bench", .seed = 1});
+    const std::int64_t per_flight = frames / 50;
+    for (std::int64_t i = 0; i < frames; ++i) {
+      if (i % per_flight == 0) {
+        if (rec.segment_open()) rec.commit_segment();
+        rec.begin_segment({.flight_id = i / per_flight + 1, .iteration = 1, .pilot = "expert"});
+      }
+      const double label = f.make(i);
+      rec.add_frame({.frame_index = i, .features = f.x, .label = label});
+    }
+    rec.commit_segment();
+  }
+  std::filesystem::rename(partial, path);
+  return path;
+}
+
 // Training end to end on a recording of range(0) frames in 50 flights: reading, statistics, the
 // lambda trials on held-out flights (counter `trials`: 17 on the full grid), refit. The recording
 // is written once (not timed).
 void BM_TrainRecording(benchmark::State& state) {
-  Frames f;
   const std::int64_t frames = state.range(0);
-  const std::string path = (std::filesystem::temp_directory_path() /
-                            ("forestpilot_learning_bench_" + std::to_string(frames) + ".db"))
-                               .string();
-  if (!std::filesystem::exists(path)) {
-    // written under another name and renamed when complete, so an interrupted run is not reused
-    const std::string partial = path + ".partial";
-    for (const char* ext : {"", "-wal", "-shm"}) std::filesystem::remove(partial + ext);
-    {
-      Recorder rec(partial, f.layout, {.world = "bench", .seed = 1});
-      const std::int64_t per_flight = frames / 50;
-      for (std::int64_t i = 0; i < frames; ++i) {
-        if (i % per_flight == 0) {
-          if (rec.segment_open()) rec.commit_segment();
-          rec.begin_segment({.flight_id = i / per_flight + 1, .iteration = 1, .pilot = "expert"});
-        }
-        const double label = f.make(i);
-        rec.add_frame({.frame_index = i, .features = f.x, .label = label});
-      }
-      rec.commit_segment();
-    }
-    std::filesystem::rename(partial, path);
-  }
+  const std::string path = bench_recording(frames);
   TrainingSummary summary;
   for (auto _ : state) summary = train_on_recordings({path}, {}, {}).summary;
   state.SetItemsProcessed(frames * static_cast<std::int64_t>(state.iterations()));
@@ -157,6 +167,67 @@ BENCHMARK(BM_TrainRecording)
     ->Unit(benchmark::kSecond)
     ->Iterations(1)
     ->UseRealTime();
+
+// The boosted learner (XGBoost's hist method, its 2 threads) on range(0) frames of a recording
+// with range(1) trees at most: reading, the trees on the training flights, the choice of their
+// number on the held-out ones, the refit on all. Counter `trees`: the number kept.
+void BM_BoostedFit(benchmark::State& state) {
+  const std::string path = bench_recording(state.range(0));
+  const RecordingDataset data({path}, {});
+  BoostedOptions o;
+  o.rounds = static_cast<int>(state.range(1));
+  FitSummary summary;
+  for (auto _ : state) summary = BoostedLearner(o).fit_model(data).summary;
+  state.counters["trees"] = summary.details.at("trees").get<double>();
+  state.counters["heldout_mse"] = summary.heldout_mse;
+  state.counters["peak_rss_mb"] = peak_rss_mb();
+}
+BENCHMARK(BM_BoostedFit)->Args({8000, 100})->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
+
+// One control step's prediction on a paper-sized feature vector: the linear policy (a dot
+// product), and a tree ensemble of range(0) full trees of depth range(1) (its worst case: every
+// path is as long as the depth).
+std::vector<float> random_features(const FeatureLayout& layout) {
+  Rng rng(2, "learning-bench");
+  std::vector<float> x(layout.dim());
+  for (auto& v : x) v = static_cast<float>(rng.uniform(-1.0, 1.0));
+  return x;
+}
+
+void BM_PredictLinear(benchmark::State& state) {
+  const FeatureLayout layout = FeatureLayout::paper();
+  LinearModel m{layout, {}, Eigen::VectorXd::Constant(layout.dim(), 1e-4), 0.0, 1.0, {}, {}};
+  m.normalization.mean = Eigen::VectorXd::Zero(layout.dim());
+  m.normalization.scale = Eigen::VectorXd::Ones(layout.dim());
+  const LinearPolicy policy(m);
+  const std::vector<float> x = random_features(layout);
+  for (auto _ : state) benchmark::DoNotOptimize(policy.predict(x));
+}
+BENCHMARK(BM_PredictLinear)->Unit(benchmark::kMicrosecond);
+
+void BM_PredictTrees(benchmark::State& state) {
+  const FeatureLayout layout = FeatureLayout::paper();
+  const int count = static_cast<int>(state.range(0)), depth = static_cast<int>(state.range(1));
+  TreeEnsemble m(layout);
+  Rng rng(3, "learning-bench");
+  for (int t = 0; t < count; ++t) {
+    RegressionTree tree;
+    const int internal = (1 << depth) - 1, nodes = (1 << (depth + 1)) - 1;
+    for (int i = 0; i < nodes; ++i) {
+      const bool leaf = i >= internal;
+      tree.feature.push_back(leaf ? -1 : static_cast<std::int32_t>(rng.below(layout.dim())));
+      tree.threshold.push_back(leaf ? 0.0f : static_cast<float>(rng.uniform(-1.0, 1.0)));
+      tree.left.push_back(leaf ? -1 : 2 * i + 1);
+      tree.right.push_back(leaf ? -1 : 2 * i + 2);
+      tree.value.push_back(leaf ? static_cast<float>(rng.normal(0.0, 0.01)) : 0.0f);
+    }
+    m.trees.push_back(std::move(tree));
+  }
+  const TreeEnsemblePolicy policy(std::move(m));
+  const std::vector<float> x = random_features(layout);
+  for (auto _ : state) benchmark::DoNotOptimize(policy.predict(x));
+}
+BENCHMARK(BM_PredictTrees)->Args({100, 6})->Args({300, 6})->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 }  // namespace forestpilot

@@ -16,6 +16,7 @@ packages=(
   dpkg-dev file
   pybind11-dev python3-dev python3-numpy python3-pytest python3-matplotlib
   libopenmpi-dev openmpi-bin
+  libxgboost-dev
 )
 
 missing=()

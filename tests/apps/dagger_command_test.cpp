@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
 #include <regex>
 
 #include "../dagger/test_worlds.hpp"
@@ -171,6 +173,42 @@ TEST_F(DaggerCommand, DaggerRejectsAnUnknownLearnerOrFrameFormat) {
   const auto frames = run_forestpilot("dagger" + small() + "--frames gif --out " + path("b"));
   EXPECT_EQ(frames.exit_code, 2) << frames.output;
   EXPECT_NE(frames.output.find("--frames"), std::string::npos) << frames.output;
+}
+
+// The boosted learner in DAgger's train stage: its tree ensemble flies the second iteration.
+TEST_F(DaggerCommand, DaggerTrainsAndFliesTheBoostedLearnersTrees) {
+  const std::string run = " --iterations 2 --distance-per-iteration 10 --flights 2 --learner " +
+                          std::string("boosted --out ") + path("run");
+  const std::string options = " --learner-options '{\"rounds\":20,\"depth\":3,\"threads\":1}'";
+  const auto r = run_forestpilot("dagger" + small() + run + options);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("policy-1.json on 103 frames (boosted)"), std::string::npos) << r.output;
+  EXPECT_TRUE(std::regex_search(r.output, std::regex(R"(\n\s+2  policy-1\s)"))) << r.output;
+  std::ifstream file(path("run/policy-2.json"));
+  const nlohmann::json policy = nlohmann::json::parse(file);
+  EXPECT_EQ(policy.at("format"), "forestpilot-tree-ensemble");
+  EXPECT_GE(policy.at("trees").size(), 1u);
+  EXPECT_EQ(policy.at("learner").at("rounds"), 20);
+  // resuming with other learner options is refused
+  const auto other = run_forestpilot("dagger" + small() + run + " --resume");
+  EXPECT_EQ(other.exit_code, 2) << other.output;
+  EXPECT_NE(other.output.find("other options"), std::string::npos) << other.output;
+}
+
+TEST_F(DaggerCommand, DaggerRejectsBadLearnerOptions) {
+  const auto expect_error = [&](const std::string& args, const std::string& words) {
+    const auto r = run_forestpilot("dagger" + small() + args + " --out " + path("run"));
+    EXPECT_EQ(r.exit_code, 2) << args << "\n" << r.output;
+    EXPECT_NE(r.output.find(words), std::string::npos) << args << "\n" << r.output;
+    EXPECT_FALSE(std::filesystem::exists(path("run"))) << args;
+  };
+  expect_error("--learner boosted --learner-options '{rounds:3}'",
+               "--learner-options '{rounds:3}' is not JSON");
+  expect_error("--learner boosted --learner-options '[3]'", "must be a JSON object");
+  expect_error("--learner boosted --learner-options '{\"depth\":99}'",
+               "option depth must be a number in [1, 16]");
+  expect_error("--learner boosted --lambda 3", "--lambda is ridge's");
+  expect_error("--learner-options '{\"rounds\":3}'", "learner ridge: unknown option 'rounds'");
 }
 
 TEST_F(DaggerCommand, DaggerRejectsABadLambda) {

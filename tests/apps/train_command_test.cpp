@@ -14,6 +14,7 @@
 #include "command_runner.hpp"
 #include "forestpilot/core/rng.hpp"
 #include "forestpilot/learning/linear_model.hpp"
+#include "forestpilot/learning/policy.hpp"
 #include "forestpilot/sim/world.hpp"
 
 namespace forestpilot {
@@ -150,6 +151,37 @@ TEST_F(TrainCommand, ARecordingOfAnotherGridIsAnErrorNamingFileAndGrid) {
   const auto same =
       run_forestpilot("train --data " + db + " --grid 5x3 --lambda 100 -q --out " + path("m.json"));
   EXPECT_EQ(same.exit_code, 0) << same.output;
+}
+
+// --learner boosted: a tree ensemble with the recording's layout and camera, which `fly` flies.
+TEST_F(TrainCommand, TrainsTheBoostedLearnerOnARecordingAndItsTreesFly) {
+  const std::string db = record();
+  const std::string model = path("trees.json");
+  const auto r = run_forestpilot("train --data " + db + " --out " + model +
+                                 " --learner boosted --learner-options '{\"rounds\": 10}' -q");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("trained " + model + " (5x3 windows"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("boosted trees: "), std::string::npos) << r.output;
+  const auto policy = load_policy(model);
+  EXPECT_EQ(policy->info().format, "forestpilot-tree-ensemble");
+  EXPECT_EQ(policy->info().layout.dim(), FeatureLayout::paper(5, 3).dim());
+  ASSERT_TRUE(policy->info().camera.has_value());
+  EXPECT_EQ(policy->info().camera->width, sim::World::load(world_, 1).params().camera.width);
+  const auto fly = run_forestpilot("fly --world " + world_ + " --grid 5x3 --policy " + model +
+                                   " --distance 4 --out " + path("flown.db"));
+  EXPECT_EQ(fly.exit_code, 0) << fly.output;
+
+  const auto lambda = run_forestpilot("train --data " + db + " --out " + path("x.json") +
+                                      " --learner boosted --lambda 3");
+  EXPECT_EQ(lambda.exit_code, 2) << lambda.output;
+  EXPECT_NE(lambda.output.find("--lambda is ridge's"), std::string::npos) << lambda.output;
+  testing::write_text(path("f.csv"), "label\n0\n");
+  const auto csv = run_forestpilot("train --csv " + path("f.csv") + " --out " + path("x.json") +
+                                   " --learner boosted");
+  EXPECT_EQ(csv.exit_code, 2) << csv.output;
+  EXPECT_NE(csv.output.find("only the ridge learner trains on a CSV file"), std::string::npos)
+      << csv.output;
+  EXPECT_FALSE(fs::exists(path("x.json")));
 }
 
 TEST_F(TrainCommand, MissingFilesAndMissingDataAreErrorsNamingThem) {

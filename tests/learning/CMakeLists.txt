@@ -1,3 +1,5 @@
+# PkgConfig::XGBOOST (found in src/forestpilot/learning): the boosted learner's test checks its trees
+# against XGBoost's own predictions
 forestpilot_test(learning_tests
   SOURCES
     statistics_test.cpp
@@ -5,8 +7,10 @@ forestpilot_test(learning_tests
     linear_model_test.cpp
     trainer_test.cpp
     flight_tree_test.cpp
+    boosted_test.cpp
   DEPS
     forestpilot::learning
+    PkgConfig::XGBOOST
     nlohmann_json::nlohmann_json
   LABELS learning
 )

@@ -5,6 +5,7 @@
 #include <mutex>
 
 #include "forestpilot/core/error.hpp"
+#include "forestpilot/learning/boosted_learner.hpp"
 
 namespace forestpilot {
 
@@ -131,7 +132,11 @@ std::unique_ptr<Learner> make_ridge(const nlohmann::json& options) {
 
 struct LearnerRegistry {
   std::mutex mutex;
-  std::map<std::string, LearnerMaker> makers{{"ridge", make_ridge}};
+  std::map<std::string, LearnerMaker> makers{
+      {"ridge", make_ridge},
+      {"boosted", [](const nlohmann::json& o) -> std::unique_ptr<Learner> {
+         return std::make_unique<BoostedLearner>(BoostedOptions::from_json(o));
+       }}};
 };
 
 LearnerRegistry& learners() {

@@ -58,9 +58,39 @@ double LinearModel::predict_normalized(std::span<const float> features) const {
   return u;
 }
 
-nlohmann::json LinearModel::to_json() const {
+nlohmann::json provenance_to_json(const TrainingProvenance& training) {
   nlohmann::json iterations = nlohmann::json::array();
   for (int it : training.iterations) iterations.push_back(it);
+  return {{"sources", training.sources},
+          {"samples", training.samples},
+          {"heldout_samples", training.heldout_samples},
+          {"flights", training.flights},
+          {"heldout_flights", training.heldout_flights},
+          {"iterations", iterations},
+          {"split_rule", training.split_rule},
+          {"lambda_rule", training.lambda_rule},
+          {"heldout_mse", number_or_null(training.heldout_mse)},
+          {"train_mse", number_or_null(training.train_mse)}};
+}
+
+TrainingProvenance provenance_from_json(const nlohmann::json& t) {
+  TrainingProvenance p;
+  p.sources = t.value("sources", std::vector<std::string>{});
+  p.samples = t.value("samples", std::int64_t{0});
+  p.heldout_samples = t.value("heldout_samples", std::int64_t{0});
+  p.flights = t.value("flights", 0);
+  p.heldout_flights = t.value("heldout_flights", 0);
+  p.iterations = t.value("iterations", std::vector<int>{});
+  p.split_rule = t.value("split_rule", std::string());
+  p.lambda_rule = t.value("lambda_rule", std::string());
+  p.heldout_mse = t.contains("heldout_mse") ? read_number_or_nan(t.at("heldout_mse"))
+                                            : std::numeric_limits<double>::quiet_NaN();
+  p.train_mse = t.contains("train_mse") ? read_number_or_nan(t.at("train_mse"))
+                                        : std::numeric_limits<double>::quiet_NaN();
+  return p;
+}
+
+nlohmann::json LinearModel::to_json() const {
   return {
       {"format", kLinearModelFormat},
       {"version", kLinearModelVersion},
@@ -71,17 +101,7 @@ nlohmann::json LinearModel::to_json() const {
       {"weights", to_array(weights)},
       {"bias", bias},
       {"lambda", lambda},
-      {"training",
-       {{"sources", training.sources},
-        {"samples", training.samples},
-        {"heldout_samples", training.heldout_samples},
-        {"flights", training.flights},
-        {"heldout_flights", training.heldout_flights},
-        {"iterations", iterations},
-        {"split_rule", training.split_rule},
-        {"lambda_rule", training.lambda_rule},
-        {"heldout_mse", number_or_null(training.heldout_mse)},
-        {"train_mse", number_or_null(training.train_mse)}}},
+      {"training", provenance_to_json(training)},
   };
 }
 
@@ -112,21 +132,7 @@ LinearModel LinearModel::from_json(const nlohmann::json& j, const std::string& w
       throw Error(what + ": 'bias' is not a finite number");
     m.bias = j.at("bias").get<double>();
     m.lambda = j.at("lambda").get<double>();
-    if (j.contains("training")) {
-      const auto& t = j.at("training");
-      m.training.sources = t.value("sources", std::vector<std::string>{});
-      m.training.samples = t.value("samples", std::int64_t{0});
-      m.training.heldout_samples = t.value("heldout_samples", std::int64_t{0});
-      m.training.flights = t.value("flights", 0);
-      m.training.heldout_flights = t.value("heldout_flights", 0);
-      m.training.iterations = t.value("iterations", std::vector<int>{});
-      m.training.split_rule = t.value("split_rule", std::string());
-      m.training.lambda_rule = t.value("lambda_rule", std::string());
-      m.training.heldout_mse = t.contains("heldout_mse") ? read_number_or_nan(t.at("heldout_mse"))
-                                                         : std::numeric_limits<double>::quiet_NaN();
-      m.training.train_mse = t.contains("train_mse") ? read_number_or_nan(t.at("train_mse"))
-                                                     : std::numeric_limits<double>::quiet_NaN();
-    }
+    if (j.contains("training")) m.training = provenance_from_json(j.at("training"));
     return m;
   } catch (const nlohmann::json::exception& e) {
     throw Error(what + ": malformed model file (" + e.what() + "); retrain the model");

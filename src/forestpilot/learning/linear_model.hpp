@@ -45,6 +45,10 @@ struct TrainingProvenance {
   double train_mse = 0.0;
 };
 
+// The "training" object of a policy file, and back (missing fields take their defaults).
+nlohmann::json provenance_to_json(const TrainingProvenance& training);
+TrainingProvenance provenance_from_json(const nlohmann::json& j);
+
 struct LinearModel {
   FeatureLayout layout;
   Normalization normalization;

@@ -7,6 +7,7 @@
 
 #include "forestpilot/core/error.hpp"
 #include "forestpilot/learning/linear_model.hpp"
+#include "forestpilot/learning/tree_ensemble.hpp"
 
 namespace forestpilot {
 namespace {
@@ -15,10 +16,13 @@ struct Registry {
   std::mutex mutex;
   std::map<std::string, PolicyLoader> loaders;
   Registry() {
-    // the paper's learner's format is always known
+    // the paper's learner's format and the boosted learner's are always known
     loaders[kLinearModelFormat] = [](const nlohmann::json& j, const std::string& path) {
       return std::make_shared<const LinearPolicy>(LinearModel::from_json(j, path), path,
                                                   j.at("version").get<int>());
+    };
+    loaders[kTreeEnsembleFormat] = [](const nlohmann::json& j, const std::string& path) {
+      return std::make_shared<const TreeEnsemblePolicy>(TreeEnsemble::from_json(j, path), path);
     };
   }
 };

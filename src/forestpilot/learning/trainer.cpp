@@ -28,6 +28,12 @@ std::string format_double(double v, const char* fmt = "%.4g") {
 
 }  // namespace
 
+TrainerOptions validated(TrainerOptions options) {
+  std::string why;
+  if (!options.is_valid(&why)) throw Error("training options: " + why);
+  return options;
+}
+
 bool TrainerOptions::is_valid(std::string* error) const {
   auto fail = [&](const std::string& why) {
     if (error) *error = why;
@@ -59,37 +65,54 @@ std::string TrainingSummary::brief() const {
   return os.str();
 }
 
+HeldoutSplit::HeldoutSplit(const std::vector<FlightInfo>& flights, double heldout_fraction,
+                           int single_flight_blocks)
+    : k_(std::max(2, static_cast<int>(std::lround(1.0 / heldout_fraction)))),
+      blocks_(single_flight_blocks) {
+  const int f = static_cast<int>(flights.size());
+  if (f == 1) {
+    if (flights[0].frames < 1)
+      throw Error("training: the only flight, " + flights[0].name +
+                  ", must state its number of frames to be split into held-out blocks");
+    single_frames_ = flights[0].frames;
+    rule_ = "one flight only: " + std::to_string(blocks_) + " contiguous blocks, every " +
+            std::to_string(k_) + "th held out (correlated with training frames)";
+    return;
+  }
+  heldout_flight_.assign(f, 0);
+  bool any = false;
+  for (int i = 0; i < f; ++i) {
+    const bool held = (i + 1) % k_ == 0;
+    heldout_flight_[i] = held;
+    any = any || held;
+  }
+  if (f >= 2 && !any) heldout_flight_[f - 1] = 1;
+  rule_ = "every " + std::to_string(k_) + "th flight held out";
+}
+
+bool HeldoutSplit::heldout(int flight, std::int64_t index) const {
+  if (single_frames_ == 0) return heldout_flight_[flight] != 0;
+  // one flight: contiguous blocks by position in the flight
+  const std::int64_t frames = std::max<std::int64_t>(single_frames_, index + 1);
+  const std::int64_t block = index * blocks_ / frames;
+  return (block + 1) % k_ == 0;
+}
+
+int HeldoutSplit::heldout_units() const {
+  if (single_frames_ > 0) return blocks_ / k_;
+  int n = 0;
+  for (const char h : heldout_flight_) n += h != 0 ? 1 : 0;
+  return n;
+}
+
 RidgeTrainer::RidgeTrainer(FeatureLayout layout, std::vector<FlightInfo> flights,
                            TrainerOptions options)
     : layout_(std::move(layout)),
       flights_(std::move(flights)),
-      options_(std::move(options)),
+      options_(validated(std::move(options))),
+      split_(flights_, options_.heldout_fraction, options_.single_flight_blocks),
       tree_(layout_.dim(), options_.statistics, 0) {
-  std::string why;
-  if (!options_.is_valid(&why)) throw Error("training options: " + why);
   seen_.assign(flights_.size(), 0);
-  if (flights_.size() == 1 && flights_[0].frames < 1)
-    throw Error("training: the only flight, " + flights_[0].name +
-                ", must state its number of frames to be split into held-out blocks");
-  k_ = std::max(2, static_cast<int>(std::lround(1.0 / options_.heldout_fraction)));
-  const int f = static_cast<int>(flights_.size());
-  heldout_flight_.assign(f, false);
-  if (f >= 2) {
-    bool any = false;
-    for (int i = 0; i < f; ++i) {
-      heldout_flight_[i] = (i + 1) % k_ == 0;
-      any = any || heldout_flight_[i];
-    }
-    if (!any) heldout_flight_[f - 1] = true;
-  }
-}
-
-bool RidgeTrainer::heldout(int flight) {
-  if (flights_.size() >= 2) return heldout_flight_[flight];
-  // one flight: contiguous blocks by position in the flight
-  const std::int64_t frames = std::max<std::int64_t>(flights_[0].frames, seen_[0] + 1);
-  const std::int64_t block = seen_[0] * options_.single_flight_blocks / frames;
-  return (block + 1) % k_ == 0;
 }
 
 void RidgeTrainer::add(int flight, std::span<const float> features, double label) {
@@ -108,7 +131,7 @@ void RidgeTrainer::add(int flight, std::span<const float> features, double label
                 ": the label is not finite");
   Stopwatch watch;
   StatisticsPair& leaf = tree_.flight(flight);
-  (heldout(flight) ? leaf.second : leaf.first).add(features, label);
+  (split_.heldout(flight, seen_[flight]) ? leaf.second : leaf.first).add(features, label);
   ++seen_[flight];
   ++added_;
   accumulate_seconds_ += watch.elapsed();
@@ -150,15 +173,8 @@ TrainingResult RidgeTrainer::finish(const std::function<void(std::string_view)>&
   summary.samples = total;
   summary.flights = static_cast<int>(flights_.size());
   summary.accumulate_seconds = accumulate_seconds_;
-  if (flights_.size() >= 2) {
-    for (bool h : heldout_flight_) summary.heldout_flights += h ? 1 : 0;
-    summary.split_rule = "every " + std::to_string(k_) + "th flight held out";
-  } else {
-    summary.heldout_flights = options_.single_flight_blocks / k_;
-    summary.split_rule = "one flight only: " + std::to_string(options_.single_flight_blocks) +
-                         " contiguous blocks, every " + std::to_string(k_) +
-                         "th held out (correlated with training frames)";
-  }
+  summary.heldout_flights = split_.heldout_units();
+  summary.split_rule = split_.rule();
 
   const SufficientStatistics* all_parts[] = {&train, &held};
   const Normalization norm = Normalization::from_statistics(all_parts);

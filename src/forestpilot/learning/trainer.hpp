@@ -52,6 +52,26 @@ struct FlightInfo {
   std::int64_t frames = 0;  // labelled samples the flight will contribute
 };
 
+// The held-out split described above, fixed by the flights before the first sample (every
+// learner uses it, so their held-out errors compare).
+class HeldoutSplit {
+ public:
+  // Throws forestpilot::Error when a single flight does not state its number of frames.
+  HeldoutSplit(const std::vector<FlightInfo>& flights, double heldout_fraction,
+               int single_flight_blocks);
+  // Whether sample `index` (0-based, in recorded order) of flight `flight` is held out.
+  bool heldout(int flight, std::int64_t index) const;
+  int heldout_units() const;  // held-out flights, or blocks of the one flight
+  const std::string& rule() const { return rule_; }  // in words
+
+ private:
+  int k_ = 5;
+  int blocks_ = 10;
+  std::int64_t single_frames_ = 0;    // frames of the only flight (one flight only)
+  std::vector<char> heldout_flight_;  // 1: held out (char: vector<bool> trips -Wnull-dereference)
+  std::string rule_;
+};
+
 struct TrainerOptions {
   StatisticsOptions statistics;
   std::optional<double> lambda;  // fixed lambda; empty = choose on held-out flights
@@ -59,6 +79,9 @@ struct TrainerOptions {
   int single_flight_blocks = 10;
   bool is_valid(std::string* error) const;
 };
+
+// `options` when valid; throws forestpilot::Error("training options: ...") otherwise.
+TrainerOptions validated(TrainerOptions options);
 
 struct LambdaTrial {
   double lambda = 0.0;
@@ -111,14 +134,11 @@ class RidgeTrainer {
   std::int64_t samples() const { return added_; }
 
  private:
-  bool heldout(int flight);
-
   FeatureLayout layout_;
   std::vector<FlightInfo> flights_;
   TrainerOptions options_;
   std::vector<std::int64_t> seen_;  // samples so far per flight
-  std::vector<bool> heldout_flight_;
-  int k_ = 5;
+  HeldoutSplit split_;
   FlightTree tree_;                     // this process's flights, folded as they come
   std::optional<StatisticsPair> root_;  // every flight's (after accumulate(), on rank 0)
   bool reduced_ = false;
