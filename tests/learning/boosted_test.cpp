@@ -108,6 +108,22 @@ TEST(BoostedLearner, FitsANonLinearTargetThatRidgeCannot) {
   EXPECT_EQ(boosted.model.training.heldout_flights, 1);  // one of five flights
 }
 
+TEST(BoostedLearner, StopsGrowingWhenTheHeldOutErrorStopsFalling) {
+  const MemoryDataset data = band_data(200, 5, 7);
+  BoostedOptions o = quick();
+  o.rounds = 2000;
+  o.patience = 20;
+  const FitSummary s = BoostedLearner(o).fit_model(data).summary;
+  const int grown = s.details.at("grown_on_training_flights").get<int>();
+  const int trees = s.details.at("trees").get<int>();
+  EXPECT_LT(grown, 400);         // far from 2000
+  EXPECT_GE(grown - trees, 20);  // it waited `patience` trees past the best
+  EXPECT_LT(grown - trees, 40);  // and checks every 10 trees
+  o.patience = 0;                // never stop early
+  o.rounds = 100;
+  EXPECT_EQ(BoostedLearner(o).fit_model(data).summary.details.at("grown_on_training_flights"), 100);
+}
+
 TEST(BoostedLearner, TheSameDataGiveTheSameFileWhateverTheThreadCount) {
   const MemoryDataset data = band_data(200, 5, 2);
   const fs::path a = temp_file("a.json"), b = temp_file("b.json"), c = temp_file("c.json");

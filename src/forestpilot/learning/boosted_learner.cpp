@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <functional>
 #include <limits>
 #include <memory>
 #include <string_view>
@@ -82,10 +83,13 @@ std::vector<RegressionTree> read_trees(const Booster& booster) {
   return trees_from_xgboost_json(std::string_view(buf, len));
 }
 
-// Grows `rounds` trees on `train` from `base`.
+// Asked every 10 trees with the trees so far: whether to stop growing.
+using StopFn = std::function<bool(const std::vector<RegressionTree>&)>;
+
+// Grows up to `rounds` trees on `train` from `base`, fewer when `stop` says so.
 std::vector<RegressionTree> grow(const Matrix& train, double base, int rounds,
                                  const BoostedOptions& o, const ProgressFn& progress,
-                                 const std::string& stage) {
+                                 const std::string& stage, const StopFn& stop = {}) {
   BoosterHandle h = nullptr;
   DMatrixHandle mats[] = {train.get()};
   check(XGBoosterCreate(mats, 1, &h), "creating the booster");
@@ -112,26 +116,51 @@ std::vector<RegressionTree> grow(const Matrix& train, double base, int rounds,
     check(XGBoosterUpdateOneIter(h, r, train.get()), "growing a tree");
     if (progress && ((r + 1) % 50 == 0 || r + 1 == rounds))
       progress(stage + ": " + std::to_string(r + 1) + " of " + std::to_string(rounds) + " trees");
+    if (stop && (r + 1) % 10 == 0 && r + 1 < rounds && stop(read_trees(booster))) {
+      if (progress) progress(stage + ": stopped at " + std::to_string(r + 1) + " trees");
+      break;
+    }
   }
   return read_trees(booster);
 }
 
-// Mean squared error of every prefix of the ensemble on `rows`: [k] = with the first k trees.
-std::vector<double> prefix_mse(const TreeEnsemble& m, const Samples& s,
-                               const std::vector<int>& rows) {
-  std::vector<double> sum(m.trees.size() + 1, 0.0);
-  for (const int i : rows) {
-    const std::span<const float> x = s.row(i);
-    double u = m.base;
-    sum[0] += (u - s.y[i]) * (u - s.y[i]);
-    for (std::size_t t = 0; t < m.trees.size(); ++t) {
-      u += m.trees[t].leaf(x);
-      sum[t + 1] += (u - s.y[i]) * (u - s.y[i]);
+// The mean squared error on `rows` of every prefix of a growing ensemble: errors()[k] with the
+// first k trees. Each tree is walked once per row.
+class PrefixErrors {
+ public:
+  PrefixErrors(const Samples& s, const std::vector<int>& rows, double base)
+      : s_(s), rows_(rows), u_(rows.size(), base) {
+    add_error();
+  }
+  void extend(const std::vector<RegressionTree>& trees) {
+    for (std::size_t t = errors_.size() - 1; t < trees.size(); ++t) {
+      for (std::size_t i = 0; i < rows_.size(); ++i) u_[i] += trees[t].leaf(s_.row(rows_[i]));
+      add_error();
     }
   }
-  for (double& v : sum) v /= static_cast<double>(std::max<std::size_t>(rows.size(), 1));
-  return sum;
-}
+  const std::vector<double>& errors() const { return errors_; }
+  // The smallest prefix within 0.1% of the least error (at least one tree).
+  int chosen() const {
+    const double best = *std::min_element(errors_.begin(), errors_.end());
+    int k = 0;
+    while (errors_[k] > best * (1.0 + 1e-3)) ++k;
+    return std::max(k, std::min<int>(1, static_cast<int>(errors_.size()) - 1));
+  }
+
+ private:
+  void add_error() {
+    double sum = 0.0;
+    for (std::size_t i = 0; i < rows_.size(); ++i) {
+      const double e = u_[i] - s_.y[rows_[i]];
+      sum += e * e;
+    }
+    errors_.push_back(sum / static_cast<double>(std::max<std::size_t>(rows_.size(), 1)));
+  }
+  const Samples& s_;
+  const std::vector<int>& rows_;
+  std::vector<double> u_;  // per row: base + the trees so far
+  std::vector<double> errors_;
+};
 
 double mse(const TreeEnsemble& m, const Samples& s) {
   double sum = 0.0;
@@ -252,6 +281,8 @@ BoostedOptions BoostedOptions::from_json(const nlohmann::json& j) {
       o.max_bin = integer(key, v, 2, 65536);
     else if (key == "seed")
       o.seed = static_cast<std::uint64_t>(integer(key, v, 0, 1 << 30));
+    else if (key == "patience")
+      o.patience = integer(key, v, 0, 100000);
     else if (key == "threads")
       o.threads = integer(key, v, 1, 256);
     else if (key == "heldout_fraction")
@@ -259,7 +290,7 @@ BoostedOptions BoostedOptions::from_json(const nlohmann::json& j) {
     else
       throw Error("learner boosted: unknown option '" + key +
                   "' (it takes: rounds, depth, eta, subsample, colsample, min_child_weight, l2, "
-                  "max_bin, seed, threads, heldout_fraction)");
+                  "max_bin, seed, patience, threads, heldout_fraction)");
   }
   return o;
 }
@@ -274,6 +305,7 @@ nlohmann::json BoostedOptions::to_json() const {
           {"l2", l2},
           {"max_bin", max_bin},
           {"seed", seed},
+          {"patience", patience},
           {"heldout_fraction", heldout_fraction}};
 }
 
@@ -302,24 +334,28 @@ BoostedFit BoostedLearner::fit_model(const Dataset& data, const ProgressFn& prog
   TreeEnsemble m(data.layout());
   m.camera = data.camera();
   m.learner_options = o.to_json();
-  int rounds = o.rounds;
+  int rounds = o.rounds, grown = 0;
   double heldout_mse = std::numeric_limits<double>::quiet_NaN();
   nlohmann::json curve = nlohmann::json::array();  // held-out MSE every 10 trees
   std::string rounds_rule = "all " + std::to_string(o.rounds) + " (no held-out data)";
   if (!s.train_rows.empty() && !s.heldout_rows.empty()) {
-    TreeEnsemble trial(data.layout());
-    trial.base = mean_label(s, &s.train_rows);
-    trial.trees =
-        grow(slice(all, s.train_rows), trial.base, o.rounds, o, progress, "training flights");
-    const std::vector<double> e = prefix_mse(trial, s, s.heldout_rows);
-    // the smallest ensemble within 0.1% of the best held-out error
-    const double best = *std::min_element(e.begin(), e.end());
-    rounds = 0;
-    while (e[rounds] > best * (1.0 + 1e-3)) ++rounds;
-    rounds = std::max(rounds, 1);
+    // trees on the training flights until the held-out error has not improved for `patience`
+    const double trial_base = mean_label(s, &s.train_rows);
+    PrefixErrors heldout(s, s.heldout_rows, trial_base);
+    const StopFn stop = [&](const std::vector<RegressionTree>& trees) {
+      heldout.extend(trees);
+      return o.patience > 0 && static_cast<int>(trees.size()) - heldout.chosen() >= o.patience;
+    };
+    heldout.extend(grow(slice(all, s.train_rows), trial_base, o.rounds, o, progress,
+                        "training flights", stop));
+    const std::vector<double>& e = heldout.errors();
+    rounds = heldout.chosen();
+    grown = static_cast<int>(e.size()) - 1;
     heldout_mse = e[rounds];
     for (std::size_t k = 0; k < e.size(); k += 10) curve.push_back({k, e[k]});
-    rounds_rule = "held-out error: " + std::to_string(rounds) + " of " + std::to_string(o.rounds);
+    rounds_rule = "held-out error: " + std::to_string(rounds) + " of " +
+                  std::to_string(e.size() - 1) + " grown (at most " + std::to_string(o.rounds) +
+                  ")";
     if (progress)
       progress("held-out MSE " + shortest(e[0]) + " with no tree, " + shortest(heldout_mse) +
                " with " + std::to_string(rounds) + " trees; refitting on all " +
@@ -345,11 +381,9 @@ BoostedFit BoostedLearner::fit_model(const Dataset& data, const ProgressFn& prog
   f.samples = s.rows();
   f.heldout_mse = heldout_mse;
   f.train_mse = t.train_mse;
-  f.details = {{"trees", rounds},
-               {"rounds_rule", rounds_rule},
-               {"heldout_curve", curve},
-               {"split_rule", split.rule()},
-               {"options", o.to_json()}};
+  f.details = {
+      {"trees", rounds},        {"grown_on_training_flights", grown}, {"rounds_rule", rounds_rule},
+      {"heldout_curve", curve}, {"split_rule", split.rule()},         {"options", o.to_json()}};
   f.brief = "boosted trees: " + std::to_string(rounds) + " trees of depth " +
             std::to_string(o.depth) + " (" + rounds_rule + ") on " + std::to_string(s.rows()) +
             " samples; held-out MSE " + shortest(heldout_mse) + ", training MSE " +

@@ -5,8 +5,9 @@
 //     FitSummary s = boosted->fit(dataset, "policy-3.json", progress);   // a tree ensemble file
 //
 // The number of trees is chosen like ridge's lambda: trees are grown on the training flights
-// (HeldoutSplit, trainer.hpp) up to `rounds`, the prefix with the least held-out squared error
-// wins, and the ensemble of that size is refit on every sample. The file is a TreeEnsemble
+// (HeldoutSplit, trainer.hpp), up to `rounds` or until `patience` trees in a row did not lower
+// the held-out squared error; the smallest prefix within 0.1% of the least error wins, and the
+// ensemble of that size is refit on every sample. The file is a TreeEnsemble
 // (tree_ensemble.hpp): flying it needs no XGBoost.
 //
 // Deterministic: row and column sampling follow `seed`, and XGBoost runs on `threads` threads of
@@ -35,6 +36,8 @@ struct BoostedOptions {
   double l2 = 1.0;                // L2 penalty on leaf values (XGBoost's lambda)
   int max_bin = 256;              // histogram bins per feature
   std::uint64_t seed = 0;
+  int patience =
+      30;           // stop growing after this many trees without a better held-out error (0: never)
   int threads = 2;  // XGBoost's own; the model does not depend on the caller's --threads
   double heldout_fraction = TrainerOptions{}.heldout_fraction;
   int single_flight_blocks = TrainerOptions{}.single_flight_blocks;
