@@ -37,6 +37,7 @@ struct FlyArgs {
   bool no_label = false;
   FrameArgs frames;
   FeatureArgs features;
+  ViewArgs view;
   ExpertArgs expert;
   VehicleArgs vehicle;
   bool studio = false;
@@ -77,6 +78,7 @@ void run_fly_drone(const FlyArgs& a) {
   ro.features = a.features.options();
   ro.label = !a.no_label;
   ro.safety_takeover = false;  // on a drone the person takes over (the keys), not the expert
+  a.view.check_sim_only(true);
   const sim::World world = sim::World::load(a.world, a.seed);  // the policy's frame size
   if (a.studio) check_studio_pilot(a);
   StopSignals signals;
@@ -156,7 +158,7 @@ void run_fly(const FlyArgs& a) {
   ro.safety_takeover = a.takeover;
   const RecorderOptions recording = a.frames.options();
 
-  const sim::World world = sim::World::load(a.world, a.seed);
+  const sim::World world = sim::load_world(a.world, a.seed, a.view.view());
   const CameraSpec camera = world_camera(world);
   std::string name = "human";
   PilotFactory pilot;  // --pilot human: empty, the studio's person flies
@@ -248,6 +250,7 @@ struct DaggerArgs {
   StudioArgs studio_args;
   FrameArgs frames;
   FeatureArgs features;
+  ViewArgs view;
   ExpertArgs expert;
   VehicleArgs vehicle;
 };
@@ -255,6 +258,7 @@ struct DaggerArgs {
 DaggerOptions dagger_options(const DaggerArgs& a, drivers::PersonAtKeys* person) {
   DaggerOptions o;
   o.world = a.world;
+  o.view = a.view.view();
   o.seed = a.seed;
   o.iterations = a.iterations;
   o.distance_per_iteration_m = a.distance_m;
@@ -279,6 +283,7 @@ DaggerOptions dagger_options(const DaggerArgs& a, drivers::PersonAtKeys* person)
   }
   if (a.vehicle.is_drone()) {
     // every flight on the drone, one after the other; the recordings carry the drone's camera
+    a.view.check_sim_only(true);
     const sim::World world = sim::World::load(a.world, a.seed);
     DroneFlightOptions drone =
         a.vehicle.options(world.params().camera.width, world.params().camera.height, person);
@@ -346,6 +351,7 @@ void add_fly_command(CLI::App& app) {
   a->studio_args.add_to(*cmd, "studio-");
   a->frames.add_to(*cmd, "none");
   a->features.add_to(*cmd);
+  a->view.add_to(*cmd);
   a->expert.add_to(*cmd);
   cmd->callback([a] { run_fly(*a); });
 }
@@ -381,6 +387,7 @@ void add_dagger_command(CLI::App& app) {
   a->vehicle.add_to(*cmd);
   a->frames.add_to(*cmd, "jpeg");
   a->features.add_to(*cmd);
+  a->view.add_to(*cmd);
   a->expert.add_to(*cmd);
   cmd->callback([a] { run_dagger_command(*a); });
 }

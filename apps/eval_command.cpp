@@ -61,6 +61,7 @@ struct EvaluateArgs {
   int threads = 2;
   std::string out;
   FeatureArgs features;
+  ViewArgs view;
   ExpertArgs expert;
   VehicleArgs vehicle;
 };
@@ -75,6 +76,7 @@ void run_evaluate_drone(const EvaluateArgs& a) {
                 "--vehicle and count the collisions yourself");
   RolloutOptions ro;
   ro.features = a.features.options();
+  a.view.check_sim_only(true);
   const sim::World world = sim::World::load(a.world, a.world_seed);
   drivers::PersonAtKeys person;
   const DroneFlightOptions drone =
@@ -133,7 +135,7 @@ void run_evaluate(const EvaluateArgs& a) {
   eo.team = &process_team();  // under mpirun the ranks share the test lines
   std::string error;
   if (!eo.is_valid(&error)) throw Error("evaluate: " + error);
-  const sim::World world = sim::World::load(a.world, a.world_seed);
+  const sim::World world = sim::load_world(a.world, a.world_seed, a.view.view());
   std::string name;
   const PilotFactory pilot =
       a.pilot.factory(eo.rollout.features.layout(), world_camera(world), &name);
@@ -187,6 +189,12 @@ void run_reproduce(const ReproduceArgs& a) {
       std::printf("  without %-16s %.5f (%+.1f%%)\n", row.removed.c_str(), row.heldout_mse,
                   100 * row.change);
   }
+  if (r.beyond) {
+    std::printf("\nbeyond the paper (%s, m per failure):\n", r.beyond_options.world.c_str());
+    for (const auto& arm : r.beyond->arms)
+      std::printf("  %-18s %s\n", arm.arm.name.c_str(),
+                  arm.test.totals.per_failure().str().c_str());
+  }
   std::printf("\nreport: %s/report.md (%.1f min)\n", a.out.c_str(), r.seconds / 60.0);
 }
 
@@ -205,6 +213,7 @@ void add_evaluate_command(CLI::App& app) {
   cmd->add_option("--out", a->out, "Metrics as JSON");
   a->vehicle.add_to(*cmd);
   a->features.add_to(*cmd);
+  a->view.add_to(*cmd);
   a->expert.add_to(*cmd);
   cmd->callback([a] { run_evaluate(*a); });
 }
@@ -217,7 +226,9 @@ void add_reproduce_command(CLI::App& app) {
   cmd->add_option("--out", a->out, "Output directory")->capture_default_str();
   cmd->add_option("--seed", a->seed, "Seed")->capture_default_str();
   cmd->add_option("--threads", a->threads, "Rollouts in parallel")->capture_default_str();
-  cmd->add_option("--experiments", a->experiments, "Subset: arena, park, dense, features")
+  cmd->add_option("--experiments", a->experiments,
+                  "Subset: arena, park, dense, features; or beyond (the extensions beyond the "
+                  "paper, docs/beyond.md)")
       ->delimiter(',');
   cmd->callback([a] { run_reproduce(*a); });
 }

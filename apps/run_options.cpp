@@ -19,6 +19,14 @@ void FeatureArgs::add_to(CLI::App& cmd) {
                  "Feature groups to leave out (ablation): radon, structure_tensor, laws, flow, "
                  "command_history, drift, yaw_deviation")
       ->delimiter(',');
+  cmd.add_option("--memory", memory_s,
+                 "Beyond the paper: memory of recent frames, the time constants (s) of its "
+                 "averages, e.g. 0.5,2 (docs/beyond.md)")
+      ->delimiter(',');
+  cmd.add_option("--latency-compensation", latency_compensation_s,
+                 "Beyond the paper: flight features extrapolated this far ahead (s), e.g. the "
+                 "vehicle's latency 0.1; 0 = off")
+      ->capture_default_str();
 }
 
 FeatureOptions FeatureArgs::options() const {
@@ -46,7 +54,44 @@ FeatureOptions FeatureArgs::options() const {
                   "': unknown group; use radon, structure_tensor, laws, flow, command_history, "
                   "drift or yaw_deviation");
   }
+  o.memory_s = memory_s;
+  o.lookahead_s = latency_compensation_s;
+  std::string error;
+  if (!o.is_valid(&error)) {
+    const std::string detail = error.substr(error.find(": ") + 2);
+    if (error.rfind("memory_s", 0) == 0)
+      throw Error("--memory: " + detail +
+                  "; give increasing time constants in (0, 60] s, at most 8, e.g. 0.5,2");
+    if (error.rfind("lookahead_s", 0) == 0)
+      throw Error("--latency-compensation: " + detail + "; e.g. 0.1 (the vehicle's latency)");
+    throw Error("features: " + error);
+  }
   return o;
+}
+
+void ViewArgs::add_to(CLI::App& cmd) {
+  cmd.add_option("--wide-view", hfov_deg,
+                 "Beyond the paper: a wide simulated camera of this horizontal field of view "
+                 "(deg, up to 180), made of --wide-view-cameras pinhole views side by side; 0 = "
+                 "the world's camera")
+      ->capture_default_str();
+  cmd.add_option("--wide-view-cameras", cameras, "Pinhole views of the wide camera (2-4)")
+      ->capture_default_str();
+}
+
+sim::WideView ViewArgs::view() const {
+  if (hfov_deg == 0.0) return {};
+  if (!(hfov_deg > 1.0 && hfov_deg <= 180.0))
+    throw Error("--wide-view " + std::to_string(hfov_deg) +
+                ": the field of view must be in (1, 180] deg, e.g. 150");
+  if (cameras < 2 || cameras > 4)
+    throw Error("--wide-view-cameras " + std::to_string(cameras) + ": use 2, 3 or 4 views");
+  return {hfov_deg, cameras};
+}
+
+void ViewArgs::check_sim_only(bool drone) const {
+  if (drone && hfov_deg != 0.0)
+    throw Error("--wide-view: a drone flies its own camera; drop --wide-view with --vehicle");
 }
 
 void ExpertArgs::add_to(CLI::App& cmd) {
@@ -183,8 +228,7 @@ PilotFactory PilotArgs::factory(const FeatureLayout& layout, const CameraSpec& c
 }
 
 CameraSpec world_camera(const sim::World& world) {
-  const auto& c = world.params().camera;
-  return {c.width, c.height, c.rate_hz, c.hfov_deg};
+  return world.params().camera.spec();
 }
 
 void FrameArgs::add_to(CLI::App& cmd, const std::string& default_frames) {

@@ -17,12 +17,26 @@
 
 namespace forestpilot::app {
 
+// The feature vector: the paper's (--grid, --flow, --without) and, beyond the paper, --memory
+// (time constants of the memory of recent frames) and --latency-compensation (seconds ahead).
 struct FeatureArgs {
   std::string grid = "15x7";
   std::string flow = "dis";
   std::vector<std::string> without;
+  std::vector<double> memory_s;
+  double latency_compensation_s = 0.0;
   void add_to(CLI::App& cmd);
   FeatureOptions options() const;  // throws Error naming the option
+};
+
+// --wide-view DEG [--wide-view-cameras N]: the simulator's camera beyond the paper.
+struct ViewArgs {
+  double hfov_deg = 0.0;
+  int cameras = 3;
+  void add_to(CLI::App& cmd);
+  sim::WideView view() const;  // throws Error naming the option
+  // Error when the view is on and the vehicle is a drone (which flies its own camera).
+  void check_sim_only(bool drone) const;
 };
 
 struct ExpertArgs {

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "apps/commands.hpp"
+#include "apps/run_options.hpp"
 #include "forestpilot/core/error.hpp"
 #include "forestpilot/core/stopwatch.hpp"
 #include "forestpilot/sim/map.hpp"
@@ -32,6 +33,7 @@ struct RenderArgs {
   int scenario = -1;
   int every = 1;
   bool buffers = false;
+  ViewArgs view;
 };
 
 std::vector<double> read_commands(const std::string& path) {
@@ -82,7 +84,7 @@ cv::Mat id_image(const cv::Mat& ids) {
 void run_render(const RenderArgs& a) {
   if (a.seconds <= 0.0) throw Error("--seconds must be > 0");
   if (a.every < 1) throw Error("--every must be >= 1");
-  const sim::World world = sim::World::load(a.world, a.seed);
+  const sim::World world = sim::load_world(a.world, a.seed, a.view.view());
   std::vector<double> commands;
   if (a.command == "file") {
     if (a.command_file.empty()) throw Error("--command file needs --command-file PATH");
@@ -217,6 +219,7 @@ void add_sim_command(CLI::App& app) {
   render->add_option("--every", args->every, "Save every N-th control step's frame")
       ->capture_default_str();
   render->add_flag("--buffers", args->buffers, "Also write depth and obstacle-id images");
+  args->view.add_to(*render);
   render->callback([args] { run_render(*args); });
 
   auto name = std::make_shared<std::string>("dense");

@@ -3,6 +3,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <opencv2/imgproc.hpp>
 #include <vector>
@@ -206,6 +207,44 @@ TEST(Fly, ANewSegmentResetsFlowHistoryAndPilots) {
   EXPECT_EQ(rec.history[5], 0.0f);
   EXPECT_EQ(rec.flow_mean[5], 0.0f);
   EXPECT_GT(rec.flow_mean[6], 0.3f);
+}
+
+TEST(SpineFeatures, MemoryAndLookaheadAreWrittenAndForgottenAtANewSegment) {
+  FeatureOptions o;
+  o.memory_s = {1.0};
+  o.lookahead_s = 0.1;
+  FeatureExtractor extractor(o);
+  SpineFeatures spine(extractor);
+  const FeatureLayout& layout = spine.layout();
+  const int memory = layout.offset(layout.find_group("memory_1s"));
+  const int ahead_drift = layout.offset(layout.find_group("ahead_drift_0.1s"));
+  const int drift = layout.offset(layout.find_group(kDrift));
+  // the current frame's profile of value k in window column c (the mean over the rows)
+  const auto profile = [&](std::span<const float> f, int c, int k) {
+    double sum = 0.0;
+    for (int r = 0; r < layout.grid_y(); ++r)
+      sum += f[static_cast<std::size_t>((r * layout.grid_x() + c) * layout.window_stride() + k)];
+    return sum / layout.grid_y();
+  };
+  FakeVehicle vehicle(8, /*respawn_at=*/5);
+  Observation obs;
+  for (int step = 0; vehicle.next_observation(obs); ++step) {
+    const bool new_segment = spine.compute(obs, 0.3);
+    const auto f = spine.features();
+    EXPECT_EQ(new_segment, step == 0 || step == 5);
+    double largest_gap = 0.0;  // between the memory and the current frame
+    for (int c = 0; c < layout.grid_x(); ++c)
+      for (int k = 0; k < layout.window_stride(); ++k)
+        largest_gap = std::max(
+            largest_gap, std::abs(f[memory + c * layout.window_stride() + k] - profile(f, c, k)));
+    if (new_segment) {
+      EXPECT_LT(largest_gap, 1e-4) << "step " << step;  // the memory starts at this frame
+      EXPECT_FLOAT_EQ(f[ahead_drift], f[drift]);        // no rate yet
+    } else {
+      EXPECT_GT(largest_gap, 1e-3) << "step " << step;  // it remembers earlier frames
+      EXPECT_GT(f[ahead_drift], f[drift]);              // the drift grows: extrapolated up
+    }
+  }
 }
 
 // The command history advances by the measured time between frames, not the nominal period.

@@ -6,6 +6,8 @@
 #include <cmath>
 #include <vector>
 
+#include "forestpilot/vision/feature_extractor.hpp"
+
 namespace forestpilot {
 namespace {
 
@@ -40,6 +42,74 @@ TEST(FlightFeatures, WritesDriftAndWrappedYawInTheirPlace) {
   EXPECT_FLOAT_EQ(v[116], static_cast<float>(-0.5 * (1 - std::exp(-1.0))));
   EXPECT_FLOAT_EQ(v[123], 0.7f);
   EXPECT_NEAR(v[124], 6.0 - 2 * M_PI, 1e-6);
+}
+
+FeatureLayout lookahead_layout(double lookahead_s) {
+  FeatureOptions o;
+  o.grid_x = 2;
+  o.grid_y = 1;
+  o.lookahead_s = lookahead_s;
+  return o.layout();
+}
+
+TEST(FlightFeatures, LatencyCompensationAdvancesTheHistoryHoldingTheLastCommand) {
+  const FeatureLayout layout = lookahead_layout(0.1);
+  ASSERT_EQ(layout.dim(), FeatureLayout::paper(2, 1).dim() + kCommandHistorySize + 1);
+  const int ahead = layout.offset(layout.find_group("ahead_command_history_0.1s"));
+  FlightFeatures ff(layout);
+  ff.update(0.2, 0.1);
+  ff.update(-0.6, 0.1);
+  Observation obs;
+  std::vector<float> v(layout.dim(), 0.0f);
+  ff.write(obs, v);
+  // the same averages after 0.1 s more of -0.6: what a second FlightFeatures computes
+  FlightFeatures later(FeatureLayout::paper(2, 1));
+  later.update(0.2, 0.1);
+  later.update(-0.6, 0.1);
+  later.update(-0.6, 0.1);
+  for (int k = 0; k < kCommandHistorySize; ++k)
+    EXPECT_NEAR(v[ahead + k], later.history()[k], 1e-6) << k;
+  // the paper's own history is untouched
+  const int now = layout.offset(layout.find_group(kCommandHistory));
+  for (int k = 0; k < kCommandHistorySize; ++k)
+    EXPECT_FLOAT_EQ(v[now + k], static_cast<float>(ff.history()[k]));
+}
+
+TEST(FlightFeatures, LatencyCompensationExtrapolatesTheDriftAtItsRate) {
+  const FeatureLayout layout = lookahead_layout(0.25);
+  const int ahead = layout.offset(layout.find_group("ahead_drift_0.25s"));
+  FlightFeatures ff(layout);
+  Observation obs;
+  std::vector<float> v(layout.dim(), 0.0f);
+  // a drift growing at 2 m/s^2, sampled at 30 Hz for 2 s: the rate's average converges to 2
+  const double dt = 1.0 / 30.0;
+  double drift = 0.0;
+  ff.observe_drift(drift, 0.0);
+  for (int i = 0; i < 60; ++i) {
+    drift += 2.0 * dt;
+    ff.observe_drift(drift, dt);
+  }
+  obs.imu.lateral_velocity_mps = drift;
+  ff.write(obs, v);
+  EXPECT_NEAR(v[ahead], drift + 0.25 * 2.0, 1e-3);
+  // a new segment forgets the rate: no extrapolation from the first reading
+  ff.reset();
+  ff.observe_drift(1.0, 0.0);
+  obs.imu.lateral_velocity_mps = 1.0;
+  ff.write(obs, v);
+  EXPECT_FLOAT_EQ(v[ahead], 1.0f);
+}
+
+TEST(FlightFeatures, WithoutLookaheadNothingMoreIsWritten) {
+  const auto layout = FeatureLayout::paper(2, 1);
+  FlightFeatures ff(layout);
+  ff.observe_drift(1.0, 0.1);  // no ahead group: ignored
+  ff.update(0.3, 0.1);
+  Observation obs;
+  std::vector<float> v(layout.dim(), -7.0f);
+  ff.write(obs, v);
+  EXPECT_FLOAT_EQ(v[0], -7.0f);  // visual part untouched
+  EXPECT_EQ(layout.find_group("ahead_drift_0.1s"), -1);
 }
 
 TEST(FlightFeatures, WrapAngleRange) {

@@ -7,6 +7,8 @@
 #include <opencv2/core.hpp>
 #include <vector>
 
+#include "forestpilot/core/error.hpp"
+
 namespace forestpilot::sim {
 namespace {
 
@@ -132,6 +134,95 @@ TEST_P(Fov, HorizontalFieldOfViewIsWhatWasAskedFor) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Angles, Fov, ::testing::Values(93.0, 60.0, 120.0));
+
+TEST(CameraViews, OneViewIsThePinholeAndSeveralTileTheFrame) {
+  CameraParams c;
+  c.width = 640;
+  c.hfov_deg = 93.0;
+  const auto one = camera_views(c);
+  ASSERT_EQ(one.size(), 1u);
+  EXPECT_EQ(one[0].x0, 0);
+  EXPECT_EQ(one[0].width, 640);
+  EXPECT_DOUBLE_EQ(one[0].focal_px, c.focal_px());
+  EXPECT_DOUBLE_EQ(one[0].yaw_offset_rad, 0.0);
+
+  c.hfov_deg = 150.0;
+  c.views = 3;
+  const auto three = camera_views(c);
+  ASSERT_EQ(three.size(), 3u);
+  int x = 0;
+  double left_edge = 0.5 * 150.0 * kPi / 180.0;  // the frame's left edge looks this far left
+  for (const auto& v : three) {
+    EXPECT_EQ(v.x0, x);  // contiguous strips
+    x += v.width;
+    // each strip's left edge looks where the previous one's right edge did
+    const double half = std::atan(0.5 * v.width / v.focal_px);
+    EXPECT_NEAR(v.yaw_offset_rad + half, left_edge, 1e-12);
+    left_edge = v.yaw_offset_rad - half;
+  }
+  EXPECT_EQ(x, 640);
+  EXPECT_NEAR(left_edge, -0.5 * 150.0 * kPi / 180.0, 1e-12);
+  EXPECT_NEAR(three[0].yaw_offset_rad, -three[2].yaw_offset_rad, 1e-12);  // symmetric
+  EXPECT_NEAR(three[1].yaw_offset_rad, 0.0, 1e-3);
+}
+
+TEST(Renderer, WideCameraSeesEachPoleWhereItsViewPutsIt) {
+  WorldParams p = test_params(480, 160, 150.0);
+  p.camera.views = 3;
+  const double half = 0.5 * 150.0 * kPi / 180.0, margin = 3.0 * kPi / 180.0;
+  // poles inside the field of view (also across the views' seams) and just outside it
+  const std::vector<double> inside = {half - margin, 0.75, 0.45, 0.0, -0.3, -0.8, -(half - margin)};
+  std::vector<Obstacle> poles;
+  for (const double az : inside)
+    poles.push_back(tree(10.0 * std::cos(az), 10.0 * std::sin(az), 0.05));
+  poles.push_back(tree(10.0 * std::cos(half + margin), 10.0 * std::sin(half + margin), 0.05));
+  poles.push_back(tree(10.0 * std::cos(half + margin), -10.0 * std::sin(half + margin), 0.05));
+  const World w(p, poles, {}, 1);
+  const Shot s = shoot(w, {0.0, 0.0, 1.5, 0.0, 0.0});
+  const auto views = camera_views(p.camera);
+  const auto& o = w.explicit_obstacles();
+  for (std::size_t i = 0; i < inside.size(); ++i) {
+    const IdRun r = run_of(s.ids, 80, o[i].id);
+    ASSERT_GT(r.count, 0) << "pole at " << inside[i] << " rad";
+    // the pole is in the view whose strip holds it, at that pinhole's column
+    const PinholeView* view = nullptr;
+    for (const auto& v : views)
+      if (r.centre() >= v.x0 && r.centre() < v.x0 + v.width) view = &v;
+    ASSERT_NE(view, nullptr);
+    const double expected = view->x0 + column_of_slope(std::tan(inside[i] - view->yaw_offset_rad),
+                                                       view->width, view->focal_px);
+    EXPECT_NEAR(r.centre(), expected, 1.0) << "pole at " << inside[i] << " rad";
+  }
+  EXPECT_EQ(run_of(s.ids, 80, o[inside.size()].id).count, 0);
+  EXPECT_EQ(run_of(s.ids, 80, o[inside.size() + 1].id).count, 0);
+}
+
+TEST(World, WithCameraChangesOnlyTheCamera) {
+  const World w = World::from_preset("dense", 3);
+  CameraParams c = w.params().camera;
+  c.hfov_deg = 150.0;
+  c.views = 3;
+  const World wide = w.with_camera(c);
+  EXPECT_EQ(wide.params().camera.views, 3);
+  EXPECT_EQ(wide.params().camera.width, w.params().camera.width);
+  EXPECT_EQ(w.params().camera.views, 1);  // the original is untouched
+  EXPECT_EQ(wide.seed(), w.seed());
+  std::vector<Obstacle> a, b;
+  w.tile_obstacles(2, 1, a);
+  wide.tile_obstacles(2, 1, b);
+  ASSERT_EQ(a.size(), b.size());
+  for (std::size_t i = 0; i < a.size(); ++i) EXPECT_EQ(a[i].id, b[i].id);
+  EXPECT_EQ(wide.params().camera.spec().views, 3);
+  c.views = 5;
+  EXPECT_THROW(w.with_camera(c), Error);
+  c.views = 1;  // one pinhole cannot see 175 degrees; three views can
+  c.hfov_deg = 175.0;
+  EXPECT_THROW(w.with_camera(c), Error);
+  c.views = 3;
+  EXPECT_NO_THROW(w.with_camera(c));
+  EXPECT_EQ(load_world("dense", 3, {}).params().camera.views, 1);
+  EXPECT_EQ(load_world("dense", 3, {150.0, 2}).params().camera.views, 2);
+}
 
 TEST(Renderer, IdBufferAgreesWithTheFrame) {
   const WorldParams p = test_params(320, 240, 93.0);

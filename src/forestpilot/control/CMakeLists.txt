@@ -1,6 +1,7 @@
 forestpilot_layer(control
   SOURCES
     flight_features.cpp
+    visual_memory.cpp
     controller.cpp
     paced_vehicle.cpp
   PUBLIC_DEPS

@@ -21,23 +21,28 @@ bool FlightOptions::is_valid(std::string* error) const {
 SpineFeatures::SpineFeatures(FeatureExtractor& extractor)
     : extractor_(extractor),
       flight_(extractor.layout()),
+      memory_(extractor.layout()),
       features_(static_cast<std::size_t>(extractor.layout().dim()), 0.0f) {}
 
 bool SpineFeatures::compute(const Observation& obs, double executed) {
   const bool new_segment = !started_ || obs.segment != segment_;
+  const double dt_s = new_segment ? 0.0 : std::max(0.0, obs.time_s - previous_time_s_);
   if (new_segment) {
-    // a new segment (start, respawn): no flow across it, no command history
+    // a new segment (start, respawn): no flow across it, no command history, no memory
     started_ = true;
     segment_ = obs.segment;
     extractor_.reset();
     flight_.reset();
+    memory_.reset();
   } else {
     // the last command held from the previous observation to this one (measured, not nominal)
-    flight_.update(executed, std::max(0.0, obs.time_s - previous_time_s_));
+    flight_.update(executed, dt_s);
   }
   previous_time_s_ = obs.time_s;
   extractor_.compute(obs.frame, features_);
+  flight_.observe_drift(obs.imu.lateral_velocity_mps, dt_s);
   flight_.write(obs, features_);
+  memory_.update(features_, dt_s);
   return new_segment;
 }
 

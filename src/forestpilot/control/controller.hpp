@@ -29,6 +29,7 @@
 #include "forestpilot/control/flight_features.hpp"
 #include "forestpilot/control/pilot.hpp"
 #include "forestpilot/control/vehicle.hpp"
+#include "forestpilot/control/visual_memory.hpp"
 #include "forestpilot/core/rng.hpp"
 #include "forestpilot/vision/feature_extractor.hpp"
 
@@ -100,10 +101,11 @@ struct FlightSummary {
   bool vehicle_ended = false;      // the vehicle reported the end (goal reached, recording over)
 };
 
-// Steps 1-2 of the spine for one observation: the feature vector of its frame (visual groups) and
-// of the commands executed so far (flight groups). A new segment (the first observation, a
-// respawn) forgets flow and command history. fly() runs it every step; so does a loop driven
-// from outside, one step per call (the Python module's simulator environment).
+// Steps 1-2 of the spine for one observation: the feature vector of its frame (visual groups), of
+// the commands executed so far (flight groups) and, when the layout holds them, the memory of
+// recent frames and the latency compensation (beyond the paper). A new segment (the first
+// observation, a respawn) forgets flow, command history and memory. fly() runs it every step; so
+// does a loop driven from outside, one step per call (the Python module's simulator environment).
 class SpineFeatures {
  public:
   explicit SpineFeatures(FeatureExtractor& extractor);
@@ -118,6 +120,7 @@ class SpineFeatures {
  private:
   FeatureExtractor& extractor_;
   FlightFeatures flight_;
+  VisualMemory memory_;
   std::vector<float> features_;
   std::int64_t segment_ = -1;
   bool started_ = false;

@@ -5,6 +5,14 @@
 //       e += (1 - exp(-dt / tau)) (u - e); all zero at the start of a flight.
 //   drift (1): lateral velocity in the body frame as the IMU/navdata reports it (m/s, + left).
 //   yaw_deviation (1): yaw minus the reference heading, wrapped to (-pi, pi] (rad, + left).
+//
+// Latency compensation (beyond the paper, docs/beyond.md; the layout's ahead_*_<L>s groups): a
+// command takes effect L seconds after it is sent, so the features also say where the flight
+// will be then:
+//   ahead_command_history (7): each average advanced by L holding the last executed command,
+//       e + (1 - exp(-L / tau)) (u_last - e);
+//   ahead_drift (1): the drift extrapolated by L at its rate of change, v + L * a, where a is the
+//       exponential average (time constant 0.2 s) of the drift's finite differences.
 #pragma once
 
 #include <array>
@@ -31,6 +39,9 @@ class FlightFeatures {
 
   // One control step of length dt_s in which the vehicle executed `command`.
   void update(double command, double dt_s);
+  // The navdata drift of a new observation, dt_s after the previous one (the first of a segment:
+  // any dt_s): its rate of change, for ahead_drift. Without ahead groups this does nothing.
+  void observe_drift(double drift_mps, double dt_s);
 
   // Writes the flight features for `obs` into their place in the full vector `out` (size dim()).
   void write(const Observation& obs, std::span<float> out) const;
@@ -42,6 +53,14 @@ class FlightFeatures {
   int history_offset_ = -1;
   int drift_offset_ = -1;
   int yaw_offset_ = -1;
+  // latency compensation
+  double lookahead_s_ = 0.0;
+  int ahead_history_offset_ = -1;
+  int ahead_drift_offset_ = -1;
+  double last_command_ = 0.0;
+  double last_drift_mps_ = 0.0;
+  double drift_rate_mps2_ = 0.0;
+  bool has_drift_ = false;
 };
 
 }  // namespace forestpilot

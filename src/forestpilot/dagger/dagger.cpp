@@ -48,20 +48,22 @@ nlohmann::json expert_json(const ExpertOptions& e) {
 
 // The options that must match for a resume.
 nlohmann::json fingerprint(const DaggerOptions& o) {
-  return {{"world", o.world},
-          {"seed", o.seed},
-          {"distance_per_iteration_m", o.distance_per_iteration_m},
-          {"validation_distance_m", o.validation_distance_m},
-          {"flights_per_iteration", o.flights_per_iteration},
-          {"beta", o.beta},
-          {"learner", o.learner->fingerprint()},
-          {"label_source", o.label_source},
-          {"label_fraction", o.label_fraction},
-          {"frames", to_string(o.recording.frames)},
-          {"layout", o.rollout.features.layout().to_json()},
-          {"flow", to_string(o.rollout.features.flow_method)},
-          {"expert", expert_json(o.rollout.expert)},
-          {"safety_takeover", o.rollout.safety_takeover}};
+  nlohmann::json j = {{"world", o.world},
+                      {"seed", o.seed},
+                      {"distance_per_iteration_m", o.distance_per_iteration_m},
+                      {"validation_distance_m", o.validation_distance_m},
+                      {"flights_per_iteration", o.flights_per_iteration},
+                      {"beta", o.beta},
+                      {"learner", o.learner->fingerprint()},
+                      {"label_source", o.label_source},
+                      {"label_fraction", o.label_fraction},
+                      {"frames", to_string(o.recording.frames)},
+                      {"layout", o.rollout.features.layout().to_json()},
+                      {"flow", to_string(o.rollout.features.flow_method)},
+                      {"expert", expert_json(o.rollout.expert)},
+                      {"safety_takeover", o.rollout.safety_takeover}};
+  if (o.view.on()) j["view"] = {{"hfov_deg", o.view.hfov_deg}, {"views", o.view.views}};
+  return j;
 }
 
 nlohmann::json to_json(const IterationSummary& s) {
@@ -155,9 +157,7 @@ std::vector<FlightResult> fly_and_record(const sim::World& world,
   ro.beta = beta;
   std::vector<FlightResult> results;
   {
-    const auto& c = world.params().camera;
-    const CameraSpec camera =
-        options.camera.value_or(CameraSpec{c.width, c.height, c.rate_hz, c.hfov_deg});
+    const CameraSpec camera = options.camera.value_or(world.params().camera.spec());
     Recorder recorder(partial, options.rollout.features.layout(),
                       {world.params().name, options.seed, camera}, options.recording);
     std::mutex mutex;
@@ -381,7 +381,7 @@ DaggerSummary run_dagger(const DaggerOptions& given, const ProgressFn& progress)
   DaggerOptions options = given;
   if (!options.learner) options.learner = std::make_shared<RidgeLearner>();
   Stopwatch total;
-  const sim::World world = sim::World::load(options.world, options.seed);
+  const sim::World world = sim::load_world(options.world, options.seed, options.view);
   // every training line is in the training area, before anything is flown
   if (!world.params().arena)
     iteration_flights(world, options, options.iterations, options.distance_per_iteration_m);
@@ -561,7 +561,7 @@ DaggerSummary run_behaviour_cloning(const DaggerOptions& given, std::int64_t fra
   if (!options.learner) options.learner = std::make_shared<RidgeLearner>();
   Stopwatch total;
   fs::create_directories(options.out_dir);
-  const sim::World world = sim::World::load(options.world, options.seed);
+  const sim::World world = sim::load_world(options.world, options.seed, options.view);
   const auto& p = world.params();
 
   // the expert flies the routes DAgger's iterations fly, for as many frames as DAgger labelled

@@ -45,6 +45,7 @@ namespace forestpilot {
 
 struct DaggerOptions {
   std::string world = "park";  // preset or world .yaml
+  sim::WideView view;          // the world's camera unless on (beyond the paper)
   std::uint64_t seed = 1;      // world and run seed
   int iterations = 3;
   double distance_per_iteration_m = 400.0;  // outdoors: split over flights_per_iteration

@@ -3,6 +3,7 @@ forestpilot_layer(eval
     metrics.cpp
     evaluate.cpp
     reproduce.cpp
+    beyond.cpp
     report.cpp
     plots.cpp
   PUBLIC_DEPS

@@ -539,6 +539,8 @@ void write_report(const ReproduceResult& result, const std::string& dir,
     md << "\n";
   }
 
+  if (result.beyond) md << beyond_section(*result.beyond, result.beyond_options);
+
   // speed
   md << "## Speed (per control step, this machine)\n\n| experiment | features (ms) | pilots (ms) "
         "| simulator (ms) |\n|---|---|---|---|\n";

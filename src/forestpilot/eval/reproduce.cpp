@@ -27,6 +27,8 @@ ExperimentScale ExperimentScale::quick() {
   s.park_test_m = 100.0;
   s.dense_training_m = 180.0;
   s.dense_test_m = 120.0;
+  s.beyond_test_m = 120.0;
+  s.beyond_test_lines = 4;
   s.flights_per_iteration = 2;
   // 8 x 4 windows: 1865 features, so that each ridge solve takes about a second, not twenty
   s.grid_x = 8;
@@ -44,6 +46,8 @@ bool ExperimentScale::is_valid(std::string* error) const {
   if (!(park_test_m > 0)) return fail("park_test_m must be positive");
   if (!(dense_training_m > 0)) return fail("dense_training_m must be positive");
   if (!(dense_test_m > 0)) return fail("dense_test_m must be positive");
+  if (!(beyond_test_m > 0)) return fail("beyond_test_m must be positive");
+  if (beyond_test_lines < 1) return fail("beyond_test_lines must be at least 1");
   if (flights_per_iteration < 1) return fail("flights_per_iteration must be at least 1");
   if (grid_x < 1 || grid_y < 1) return fail("grid_x and grid_y must be at least 1");
   return true;
@@ -61,8 +65,8 @@ bool ReproduceOptions::is_valid(std::string* error) const {
     if (w->empty()) return fail("worlds: every world must be named (a preset or a .yaml file)");
   if (threads < 1) return fail("threads must be at least 1");
   for (const auto& e : experiments)
-    if (e != "arena" && e != "park" && e != "dense" && e != "features")
-      return fail("unknown experiment '" + e + "'; use arena, park, dense or features");
+    if (e != "arena" && e != "park" && e != "dense" && e != "features" && e != "beyond")
+      return fail("unknown experiment '" + e + "'; use arena, park, dense, features or beyond");
   return true;
 }
 
@@ -266,6 +270,21 @@ ReproduceResult reproduce(const ReproduceOptions& options,
       dbs.push_back((dagger / ("iteration-" + std::to_string(it) + ".db")).string());
     result.ablation = feature_ablation(dbs, progress, team);
     result.ablation_data = "the arena's three DAgger iterations, lambda of the full model";
+  }
+  if (wants("beyond")) {
+    BeyondOptions& b = result.beyond_options;
+    b.world = w.dense;
+    b.seed = options.seed;
+    b.training_m = s.dense_training_m;
+    b.flights_per_iteration = s.flights_per_iteration;
+    b.test_m = s.beyond_test_m;
+    b.test_lines = s.beyond_test_lines;
+    b.grid_x = s.grid_x;
+    b.grid_y = s.grid_y;
+    b.threads = options.threads;
+    b.out_dir = options.out_dir;
+    b.team = options.team;
+    result.beyond = run_beyond(b, progress);
   }
   result.seconds = watch.elapsed();
   if (team.leader()) write_report(result, options.out_dir, progress);

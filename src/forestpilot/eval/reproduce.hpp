@@ -7,6 +7,8 @@
 //   dense     1.5 m/s, 640x360 at 30 Hz, 3 iterations over 1.2 km, tested over 400 m.
 //   features  the ablation: each visual group removed from the arena data, the change in
 //             imitation loss on held-out flights (the paper: +6.5% without optical flow).
+//   beyond    (asked for by name, not in the default set) the extensions beyond the paper in
+//             `dense`, each alone and combined, against the paper's system (eval/beyond.hpp).
 //
 // Every number comes from this run. `quick` scales the distances down so that the whole job runs
 // in a few minutes on two cores; `scale` sets any other scale and `worlds` other worlds (a test's
@@ -20,6 +22,7 @@
 #include <vector>
 
 #include "forestpilot/dagger/dagger.hpp"
+#include "forestpilot/eval/beyond.hpp"
 #include "forestpilot/eval/evaluate.hpp"
 
 namespace forestpilot {
@@ -30,6 +33,8 @@ struct ExperimentScale {
   double park_test_m = 800.0;  // in `park` and again in `park-test`
   double dense_training_m = 1200.0;
   double dense_test_m = 400.0;
+  double beyond_test_m = 2000.0;  // each arm of `beyond`, over beyond_test_lines lines
+  int beyond_test_lines = 20;
   int flights_per_iteration = 4;
   int grid_x = 15, grid_y = 7;  // window grid of the features (quick: coarser, faster solves)
   static ExperimentScale paper();
@@ -88,6 +93,8 @@ struct ReproduceResult {
   std::vector<ExperimentResult> experiments;
   std::vector<AblationRow> ablation;
   std::string ablation_data;  // which recordings the ablation used
+  std::optional<BeyondReport> beyond;
+  BeyondOptions beyond_options;
   double seconds = 0.0;
 };
 

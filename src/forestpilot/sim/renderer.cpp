@@ -235,6 +235,27 @@ Renderer::Renderer(const World& world) : world_(&world) {
                                  : p.height_max_m + p.length_max_m + 1.0);
 }
 
+std::vector<PinholeView> camera_views(const CameraParams& camera) {
+  std::vector<PinholeView> views;
+  const int n = std::max(1, camera.views);
+  const double hfov = camera.hfov_deg * kPi / 180.0;
+  for (int i = 0; i < n; ++i) {
+    PinholeView v;
+    // strip edges at the nearest columns, so that the strips are symmetric about the centre
+    const auto edge = [&](int k) { return (2 * k * camera.width + n) / (2 * n); };
+    v.x0 = edge(i);
+    v.width = edge(i + 1) - v.x0;
+    // the strip's share of the field of view, and where its axis points (+ = left of forward;
+    // the frame's left edge is the most positive angle)
+    const double share = hfov * v.width / camera.width;
+    const double centre_u = v.x0 + 0.5 * v.width;
+    v.yaw_offset_rad = 0.5 * hfov - hfov * centre_u / camera.width;
+    v.focal_px = 0.5 * v.width / std::tan(0.5 * share);
+    views.push_back(v);
+  }
+  return views;
+}
+
 // ---- tile cache ----
 
 const std::vector<Obstacle>& TileCache::tile(const World& world, std::int64_t tx, std::int64_t ty) {
@@ -769,22 +790,45 @@ void splat(FrameSetup& fs, const Obstacle& o) {
 
 void Renderer::render(const CameraPose& pose, int scenario, std::uint64_t noise_index,
                       RenderScratch& s, cv::Mat& frame, const RenderBuffers& buffers) const {
+  const CameraParams& cam = world_->params().camera;
+  const int W = cam.width, H = cam.height;
+  frame.create(H, W, CV_8UC3);
+  if (buffers.depth_m) buffers.depth_m->create(H, W, CV_32FC1);
+  if (buffers.ids) buffers.ids->create(H, W, CV_32SC1);
+  for (const PinholeView& view : camera_views(cam)) {
+    // each virtual camera's strip of the frame; the body's roll is a rotation about the forward
+    // axis, which a camera turned by yaw_offset sees as roll * cos(yaw_offset) (and a pitch,
+    // which this renderer leaves out: docs/beyond.md)
+    const cv::Rect strip(view.x0, 0, view.width, H);
+    cv::Mat part = frame(strip);
+    cv::Mat depth_part, ids_part;
+    if (buffers.depth_m) depth_part = (*buffers.depth_m)(strip);
+    if (buffers.ids) ids_part = (*buffers.ids)(strip);
+    CameraPose turned = pose;
+    turned.yaw_rad += view.yaw_offset_rad;
+    turned.roll_rad *= std::cos(view.yaw_offset_rad);
+    render_pinhole(turned, view, scenario, s, part, buffers.depth_m ? &depth_part : nullptr,
+                   buffers.ids ? &ids_part : nullptr);
+  }
+  add_sensor_effects(noise_index, frame);
+}
+
+void Renderer::render_pinhole(const CameraPose& pose, const PinholeView& pinhole, int scenario,
+                              RenderScratch& s, cv::Mat& frame, cv::Mat* depth_out,
+                              cv::Mat* ids_out) const {
   const World& world = *world_;
   const WorldParams& wp = world.params();
   const CameraParams& cam = wp.camera;
   const Appearance& ap = wp.appearance;
   const Textures& tex = *tex_;
-  const int W = cam.width, H = cam.height;
-  frame.create(H, W, CV_8UC3);
-  if (buffers.depth_m) buffers.depth_m->create(H, W, CV_32FC1);
-  if (buffers.ids) buffers.ids->create(H, W, CV_32SC1);
+  const int W = pinhole.width, H = frame.rows;
 
   // ---- setup: level columns wide enough for the rolled image ----
   FrameSetup fs{};
   fs.tex = &tex;
   fs.ap = &ap;
   fs.s = &s;
-  fs.f = cam.focal_px();
+  fs.f = pinhole.focal_px;
   fs.cam_x = pose.x_m;
   fs.cam_y = pose.y_m;
   fs.cam_z = pose.z_m;
@@ -930,7 +974,7 @@ void Renderer::render(const CameraPose& pose, int scenario, std::uint64_t noise_
   const int R0 = static_cast<int>(std::ceil(fs.bmax));
   const int NR = 2 * R0;
   const auto NRs = static_cast<std::size_t>(NR);
-  const bool want_depth = buffers.depth_m != nullptr, want_ids = buffers.ids != nullptr;
+  const bool want_depth = depth_out != nullptr, want_ids = ids_out != nullptr;
   s.level_bgr.resize(NC * NRs * 3);
   if (want_depth) s.level_depth.resize(NC * NRs);
   if (want_ids) s.level_id.resize(NC * NRs);
@@ -1129,8 +1173,8 @@ void Renderer::render(const CameraPose& pose, int scenario, std::uint64_t noise_
     auto ax = static_cast<std::int64_t>(std::floor((a0 * cr - b * sr + fs.A0) * kOne));
     auto bx = static_cast<std::int64_t>(std::floor((a0 * sr + b * cr + R0) * kOne));
     std::uint8_t* out = frame.ptr<std::uint8_t>(j);
-    float* dout = want_depth ? buffers.depth_m->ptr<float>(j) : nullptr;
-    std::int32_t* iout = want_ids ? buffers.ids->ptr<std::int32_t>(j) : nullptr;
+    float* dout = want_depth ? depth_out->ptr<float>(j) : nullptr;
+    std::int32_t* iout = want_ids ? ids_out->ptr<std::int32_t>(j) : nullptr;
     if (step_b == 0 && step_a == 65536) {
       // no roll: a row of the level image, shifted
       const auto r = static_cast<std::size_t>(std::clamp(static_cast<int>(bx >> 16), 0, NR - 1));
@@ -1175,7 +1219,13 @@ void Renderer::render(const CameraPose& pose, int scenario, std::uint64_t noise_
       }
     }
   }
-  // ---- sensor noise: saturating add and subtract of shifted noise planes (SIMD in OpenCV) ----
+}
+
+void Renderer::add_sensor_effects(std::uint64_t noise_index, cv::Mat& frame) const {
+  const World& world = *world_;
+  const CameraParams& cam = world.params().camera;
+  const Textures& tex = *tex_;
+  // sensor noise: saturating add and subtract of shifted noise planes (SIMD in OpenCV)
   if (!tex.noise_pos.empty()) {
     const std::uint64_t ns = derive_seed(world.seed(), "render/noise", noise_index);
     const int ox = static_cast<int>(ns % 61) * 3, oy = static_cast<int>((ns >> 8) % 61);

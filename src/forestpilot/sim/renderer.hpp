@@ -87,6 +87,17 @@ struct RenderBuffers {
   cv::Mat* ids = nullptr;      // CV_32SC1 obstacle id, 0 for ground, sky, walls
 };
 
+// One pinhole camera of a frame: a strip of the frame [x0, x0 + width) looking yaw_offset_rad to
+// the left of the body's heading. The paper's camera is one view; a wide camera (CameraParams::
+// views > 1) is that many views side by side, each with its share of the field of view.
+struct PinholeView {
+  int x0 = 0;
+  int width = 0;
+  double focal_px = 0.0;
+  double yaw_offset_rad = 0.0;
+};
+std::vector<PinholeView> camera_views(const CameraParams& camera);
+
 class Renderer {
  public:
   // Builds the textures for `world` (10-50 ms; build one per world and share it between
@@ -105,6 +116,12 @@ class Renderer {
   struct Textures;
 
  private:
+  // One view into its strip of the frame (and of the requested buffers), without sensor effects.
+  void render_pinhole(const CameraPose& pose, const PinholeView& view, int scenario,
+                      RenderScratch& scratch, cv::Mat& frame, cv::Mat* depth_m, cv::Mat* ids) const;
+  // Sensor noise and stream compression over the whole frame.
+  void add_sensor_effects(std::uint64_t noise_index, cv::Mat& frame) const;
+
   const World* world_;
   std::shared_ptr<const Textures> tex_;
   double max_top_m_ = 0.0;  // height of the tallest procedural obstacle (m)

@@ -224,8 +224,7 @@ bool SimVehicle::next_observation(Observation& obs) {
 }
 
 CameraSpec SimVehicle::camera() const {
-  const CameraParams& c = world_->params().camera;
-  return {c.width, c.height, c.rate_hz, c.hfov_deg};
+  return world_->params().camera.spec();
 }
 
 PoseTruth SimVehicle::pose() const {

@@ -368,8 +368,11 @@ double CameraParams::focal_px() const {
 bool CameraParams::is_valid(std::string* error) const {
   if (width < 8 || width > 8192) return fail(error, "camera.width must be in [8, 8192]");
   if (height < 8 || height > 8192) return fail(error, "camera.height must be in [8, 8192]");
-  if (!(hfov_deg > 1.0 && hfov_deg < 170.0))
+  if (views < 1 || views > 4) return fail(error, "camera.views must be in [1, 4]");
+  if (views == 1 && !(hfov_deg > 1.0 && hfov_deg < 170.0))
     return fail(error, "camera.hfov_deg must be in (1, 170)");
+  if (views > 1 && !(hfov_deg > 1.0 && hfov_deg <= 180.0))
+    return fail(error, "camera.hfov_deg of a camera of several views must be in (1, 180]");
   if (!(rate_hz > 0.0 && rate_hz <= 1000.0))
     return fail(error, "camera.rate_hz must be in (0, 1000]");
   if (!(noise_stddev >= 0.0)) return fail(error, "camera.noise_stddev must be >= 0");
@@ -524,9 +527,9 @@ World World::from_yaml_string(const std::string& text, std::uint64_t seed,
     p.vehicle.altitude_m = get_positive(c, n, "flight.", "altitude_m", p.vehicle.altitude_m);
   }
   if (const auto n = root["camera"]) {
-    check_keys(
-        c, n, "camera",
-        {"width", "height", "hfov_deg", "rate_hz", "noise_stddev", "jpeg_quality", "max_range_m"});
+    check_keys(c, n, "camera",
+               {"width", "height", "hfov_deg", "rate_hz", "noise_stddev", "jpeg_quality",
+                "max_range_m", "views"});
     p.camera.width = static_cast<int>(get_positive(c, n, "camera.", "width", p.camera.width));
     p.camera.height = static_cast<int>(get_positive(c, n, "camera.", "height", p.camera.height));
     p.camera.hfov_deg = get_positive(c, n, "camera.", "hfov_deg", p.camera.hfov_deg);
@@ -535,6 +538,7 @@ World World::from_yaml_string(const std::string& text, std::uint64_t seed,
     p.camera.jpeg_quality =
         static_cast<int>(get_nonneg(c, n, "camera.", "jpeg_quality", p.camera.jpeg_quality));
     p.camera.max_range_m = get_nonneg(c, n, "camera.", "max_range_m", p.camera.max_range_m);
+    p.camera.views = static_cast<int>(get_positive(c, n, "camera.", "views", p.camera.views));
   }
   if (const auto n = root["control"]) {
     check_keys(c, n, "control", {"rate_hz"});
@@ -671,6 +675,25 @@ World::World(WorldParams params, std::vector<Obstacle> obstacles, std::vector<Sc
   params_ = std::make_shared<const WorldParams>(std::move(params));
   explicit_ = std::make_shared<const std::vector<Obstacle>>(std::move(obstacles));
   scenarios_ = std::make_shared<const std::vector<Scenario>>(std::move(scenarios));
+}
+
+World World::with_camera(const CameraParams& camera) const {
+  std::string err;
+  if (!camera.is_valid(&err)) throw Error("world '" + params_->name + "': " + err);
+  World copy = *this;
+  auto params = std::make_shared<WorldParams>(*params_);
+  params->camera = camera;
+  copy.params_ = std::move(params);
+  return copy;
+}
+
+World load_world(const std::string& preset_or_file, std::uint64_t seed, const WideView& view) {
+  World world = World::load(preset_or_file, seed);
+  if (!view.on()) return world;
+  CameraParams camera = world.params().camera;
+  camera.hfov_deg = view.hfov_deg;
+  camera.views = view.views;
+  return world.with_camera(camera);
 }
 
 const Scenario& World::scenario(int index) const {

@@ -16,6 +16,7 @@
 #include <string>
 #include <vector>
 
+#include "forestpilot/core/camera.hpp"
 #include "forestpilot/sim/dynamics.hpp"
 #include "forestpilot/sim/obstacle.hpp"
 
@@ -29,9 +30,14 @@ struct CameraParams {
   double noise_stddev = 2.5;  // sensor noise std per channel (8-bit levels)
   int jpeg_quality = 0;       // 1..100 re-encodes every frame as JPEG (stream artifacts); 0 off
   double max_range_m = 0.0;   // draw distance (m); 0 = 2 x haze distance
+  // Pinhole views side by side (renderer.hpp's camera_views): 1 is the paper's camera; 2-4 make
+  // a wide camera of hfov_deg in all, up to 180 deg (beyond the paper, docs/beyond.md).
+  int views = 1;
 
-  // Focal length (px) of the pinhole: f = (width / 2) / tan(hfov / 2).
+  // Focal length (px) of the pinhole: f = (width / 2) / tan(hfov / 2) (of one view: views == 1).
   double focal_px() const;
+  // What a policy records of this camera.
+  CameraSpec spec() const { return {width, height, rate_hz, hfov_deg, views}; }
   bool is_valid(std::string* error) const;
 };
 
@@ -119,6 +125,9 @@ class World {
                                 const std::string& source = "world");
   // "dense" or a path ending in .yaml/.yml.
   static World load(const std::string& preset_or_file, std::uint64_t seed);
+  // The same world seen through another camera (a wide view); the obstacles, textures' seed and
+  // everything else stay. Throws Error when `camera` is invalid.
+  World with_camera(const CameraParams& camera) const;
   // From parameters and explicit lists (tests). Throws Error when params are invalid.
   World(WorldParams params, std::vector<Obstacle> obstacles, std::vector<Scenario> scenarios,
         std::uint64_t seed);
@@ -155,6 +164,18 @@ class World {
   std::uint64_t seed_ = 0;
   double max_reach_m_ = 0.0;
 };
+
+// The wide camera (beyond the paper, docs/beyond.md): `views` pinhole views side by side spanning
+// hfov_deg in all. Off (hfov_deg 0) leaves the world's camera as it is.
+struct WideView {
+  double hfov_deg = 0.0;
+  int views = 3;
+  bool on() const { return hfov_deg > 0.0; }
+};
+
+// World::load(preset_or_file, seed), seen through `view` when it is on (the world's camera size
+// and rate, the view's field of view). Throws Error naming the world and the camera field.
+World load_world(const std::string& preset_or_file, std::uint64_t seed, const WideView& view);
 
 // The appearance of a world in the given style ("forest", "park", "arena") drawn from the seed.
 Appearance make_appearance(const std::string& style, std::uint64_t seed);

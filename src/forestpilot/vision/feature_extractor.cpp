@@ -39,7 +39,31 @@ bool FeatureOptions::is_valid(std::string* error) const {
   };
   if (grid_x < 1) return fail("grid_x must be at least 1 (got " + std::to_string(grid_x) + ")");
   if (grid_y < 1) return fail("grid_y must be at least 1 (got " + std::to_string(grid_y) + ")");
+  if (memory_s.size() > 8) return fail("memory_s: at most 8 time constants");
+  for (std::size_t i = 0; i < memory_s.size(); ++i) {
+    if (!(memory_s[i] > 0.0 && memory_s[i] <= 60.0))
+      return fail("memory_s: time constant " + std::to_string(memory_s[i]) +
+                  " s is not in (0, 60] s");
+    if (i > 0 && !(memory_s[i] > memory_s[i - 1]))
+      return fail("memory_s: the time constants must be increasing");
+  }
+  if (!(lookahead_s >= 0.0 && lookahead_s <= 1.0))
+    return fail("lookahead_s: " + std::to_string(lookahead_s) + " s is not in [0, 1] s");
   return true;
+}
+
+FeatureLayout FeatureOptions::layout() const {
+  const FeatureLayout paper = FeatureLayout::paper(grid_x, grid_y, groups);
+  if (memory_s.empty() && lookahead_s == 0.0) return paper;
+  std::vector<FeatureGroup> all = paper.groups();
+  for (const double tau : memory_s)
+    all.push_back({seconds_group_name(kMemoryPrefix, tau), grid_x * paper.window_stride(), false});
+  if (lookahead_s > 0.0) {
+    all.push_back(
+        {seconds_group_name(kAheadHistoryPrefix, lookahead_s), kCommandHistorySize, false});
+    all.push_back({seconds_group_name(kAheadDriftPrefix, lookahead_s), 1, false});
+  }
+  return FeatureLayout(grid_x, grid_y, std::move(all));
 }
 
 struct FeatureExtractor::Impl {

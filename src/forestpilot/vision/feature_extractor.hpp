@@ -15,6 +15,7 @@
 #include <opencv2/core/mat.hpp>
 #include <span>
 #include <string>
+#include <vector>
 
 #include "forestpilot/vision/layout.hpp"
 
@@ -35,9 +36,13 @@ struct FeatureOptions {
   int grid_y = 7;         // windows down
   GroupSelection groups;  // which groups the vector holds (all by default)
   FlowMethod flow_method = FlowMethod::dis_ultrafast;
+  // Beyond the paper (layout.hpp, docs/beyond.md), off by default. The extractor computes the
+  // visual groups only; these groups are written by control/ (SpineFeatures) each step.
+  std::vector<double> memory_s;  // time constants of the memory of recent frames (s), increasing
+  double lookahead_s = 0.0;      // latency compensation: flight features this far ahead (s)
 
-  // The layout these options produce (visual and flight groups).
-  FeatureLayout layout() const { return FeatureLayout::paper(grid_x, grid_y, groups); }
+  // The layout these options produce (visual, flight, then the groups beyond the paper).
+  FeatureLayout layout() const;
   // False, with the offending field named in *error, when the options cannot work.
   bool is_valid(std::string* error) const;
 };

@@ -1,12 +1,33 @@
 #include "forestpilot/vision/layout.hpp"
 
 #include <cassert>
+#include <charconv>
+#include <cmath>
 #include <nlohmann/json.hpp>
 #include <sstream>
 
 #include "forestpilot/core/error.hpp"
 
 namespace forestpilot {
+
+std::string seconds_group_name(std::string_view prefix, double seconds) {
+  char buf[32];
+  const auto r = std::to_chars(buf, buf + sizeof(buf), seconds);  // shortest round trip
+  return std::string(prefix) + std::string(buf, r.ptr) + "s";
+}
+
+std::optional<double> seconds_of_group(std::string_view name, std::string_view prefix) {
+  if (name.size() <= prefix.size() + 1 || name.substr(0, prefix.size()) != prefix ||
+      name.back() != 's')
+    return std::nullopt;
+  const std::string_view number = name.substr(prefix.size(), name.size() - prefix.size() - 1);
+  double value = 0.0;
+  const auto r = std::from_chars(number.data(), number.data() + number.size(), value);
+  if (r.ec != std::errc() || r.ptr != number.data() + number.size() || !std::isfinite(value) ||
+      value <= 0.0)
+    return std::nullopt;
+  return value;
+}
 
 FeatureLayout FeatureLayout::paper(int nx, int ny, const GroupSelection& g) {
   std::vector<FeatureGroup> groups;

@@ -10,9 +10,17 @@
 //
 // 15 x 7 windows give 105 * 58 + 9 = 6099 values. Any group can be switched off; the offsets of the
 // others close up.
+//
+// Beyond the paper (docs/beyond.md), off by default, more flight-like groups follow, each named
+// with its parameter so that a policy flies only the features it was trained on:
+//     memory_<tau>s (nx * window stride): the exponential average, time constant tau, of the
+//         column profile of the visual features (each window column's mean over its rows);
+//     ahead_command_history_<L>s (7), ahead_drift_<L>s (1): latency compensation, the command
+//         history and the drift extrapolated L seconds ahead.
 #pragma once
 
 #include <nlohmann/json_fwd.hpp>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -32,6 +40,16 @@ inline constexpr int kStructureTensorSize = 15;
 inline constexpr int kLawsSize = 8;
 inline constexpr int kFlowSize = 5;
 inline constexpr int kCommandHistorySize = 7;
+inline constexpr std::string_view kMemoryPrefix = "memory_";
+inline constexpr std::string_view kAheadHistoryPrefix = "ahead_command_history_";
+inline constexpr std::string_view kAheadDriftPrefix = "ahead_drift_";
+
+// "memory_0.5s" from (kMemoryPrefix, 0.5); the seconds printed exactly (%g of a value that
+// round-trips), so that the name parses back to the same number.
+std::string seconds_group_name(std::string_view prefix, double seconds);
+// The seconds of a group named by seconds_group_name() with `prefix`, or nothing when `name` is
+// not such a group.
+std::optional<double> seconds_of_group(std::string_view name, std::string_view prefix);
 
 struct FeatureGroup {
   std::string name;
