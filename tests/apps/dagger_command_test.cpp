@@ -2,6 +2,7 @@
 // their errors.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -225,6 +226,57 @@ TEST_F(DaggerCommand, BadExpertOptionsNameTheOption) {
     EXPECT_NE(r.output.find(bad.substr(0, bad.find(' '))), std::string::npos) << r.output;
     EXPECT_FALSE(std::filesystem::exists(path("run") + "/state.json")) << bad;
   }
+}
+
+TEST_F(DaggerCommand, BadBeyondOptionsNameTheOptionAndTheFix) {
+  const auto expect_error = [&](const std::string& command, const std::string& args,
+                                const std::string& words) {
+    const auto r = run_forestpilot(command + small() + args + " --out " + path("run"));
+    EXPECT_EQ(r.exit_code, 2) << args << "\n" << r.output;
+    EXPECT_NE(r.output.find(words), std::string::npos) << args << "\n" << r.output;
+    EXPECT_FALSE(std::filesystem::exists(path("run"))) << args;
+  };
+  expect_error("dagger", "--memory 2,0.5", "--memory: the time constants must be increasing");
+  expect_error("dagger", "--memory 0", "--memory: time constant");
+  expect_error("fly", "--pilot expert --memory 90", "in (0, 60] s");
+  expect_error("dagger", "--latency-compensation 3", "--latency-compensation: ");
+  expect_error("dagger", "--wide-view 200", "--wide-view 200");
+  expect_error("dagger", "--wide-view 150 --wide-view-cameras 7", "--wide-view-cameras 7");
+  expect_error("fly", "--pilot expert --wide-view 150 --vehicle tello://127.0.0.1:1",
+               "a drone flies its own camera");
+}
+
+// A policy trained with the memory and the wide camera flies only with them, and says so.
+TEST_F(DaggerCommand, AMemoryAndWideViewPolicyFliesOnlyWithItsFeaturesAndCamera) {
+  const std::string beyond = " --memory 0.5,2 --latency-compensation 0.1 --wide-view 150 ";
+  const auto r = run_forestpilot("dagger" + small() + beyond +
+                                 "--iterations 2 --distance-per-iteration 10 --flights 2 --out " +
+                                 path("run"));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  std::ifstream file(path("run/policy-2.json"));
+  const nlohmann::json policy = nlohmann::json::parse(file);
+  EXPECT_EQ(policy.at("camera").at("views"), 3);
+  EXPECT_EQ(policy.at("camera").at("hfov_deg"), 150.0);
+  const auto& groups = policy.at("layout").at("groups");
+  std::vector<std::string> names;
+  for (const auto& g : groups) names.push_back(g.at("name"));
+  for (const std::string g : {"memory_0.5s", "memory_2s", "ahead_command_history_0.1s",
+                              "ahead_drift_0.1s", "command_history"})
+    EXPECT_NE(std::find(names.begin(), names.end(), g), names.end()) << g;
+
+  const std::string fly =
+      "fly" + small() + "--policy " + path("run/policy-2.json") + " --distance 5 --out ";
+  const auto same = run_forestpilot(fly + path("a.db") + beyond);
+  EXPECT_EQ(same.exit_code, 0) << same.output;
+  const auto no_memory = run_forestpilot(fly + path("b.db") + " --wide-view 150");
+  EXPECT_EQ(no_memory.exit_code, 2) << no_memory.output;
+  EXPECT_NE(no_memory.output.find("memory_0.5s"), std::string::npos) << no_memory.output;
+  const auto narrow =
+      run_forestpilot(fly + path("c.db") + " --memory 0.5,2 --latency-compensation 0.1");
+  EXPECT_EQ(narrow.exit_code, 2) << narrow.output;
+  EXPECT_NE(narrow.output.find("3 views"), std::string::npos) << narrow.output;
+  EXPECT_FALSE(std::filesystem::exists(path("b.db")));
+  EXPECT_FALSE(std::filesystem::exists(path("c.db")));
 }
 
 }  // namespace

@@ -4,6 +4,7 @@ forestpilot_test(eval_tests
     evaluate_test.cpp
     report_test.cpp
     reproduce_test.cpp
+    beyond_test.cpp
   DEPS
     forestpilot::eval
     SQLite::SQLite3
