@@ -393,21 +393,14 @@ BoostedFit BoostedLearner::fit_model(const Dataset& data, const ProgressFn& prog
 
 FitSummary BoostedLearner::fit(const Dataset& data, const std::string& policy_path,
                                const ProgressFn& progress, const Team& team) const {
-  std::string message;
+  std::optional<FitSummary> leader_summary;
   if (team.leader()) {
     BoostedFit r = fit_model(data, progress);
     r.model.save(policy_path);
     r.summary.policy_path = policy_path;
-    if (team.size() == 1) return r.summary;
-    nlohmann::json j = to_json(r.summary);
-    j["brief"] = r.summary.brief;
-    message = j.dump();
+    leader_summary = std::move(r.summary);
   }
-  team.broadcast(message);
-  const nlohmann::json j = nlohmann::json::parse(message);
-  FitSummary s = fit_summary_from_json(j);
-  s.brief = j.at("brief");
-  return s;
+  return broadcast_fit_summary(team, leader_summary ? &*leader_summary : nullptr);
 }
 
 }  // namespace forestpilot

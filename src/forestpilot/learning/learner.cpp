@@ -82,11 +82,11 @@ std::optional<TrainingResult> RidgeLearner::fit_model(const Dataset& data,
 FitSummary RidgeLearner::fit(const Dataset& data, const std::string& policy_path,
                              const ProgressFn& progress, const Team& team) const {
   // rank 0 solves and writes; the others learn the summary from it
-  std::string message;
+  std::optional<FitSummary> leader_summary;
   if (team.leader()) {
     const TrainingResult r = *fit_model(data, progress, team);
     r.model.save(policy_path);
-    FitSummary s;
+    FitSummary& s = leader_summary.emplace();
     s.learner = name();
     s.policy_path = policy_path;
     s.samples = r.summary.samples;
@@ -101,14 +101,22 @@ FitSummary RidgeLearner::fit(const Dataset& data, const std::string& policy_path
                  {"trials", trials},
                  {"split_rule", r.summary.split_rule}};
     s.brief = r.summary.brief();
-    if (team.size() == 1) return s;
-    nlohmann::json j = to_json(s);
-    j["brief"] = s.brief;
-    message = j.dump();
   } else {
     fit_model(data, {}, team);
   }
+  return broadcast_fit_summary(team, leader_summary ? &*leader_summary : nullptr);
+}
+
+FitSummary broadcast_fit_summary(const Team& team, const FitSummary* leader_summary) {
+  if (team.size() == 1) return *leader_summary;
+  std::string message;
+  if (team.leader()) {
+    nlohmann::json j = to_json(*leader_summary);
+    j["brief"] = leader_summary->brief;
+    message = j.dump();
+  }
   team.broadcast(message);
+  // every rank, the leader too, takes the same parsed summary
   const nlohmann::json j = nlohmann::json::parse(message);
   FitSummary s = fit_summary_from_json(j);
   s.brief = j.at("brief");

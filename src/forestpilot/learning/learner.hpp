@@ -78,6 +78,9 @@ class Learner {
 // A FitSummary as JSON (a DAgger run's state, a summary sent between ranks) and back.
 nlohmann::json to_json(const FitSummary& summary);
 FitSummary fit_summary_from_json(const nlohmann::json& j);
+// The leader's summary of a fit on every rank of `team`: the leader passes its summary, the
+// others null. One process returns it as it is.
+FitSummary broadcast_fit_summary(const Team& team, const FitSummary* leader_summary);
 
 // The paper's learner: grouped ridge regression (trainer.hpp), lambda chosen on held-out flights
 // unless fixed; writes a linear model file (linear_model.hpp).

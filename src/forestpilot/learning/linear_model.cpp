@@ -140,10 +140,7 @@ LinearModel LinearModel::from_json(const nlohmann::json& j, const std::string& w
 }
 
 void LinearModel::save(const std::string& path) const {
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  if (!out) throw Error(path + ": cannot write the model file; check the directory exists");
-  out << to_json().dump(1) << "\n";
-  if (!out) throw Error(path + ": writing the model file failed (disk full?)");
+  write_policy_file(path, to_json(), 1);
 }
 
 LinearModel LinearModel::load(const std::string& path, const FeatureLayout* expected) {

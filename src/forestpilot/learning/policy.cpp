@@ -54,6 +54,13 @@ std::vector<std::string> policy_formats() {
   return names;
 }
 
+void write_policy_file(const std::string& path, const nlohmann::json& file, int indent) {
+  std::ofstream out(path, std::ios::binary | std::ios::trunc);
+  if (!out) throw Error(path + ": cannot write the model file; check the directory exists");
+  out << file.dump(indent) << "\n";
+  if (!out) throw Error(path + ": writing the model file failed (disk full?)");
+}
+
 std::shared_ptr<const Policy> load_policy(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw Error(path + ": cannot open the policy file; check the path");

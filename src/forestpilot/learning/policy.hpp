@@ -64,6 +64,10 @@ void register_policy_format(const std::string& format, PolicyLoader loader);
 // The formats load_policy() knows, sorted.
 std::vector<std::string> policy_formats();
 
+// Writes a policy file (any format's JSON; `indent` as nlohmann::json::dump). Throws
+// forestpilot::Error naming the file when it cannot be opened or written (disk full).
+void write_policy_file(const std::string& path, const nlohmann::json& file, int indent = -1);
+
 // Loads a policy file through the loader of its format. Errors (forestpilot::Error, naming the
 // file and what to do): missing file, not JSON, no or unknown format (naming the known ones), and
 // what the loader finds (wrong sizes, non-finite numbers, unsupported version).

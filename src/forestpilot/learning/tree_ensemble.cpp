@@ -111,10 +111,7 @@ TreeEnsemble TreeEnsemble::from_json(const nlohmann::json& j, const std::string&
 }
 
 void TreeEnsemble::save(const std::string& path) const {
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  if (!out) throw Error(path + ": cannot write the model file; check the directory exists");
-  out << to_json().dump() << "\n";
-  if (!out) throw Error(path + ": writing the model file failed (disk full?)");
+  write_policy_file(path, to_json());
 }
 
 TreeEnsemblePolicy::TreeEnsemblePolicy(TreeEnsemble model, std::string source)
