@@ -14,18 +14,22 @@ namespace {
 
 using namespace forestpilot;
 
-sim::World world_at(const char* preset, int width, int height) {
+sim::World world_at(const char* preset, int width, int height, int views) {
   const sim::World base = sim::World::from_preset(preset, 3);
   sim::WorldParams p = base.params();
   p.camera.width = width;
   p.camera.height = height;
+  if (views > 1) {  // the wide camera beyond the paper
+    p.camera.views = views;
+    p.camera.hfov_deg = 150.0;
+  }
   return sim::World(p, {}, {}, 3);
 }
 
 // Renders a forward flight with a small roll, like a flying vehicle (tile cache warm).
-void render(benchmark::State& state, const char* preset, bool buffers) {
+void render(benchmark::State& state, const char* preset, bool buffers, int views = 1) {
   const auto w = static_cast<int>(state.range(0)), h = static_cast<int>(state.range(1));
-  const sim::World world = world_at(preset, w, h);
+  const sim::World world = world_at(preset, w, h, views);
   const sim::Renderer renderer(world);
   sim::RenderScratch scratch;
   cv::Mat frame, depth, ids;
@@ -55,6 +59,9 @@ void BM_RenderDense(benchmark::State& s) {
 void BM_RenderDenseBuffers(benchmark::State& s) {
   render(s, "dense", true);
 }
+void BM_RenderDenseWide(benchmark::State& s) {
+  render(s, "dense", true, 3);  // 150 deg in 3 views, with the buffers the expert reads
+}
 void BM_RenderPark(benchmark::State& s) {
   render(s, "park", false);
 }
@@ -63,6 +70,7 @@ void BM_RenderParkBuffers(benchmark::State& s) {
 }
 BENCHMARK(BM_RenderDense)->Args({320, 240})->Args({640, 360})->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_RenderDenseBuffers)->Args({320, 240})->Args({640, 360})->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_RenderDenseWide)->Args({640, 360})->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_RenderPark)->Args({320, 240})->Args({640, 360})->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_RenderParkBuffers)->Args({320, 240})->Args({640, 360})->Unit(benchmark::kMicrosecond);
 
