@@ -143,8 +143,8 @@ TEST(CameraViews, OneViewIsThePinholeAndSeveralTileTheFrame) {
   ASSERT_EQ(one.size(), 1u);
   EXPECT_EQ(one[0].x0, 0);
   EXPECT_EQ(one[0].width, 640);
-  EXPECT_DOUBLE_EQ(one[0].focal_px, c.focal_px());
-  EXPECT_DOUBLE_EQ(one[0].yaw_offset_rad, 0.0);
+  EXPECT_EQ(one[0].focal_px, c.focal_px());  // bit for bit: the paper's frames do not change
+  EXPECT_EQ(one[0].yaw_offset_rad, 0.0);
 
   c.hfov_deg = 150.0;
   c.views = 3;

@@ -236,8 +236,10 @@ Renderer::Renderer(const World& world) : world_(&world) {
 }
 
 std::vector<PinholeView> camera_views(const CameraParams& camera) {
+  // the paper's camera: exactly its pinhole, so that its frames are those of a one-view renderer
+  if (camera.views <= 1) return {{0, camera.width, camera.focal_px(), 0.0}};
   std::vector<PinholeView> views;
-  const int n = std::max(1, camera.views);
+  const int n = camera.views;
   const double hfov = camera.hfov_deg * kPi / 180.0;
   for (int i = 0; i < n; ++i) {
     PinholeView v;
