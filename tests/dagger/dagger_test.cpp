@@ -325,6 +325,29 @@ TEST(Dagger, ThreadCountDoesNotChangeThePolicies) {
   EXPECT_GT(a.iterations[1].flights, 2);
 }
 
+// The extensions beyond the paper keep per-flight state only: the thread count changes nothing.
+TEST(Dagger, ThreadCountDoesNotChangeThePoliciesBeyondThePaper) {
+  TempDir dir("dagger_threads_beyond");
+  DaggerOptions one = small_run(dir, "run");
+  one.threads = 1;
+  one.flights_per_iteration = 3;
+  one.rollout.features.memory_s = {0.5, 2.0};
+  one.rollout.features.lookahead_s = 0.1;
+  one.view = {150.0, 3};
+  const DaggerSummary a = run_dagger(one);
+  std::vector<std::string> policies;
+  for (int n = 1; n <= 2; ++n) policies.push_back(policy_bytes(one, n));
+  EXPECT_NE(policies[1].find("memory_2s"), std::string::npos);
+  EXPECT_NE(policies[1].find("\"views\": 3"), std::string::npos);
+  fs::rename(one.out_dir, dir.path("one"));
+  DaggerOptions two = one;
+  two.threads = 2;
+  const DaggerSummary b = run_dagger(two);
+  for (int n = 1; n <= 2; ++n)
+    EXPECT_TRUE(policy_bytes(two, n) == policies[n - 1]) << "policy-" << n << " differs";
+  EXPECT_EQ(a.policy_scores, b.policy_scores);
+}
+
 TEST(Dagger, BehaviourCloningFliesTheExpertForAboutTheFrames) {
   TempDir dir("cloning");
   DaggerOptions o = small_run(dir, "bc");
