@@ -222,8 +222,9 @@ std::string beyond_section(const BeyondReport& report, const BeyondOptions& opti
   std::ostringstream md;
   md << "## Beyond the paper (dense)\n\n"
      << "Each arm: 3 DAgger iterations over " << num(options.training_m, 0) << " m in `"
-     << options.world << "` (seed " << options.seed << "), its best policy flown over "
-     << num(options.test_m, 0) << " m of " << options.test_lines
+     << options.world << "` (seed " << options.seed
+     << "), its policy after the third iteration flown over " << num(options.test_m, 0) << " m of "
+     << options.test_lines
      << " unseen lines of the training forest (the same lines for every arm). Distance per "
         "failure with its 95% interval; \"excl.\" leaves out the too narrow FOV and the leaves "
         "and branches. docs/beyond.md says what each arm is.\n\n"
@@ -242,7 +243,9 @@ std::string beyond_section(const BeyondReport& report, const BeyondOptions& opti
     md << " | " << num(r.test.imitation_mse, 3) << " | " << num(r.features_ms_per_step, 2)
        << " |\n";
   }
-  md << "\nThe combination: ";
+  md << "\n\"features\" is the feature step's mean time per control step on the test flights, as "
+        "this run's machine gave it (other work on the machine shows there); "
+        "`build/bench/control_bench` measures it on one quiet core.\n\nThe combination: ";
   if (report.helped.empty())
     md << "no extension beat the paper alone, so `combined` holds them all.\n\n";
   else {

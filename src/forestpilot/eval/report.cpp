@@ -542,8 +542,9 @@ void write_report(const ReproduceResult& result, const std::string& dir,
   if (result.beyond) md << beyond_section(*result.beyond, result.beyond_options);
 
   // speed
-  md << "## Speed (per control step, this machine)\n\n| experiment | features (ms) | pilots (ms) "
-        "| simulator (ms) |\n|---|---|---|---|\n";
+  if (!result.experiments.empty())
+    md << "## Speed (per control step, this machine)\n\n| experiment | features (ms) | pilots (ms) "
+          "| simulator (ms) |\n|---|---|---|---|\n";
   for (const auto& ex : result.experiments) {
     StageTimes t;
     std::int64_t steps = 0;
@@ -558,7 +559,8 @@ void write_report(const ReproduceResult& result, const std::string& dir,
       md << "| " << ex.name << " | " << num(1e3 * t.features_s / steps, 2) << " | "
          << num(1e3 * t.pilot_s / steps, 2) << " | " << num(1e3 * t.vehicle_s / steps, 2) << " |\n";
   }
-  md << "\nThe paper computed its features at 15 Hz with a GPU for the optical flow.\n";
+  if (!result.experiments.empty())
+    md << "\nThe paper computed its features at 15 Hz with a GPU for the optical flow.\n";
 
   std::ofstream f(out / "report.md");
   f << md.str();
