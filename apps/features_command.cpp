@@ -47,6 +47,10 @@ std::string value_text(float v) {
 
 void run(const FeaturesArgs& args) {
   const FeatureOptions options = args.features.options();
+  if (!options.memory_s.empty() || options.lookahead_s > 0.0)
+    throw Error(
+        "--memory and --latency-compensation are features of a flight (fly, dagger, evaluate); "
+        "'features' computes one frame: drop them");
 
   const cv::Mat frame = read_frame(args.frame, "FRAME");
   cv::Mat prev;

@@ -103,6 +103,13 @@ TEST_F(FeaturesCommand, BadInputNamesTheFileOrOption) {
   r = run_forestpilot("features " + path("a.png") + " --without colour");
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.output.find("colour"), std::string::npos);
+
+  // the memory and the latency compensation need a flight, not one frame
+  for (const std::string beyond : {"--memory 0.5", "--latency-compensation 0.1"}) {
+    r = run_forestpilot("features " + path("a.png") + " " + beyond);
+    EXPECT_EQ(r.exit_code, 2) << beyond;
+    EXPECT_NE(r.output.find("features of a flight"), std::string::npos) << r.output;
+  }
 }
 
 }  // namespace
