@@ -236,9 +236,18 @@ Renderer::Renderer(const World& world) : world_(&world) {
 }
 
 std::vector<PinholeView> camera_views(const CameraParams& camera) {
-  // the paper's camera: exactly its pinhole, so that its frames are those of a one-view renderer
-  if (camera.views <= 1) return {{0, camera.width, camera.focal_px(), 0.0}};
   std::vector<PinholeView> views;
+  camera_views(camera, views);
+  return views;
+}
+
+void camera_views(const CameraParams& camera, std::vector<PinholeView>& views) {
+  views.clear();
+  // the paper's camera: exactly its pinhole, so that its frames are those of a one-view renderer
+  if (camera.views <= 1) {
+    views.push_back({0, camera.width, camera.focal_px(), 0.0});
+    return;
+  }
   const int n = camera.views;
   const double hfov = camera.hfov_deg * kPi / 180.0;
   for (int i = 0; i < n; ++i) {
@@ -255,7 +264,6 @@ std::vector<PinholeView> camera_views(const CameraParams& camera) {
     v.focal_px = 0.5 * v.width / std::tan(0.5 * share);
     views.push_back(v);
   }
-  return views;
 }
 
 // ---- tile cache ----
@@ -797,7 +805,8 @@ void Renderer::render(const CameraPose& pose, int scenario, std::uint64_t noise_
   frame.create(H, W, CV_8UC3);
   if (buffers.depth_m) buffers.depth_m->create(H, W, CV_32FC1);
   if (buffers.ids) buffers.ids->create(H, W, CV_32SC1);
-  for (const PinholeView& view : camera_views(cam)) {
+  camera_views(cam, s.views);
+  for (const PinholeView& view : s.views) {
     // each virtual camera's strip of the frame; the body's roll is a rotation about the forward
     // axis, which a camera turned by yaw_offset sees as roll * cos(yaw_offset) (and a pitch,
     // which this renderer leaves out: docs/beyond.md)

@@ -53,6 +53,19 @@ class TileCache {
   std::unordered_map<std::uint64_t, std::vector<Obstacle>> tiles_;
 };
 
+// One pinhole camera of a frame: a strip of the frame [x0, x0 + width) looking yaw_offset_rad to
+// the left of the body's heading. The paper's camera is one view; a wide camera (CameraParams::
+// views > 1) is that many views side by side, each with its share of the field of view.
+struct PinholeView {
+  int x0 = 0;
+  int width = 0;
+  double focal_px = 0.0;
+  double yaw_offset_rad = 0.0;
+};
+std::vector<PinholeView> camera_views(const CameraParams& camera);
+// The same into `out` (cleared first; no allocation once it has the capacity).
+void camera_views(const CameraParams& camera, std::vector<PinholeView>& out);
+
 // Mutable working memory of one render call sequence (reused, so frames do not allocate).
 struct RenderScratch {
   struct Span {
@@ -79,6 +92,7 @@ struct RenderScratch {
   std::vector<std::uint8_t> level_bgr;  // level image, column-major
   std::vector<float> level_depth;
   std::vector<std::int32_t> level_id;
+  std::vector<PinholeView> views;  // of the camera, per frame
   TileCache tiles;
 };
 
@@ -86,17 +100,6 @@ struct RenderBuffers {
   cv::Mat* depth_m = nullptr;  // CV_32FC1 forward depth (m), +inf for sky
   cv::Mat* ids = nullptr;      // CV_32SC1 obstacle id, 0 for ground, sky, walls
 };
-
-// One pinhole camera of a frame: a strip of the frame [x0, x0 + width) looking yaw_offset_rad to
-// the left of the body's heading. The paper's camera is one view; a wide camera (CameraParams::
-// views > 1) is that many views side by side, each with its share of the field of view.
-struct PinholeView {
-  int x0 = 0;
-  int width = 0;
-  double focal_px = 0.0;
-  double yaw_offset_rad = 0.0;
-};
-std::vector<PinholeView> camera_views(const CameraParams& camera);
 
 class Renderer {
  public:
