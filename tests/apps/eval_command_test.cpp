@@ -76,7 +76,8 @@ TEST_F(EvalCommand, ReproduceRefusesAnUnknownExperimentNamingTheOption) {
     EXPECT_EQ(r.exit_code, 2) << list << ": " << r.output;
     EXPECT_NE(r.output.find("--experiments"), std::string::npos) << r.output;
     EXPECT_NE(r.output.find("'bogus'"), std::string::npos) << r.output;
-    EXPECT_NE(r.output.find("arena, park, dense or features"), std::string::npos) << r.output;
+    EXPECT_NE(r.output.find("arena, park, dense, features or beyond"), std::string::npos)
+        << r.output;
     EXPECT_FALSE(std::filesystem::exists(path("run"))) << list;
   }
   const auto threads = run_forestpilot("reproduce --threads 0 --out " + path("run"));
