@@ -10,6 +10,7 @@
 #include <opencv2/imgproc.hpp>
 #include <vector>
 
+#include "bench_frames.hpp"
 #include "forestpilot/control/controller.hpp"
 #include "forestpilot/core/rng.hpp"
 #include "forestpilot/learning/linear_model.hpp"
@@ -17,26 +18,6 @@
 namespace {
 
 using namespace forestpilot;
-
-// Textured frames, each shifted a pixel from the last, so that flow has work to do.
-std::vector<cv::Mat> frames(int width, int height) {
-  Rng rng(1);
-  cv::Mat base(height, width, CV_8UC3);
-  for (int r = 0; r < height; ++r)
-    for (int c = 0; c < width; ++c)
-      base.at<cv::Vec3b>(r, c) =
-          cv::Vec3b(static_cast<uchar>(rng.below(256)), static_cast<uchar>(rng.below(256)),
-                    static_cast<uchar>(rng.below(256)));
-  cv::GaussianBlur(base, base, cv::Size(0, 0), 2.0);
-  std::vector<cv::Mat> out{base};
-  for (int i = 1; i < 4; ++i) {
-    cv::Mat moved;
-    const cv::Mat m = (cv::Mat_<double>(2, 3) << 1, 0, static_cast<double>(i), 0, 1, 0.0);
-    cv::warpAffine(base, moved, m, base.size(), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
-    out.push_back(moved);
-  }
-  return out;
-}
 
 // range(0): 0 the paper, 1 + memory (0.5 s, 2 s), 2 + latency compensation (0.1 s), 3 both.
 FeatureOptions arm_features(int arm) {
@@ -55,7 +36,7 @@ void BM_ControlStep(benchmark::State& state) {
   m.normalization.mean = Eigen::VectorXd::Zero(layout.dim());
   m.normalization.scale = Eigen::VectorXd::Ones(layout.dim());
   const LinearPolicy policy(m);
-  const auto f = frames(640, 360);
+  const auto f = bench::shifted_frames(640, 360, 4);
   Observation obs;
   std::int64_t i = 0;
   double command = 0.0;

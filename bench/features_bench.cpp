@@ -10,7 +10,7 @@
 #include <opencv2/imgproc.hpp>
 #include <vector>
 
-#include "forestpilot/core/rng.hpp"
+#include "bench_frames.hpp"
 #include "forestpilot/vision/feature_extractor.hpp"
 
 namespace {
@@ -19,34 +19,13 @@ using forestpilot::FeatureExtractor;
 using forestpilot::FeatureOptions;
 using forestpilot::GroupSelection;
 
-// A textured frame and a copy shifted by a pixel, so that flow has work to do.
-std::vector<cv::Mat> frames(int width, int height) {
-  forestpilot::Rng rng(1);
-  cv::Mat base(height, width, CV_8UC3);
-  for (int r = 0; r < height; ++r)
-    for (int c = 0; c < width; ++c)
-      base.at<cv::Vec3b>(r, c) =
-          cv::Vec3b(static_cast<uchar>(rng.below(256)), static_cast<uchar>(rng.below(256)),
-                    static_cast<uchar>(rng.below(256)));
-  cv::GaussianBlur(base, base, cv::Size(0, 0), 2.0);
-  for (int i = 0; i < 8; ++i) {
-    const int x = static_cast<int>(rng.below(width)),
-              w = 4 + static_cast<int>(rng.below(width / 8));
-    cv::rectangle(base, cv::Rect(x, 0, w, height * 3 / 4), cv::Scalar(40, 50, 60), cv::FILLED);
-  }
-  cv::Mat moved;
-  const cv::Mat m = (cv::Mat_<double>(2, 3) << 1, 0, 1.0, 0, 1, 0.0);
-  cv::warpAffine(base, moved, m, base.size(), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
-  return {base, moved};
-}
-
 void run(benchmark::State& state, const GroupSelection& groups) {
   cv::setNumThreads(1);
   const int width = static_cast<int>(state.range(0)), height = static_cast<int>(state.range(1));
   FeatureOptions options;
   options.groups = groups;
   FeatureExtractor fx(options);
-  const auto f = frames(width, height);
+  const auto f = forestpilot::bench::shifted_frames(width, height, 2);
   std::vector<float> out(fx.layout().dim());
   std::size_t i = 0;
   for (auto _ : state) {

@@ -30,6 +30,9 @@ FlightFeatures::FlightFeatures(const FeatureLayout& layout) {
       ahead_drift_offset_ = layout.offset(g);
     }
   }
+  // each average's step towards the last command over the lookahead: fixed by the layout
+  for (int k = 0; k < kCommandHistorySize; ++k)
+    ahead_alpha_[k] = 1.0 - std::exp(-lookahead_s_ / kCommandTimeConstants_s[k]);
 }
 
 void FlightFeatures::reset() {
@@ -67,11 +70,9 @@ void FlightFeatures::write(const Observation& obs, std::span<float> out) const {
   if (yaw_offset_ >= 0)
     out[yaw_offset_] = static_cast<float>(wrap_angle(obs.imu.yaw_rad - obs.reference_yaw_rad));
   if (ahead_history_offset_ >= 0)
-    for (int k = 0; k < kCommandHistorySize; ++k) {
-      const double alpha = 1.0 - std::exp(-lookahead_s_ / kCommandTimeConstants_s[k]);
+    for (int k = 0; k < kCommandHistorySize; ++k)
       out[ahead_history_offset_ + k] =
-          static_cast<float>(ema_[k] + alpha * (last_command_ - ema_[k]));
-    }
+          static_cast<float>(ema_[k] + ahead_alpha_[k] * (last_command_ - ema_[k]));
   if (ahead_drift_offset_ >= 0)
     out[ahead_drift_offset_] =
         static_cast<float>(obs.imu.lateral_velocity_mps + lookahead_s_ * drift_rate_mps2_);

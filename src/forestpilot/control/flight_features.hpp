@@ -55,6 +55,7 @@ class FlightFeatures {
   int yaw_offset_ = -1;
   // latency compensation
   double lookahead_s_ = 0.0;
+  std::array<double, kCommandHistorySize> ahead_alpha_{};
   int ahead_history_offset_ = -1;
   int ahead_drift_offset_ = -1;
   double last_command_ = 0.0;
