@@ -3,6 +3,9 @@
 # Usage: scripts/build.sh [--dir DIR] [--target TARGET]... [extra cmake args...]
 #   --dir DIR        build directory instead of build/
 #   --target TARGET  build only TARGET and what it needs (repeatable); default: every target
+# Compiles through ccache when it is installed (scripts/setup-debian.sh installs it). Its cache lives
+# outside the clone ($CCACHE_DIR, by default ~/.cache/ccache), and paths are taken relative to the
+# clone, so that a later clone on the same machine (CI's) reuses what an earlier one compiled.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 dir=build
@@ -15,5 +18,14 @@ while [ $# -gt 0 ]; do
   esac
 done
 scripts/setup-debian.sh
-cmake -S . -B "$dir" -G Ninja -DCMAKE_BUILD_TYPE=Release -DFORESTPILOT_WERROR=ON "$@" >/dev/null
+launcher=()
+if command -v ccache >/dev/null 2>&1; then
+  export CCACHE_DIR="${CCACHE_DIR:-$HOME/.cache/ccache}"
+  export CCACHE_BASEDIR="$PWD"
+  # the precompiled headers (cmake/ForestpilotTargets.cmake) are hashed by their contents
+  export CCACHE_SLOPPINESS="pch_defines,time_macros,include_file_mtime,include_file_ctime"
+  export CCACHE_MAXSIZE="${CCACHE_MAXSIZE:-8G}"
+  launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache)
+fi
+cmake -S . -B "$dir" -G Ninja -DCMAKE_BUILD_TYPE=Release -DFORESTPILOT_WERROR=ON "${launcher[@]}" "$@" >/dev/null
 cmake --build "$dir" --parallel "$(nproc)" "${targets[@]}"
