@@ -17,6 +17,8 @@ option(FORESTPILOT_BUILD_PYTHON "Build the Python module (pybind11)" ON)
 # AddressSanitizer + UndefinedBehaviorSanitizer, assertions on whatever the build type (-O1 -g);
 # scripts/test.sh builds and tests this way in build-asan/ too
 option(FORESTPILOT_SANITIZE "Build with ASan and UBSan, assertions on" OFF)
+# precompiled headers for the heaviest headers (cmake/ForestpilotTargets.cmake)
+option(FORESTPILOT_PCH "Precompile the heaviest headers" ON)
 
 # every dependency comes from Debian 12 packages (scripts/setup-debian.sh installs them)
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs video optflow)

@@ -35,6 +35,7 @@ target_link_libraries(forestpilot PRIVATE
 )
 forestpilot_warnings(forestpilot)
 forestpilot_sanitize(forestpilot)
+forestpilot_precompile(forestpilot forestpilot::dagger CLI11::CLI11)
 install(TARGETS forestpilot RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT runtime)
 
 # the bash completion script, generated from the command line's own definition of its options

@@ -32,6 +32,35 @@ function(forestpilot_sanitize target)
   endif()
 endfunction()
 
+# forestpilot_precompile(<target> <deps...>): precompiled headers (FORESTPILOT_PCH), so that a
+# translation unit does not parse the heaviest headers again: the standard library's most used ones,
+# OpenCV's core and nlohmann-json (every layer links forestpilot::core, which brings both), Eigen for
+# targets that link a layer from `learning` up (or Eigen itself), GoogleTest for tests and CLI11 for
+# the command line. A file still includes what it uses, as if there were none (-DFORESTPILOT_PCH=OFF).
+set(FORESTPILOT_PCH_COMMON <algorithm> <chrono> <cmath> <cstdint> <functional> <map> <memory>
+                           <optional> <sstream> <string> <string_view> <vector>
+                           <opencv2/core.hpp> <nlohmann/json.hpp>)
+function(forestpilot_precompile target)
+  if(NOT FORESTPILOT_PCH)
+    return()
+  endif()
+  set(headers ${FORESTPILOT_PCH_COMMON})
+  get_property(eigen_layers GLOBAL PROPERTY FORESTPILOT_EIGEN_LAYERS)
+  foreach(dep IN LISTS ARGN)
+    if(dep STREQUAL "Eigen3::Eigen" OR dep IN_LIST eigen_layers)
+      list(APPEND headers <Eigen/Core>)
+      break()
+    endif()
+  endforeach()
+  if(ARGN MATCHES "GTest::")
+    list(APPEND headers <gtest/gtest.h>)
+  endif()
+  if(ARGN MATCHES "CLI11::")
+    list(APPEND headers <CLI/CLI.hpp>)
+  endif()
+  target_precompile_headers(${target} PRIVATE ${headers})
+endfunction()
+
 # forestpilot_layer(<name> SOURCES ... [PUBLIC_DEPS ...] [PRIVATE_DEPS ...]):
 # one static library per layer, aliased as forestpilot::<name>, and installed as that target of the
 # CMake package (cmake/forestpilotConfig.cmake.in: find_package(forestpilot)). Position-independent,
@@ -50,21 +79,87 @@ function(forestpilot_layer name)
   target_link_libraries(forestpilot_${name} PUBLIC ${ARG_PUBLIC_DEPS} PRIVATE ${ARG_PRIVATE_DEPS})
   forestpilot_warnings(forestpilot_${name})
   forestpilot_sanitize(forestpilot_${name})
+  # a layer that links Eigen, or a layer that does, exposes Eigen to the layers above it
+  foreach(dep IN LISTS ARG_PUBLIC_DEPS)
+    get_property(eigen_layers GLOBAL PROPERTY FORESTPILOT_EIGEN_LAYERS)
+    if(dep STREQUAL "Eigen3::Eigen" OR dep IN_LIST eigen_layers)
+      set_property(GLOBAL APPEND PROPERTY FORESTPILOT_EIGEN_LAYERS forestpilot::${name})
+      break()
+    endif()
+  endforeach()
+  forestpilot_precompile(forestpilot_${name} ${ARG_PUBLIC_DEPS} ${ARG_PRIVATE_DEPS})
   install(TARGETS forestpilot_${name} EXPORT forestpilotTargets
           ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} COMPONENT development)
   set_property(GLOBAL APPEND PROPERTY FORESTPILOT_LAYERS forestpilot_${name})
 endfunction()
 
-# forestpilot_test(<name> SOURCES ... DEPS ...): one GoogleTest executable registered with CTest.
+# forestpilot_test(<name> SOURCES ... DEPS ... [LABELS ...] [TIMEOUT s]
+#                  [SLOW <filter> SLOW_TIMEOUT s] [REALTIME <filter> REALTIME_TIMEOUT s]):
+# one GoogleTest executable, each of its tests a CTest test. Filters are GoogleTest's
+# (Suite.*:Other.Name), and a test is in one group only:
+#   (the rest)  CPU-bound: each takes one of the machine's cores (CTest's resource "cores", which
+#               scripts/test.sh sizes to the machine) and runs at a lower priority (nice 10), so that
+#               a real-time test beside it keeps its pace; limit TIMEOUT (default 60 s)
+#   SLOW        CPU-bound and long by nature (full-scale statistics): limit SLOW_TIMEOUT
+#   REALTIME    in real time (emulators on loopback, servers, sockets, a person's keys): mostly
+#               waiting, they run beside the CPU-bound tests (resource "realtime"), not instead of one;
+#               limit REALTIME_TIMEOUT
+# Each limit is near the test's own time, so that a hang costs a minute, not the run. With
+# FORESTPILOT_SANITIZE the limits are three times longer. On a clean clone, before CTest has timed
+# anything, the slow and real-time tests start first (their COST), so that none is left to run alone
+# at the end.
 function(forestpilot_test name)
-  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS;LABELS" ${ARGN})
-  add_executable(${name} ${ARG_SOURCES})
+  cmake_parse_arguments(ARG "" "TIMEOUT;SLOW;SLOW_TIMEOUT;REALTIME;REALTIME_TIMEOUT"
+                        "SOURCES;DEPS;LABELS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES} ${PROJECT_SOURCE_DIR}/tests/support/test_priority.cpp)
   target_link_libraries(${name} PRIVATE ${ARG_DEPS} GTest::gtest GTest::gtest_main)
   target_compile_definitions(${name} PRIVATE
                              FORESTPILOT_TEST_DATA_DIR="${PROJECT_SOURCE_DIR}/tests/data")
   forestpilot_warnings(${name})
   forestpilot_sanitize(${name})
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "${ARG_LABELS}")
+  forestpilot_precompile(${name} ${ARG_DEPS} GTest::gtest)
+
+  set(scale 1)
+  if(FORESTPILOT_SANITIZE)
+    set(scale 3)
+  endif()
+  if(NOT ARG_TIMEOUT)
+    set(ARG_TIMEOUT 60)
+  endif()
+  set(rest "")
+  foreach(group SLOW REALTIME)
+    if(ARG_${group})
+      string(APPEND rest ":${ARG_${group}}")
+      if(NOT ARG_${group}_TIMEOUT)
+        message(FATAL_ERROR "forestpilot_test(${name}): ${group} needs ${group}_TIMEOUT")
+      endif()
+    endif()
+  endforeach()
+  set(cpu_bound RESOURCE_GROUPS "cores:1" ENVIRONMENT "FORESTPILOT_TEST_NICE=10")
+  math(EXPR limit "${ARG_TIMEOUT} * ${scale}")
+  if(rest STREQUAL "")
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
+      PROPERTIES LABELS "${ARG_LABELS}" TIMEOUT ${limit} ${cpu_bound})
+  else()
+    string(SUBSTRING "${rest}" 1 -1 rest)
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 TEST_FILTER "-${rest}"
+      PROPERTIES LABELS "${ARG_LABELS}" TIMEOUT ${limit} ${cpu_bound})
+  endif()
+  if(ARG_SLOW)
+    set(filter "${ARG_SLOW}")
+    if(ARG_REALTIME)
+      set(filter "${ARG_SLOW}-${ARG_REALTIME}")
+    endif()
+    math(EXPR limit "${ARG_SLOW_TIMEOUT} * ${scale}")
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 TEST_FILTER "${filter}"
+      PROPERTIES LABELS "${ARG_LABELS};slow" TIMEOUT ${limit} COST ${limit} ${cpu_bound})
+  endif()
+  if(ARG_REALTIME)
+    math(EXPR limit "${ARG_REALTIME_TIMEOUT} * ${scale}")
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 TEST_FILTER "${ARG_REALTIME}"
+      PROPERTIES LABELS "${ARG_LABELS};realtime" TIMEOUT ${limit} COST ${limit}
+                 RESOURCE_GROUPS "realtime:1")
+  endif()
 endfunction()
 
 # forestpilot_bench(<name> SOURCES ... DEPS ...): one Google Benchmark executable.
@@ -74,4 +169,5 @@ function(forestpilot_bench name)
   target_link_libraries(${name} PRIVATE ${ARG_DEPS} benchmark::benchmark)
   forestpilot_warnings(${name})
   forestpilot_sanitize(${name})
+  forestpilot_precompile(${name} ${ARG_DEPS})
 endfunction()

@@ -31,12 +31,17 @@ install(FILES ${python_sources} DESTINATION ${FORESTPILOT_PYTHON_INSTALL_DIR}/fo
         COMPONENT python)
 
 if(FORESTPILOT_BUILD_TESTS)
-  add_test(NAME python_tests
-    COMMAND ${CMAKE_COMMAND} -E env PYTHONPATH=${PROJECT_BINARY_DIR}/python
-            FORESTPILOT=$<TARGET_FILE:forestpilot> FORESTPILOT_SOURCE_DIR=${PROJECT_SOURCE_DIR}
-            ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/tests
-            --basetemp=${CMAKE_CURRENT_BINARY_DIR}/pytest)
-  set_tests_properties(python_tests PROPERTIES LABELS python TIMEOUT 900)
+  # one CTest test per file, so that they run side by side: the module's API, and docs/python.md
+  foreach(suite IN ITEMS forestpilot docs)
+    add_test(NAME python_${suite}
+      COMMAND ${CMAKE_COMMAND} -E env PYTHONPATH=${PROJECT_BINARY_DIR}/python
+              FORESTPILOT=$<TARGET_FILE:forestpilot> FORESTPILOT_SOURCE_DIR=${PROJECT_SOURCE_DIR}
+              ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider --durations=5
+              ${CMAKE_CURRENT_SOURCE_DIR}/tests/test_${suite}.py
+              --basetemp=${CMAKE_CURRENT_BINARY_DIR}/pytest-${suite})
+    set_tests_properties(python_${suite} PROPERTIES LABELS python TIMEOUT 300 COST 120
+                         RESOURCE_GROUPS "cores:1")
+  endforeach()
 endif()
 
 # the Python the module is built for, for the Debian package's dependency

@@ -1,6 +1,6 @@
 """The Python module against the command line: the same inputs give the same numbers.
 
-Run by CTest (python_tests) with PYTHONPATH=build/python, FORESTPILOT=the command line and
+Run by CTest (python_forestpilot) with PYTHONPATH=build/python, FORESTPILOT=the command line and
 FORESTPILOT_SOURCE_DIR=the source tree.
 """
 

@@ -17,6 +17,9 @@ forestpilot_test(apps_tests
     nlohmann_json::nlohmann_json
     SQLite::SQLite3
   LABELS apps
+  TIMEOUT 120
+  REALTIME "EmulateCommand.*:StudioCommand.*"
+  REALTIME_TIMEOUT 90
 )
 target_compile_definitions(apps_tests PRIVATE FORESTPILOT_BINARY="$<TARGET_FILE:forestpilot>")
 add_dependencies(apps_tests forestpilot)

@@ -5,5 +5,7 @@ if(NOT FORESTPILOT_SANITIZE)
   add_test(NAME mpirun_two_ranks
     COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/mpirun_test.sh $<TARGET_FILE:forestpilot>
             ${CMAKE_CURRENT_BINARY_DIR}/mpirun)
-  set_tests_properties(mpirun_two_ranks PROPERTIES LABELS cluster TIMEOUT 900 RUN_SERIAL ON)
+  # two ranks: both cores (oversubscribed they would share one with another test)
+  set_tests_properties(mpirun_two_ranks PROPERTIES LABELS "cluster;slow" TIMEOUT 600
+                       RESOURCE_GROUPS "cores:2" COST 600)
 endif()

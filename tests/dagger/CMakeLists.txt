@@ -7,6 +7,9 @@ forestpilot_test(dagger_tests
     forestpilot::eval
     SQLite::SQLite3
   LABELS dagger
+  # whole DAgger runs: three seeds against behaviour cloning, on one thread and two, resumed
+  SLOW "Dagger.BeatsBehaviourCloning*:Dagger.ThreadCount*:Dagger.Resume*:Dagger.BetaOne*"
+  SLOW_TIMEOUT 300
 )
 
 # its own executable: it replaces the global operator new to count allocations

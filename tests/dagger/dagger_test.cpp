@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <vector>
 
 #include "forestpilot/core/error.hpp"
 #include "forestpilot/dagger/lines.hpp"
@@ -60,14 +61,18 @@ std::string policy_bytes(const DaggerOptions& o, int n) {
 // smooth avoidance; a policy cloned from them reacts late, drifts close to trees, and is then in
 // states the expert never visited. DAgger labels those states. Both learners get the same number
 // of labelled frames (about 3000) and fly the same test lines (160 m per run seed); the verdict is
-// distance per failure summed over three run seeds, since one seed alone can go either way. The
-// imitation loss on the pilot's own flights is not asserted: it does not rank them reliably.
+// distance per failure summed over three run seeds, since one seed alone can go either way (six at
+// full scale, scripts/measure.sh). Under the sanitizers one seed checks the mechanism, not the
+// verdict. The imitation loss on the pilot's own flights is not asserted: it does not rank them
+// reliably.
 TEST(Dagger, BeatsBehaviourCloningWhenLatencyCompoundsErrors) {
   TempDir dir("dagger_vs_cloning");
   const std::string world = dir.path("world.yaml");
   testing::write_text(world, testing::forest_yaml(0.1, "latency-forest", 0.25));
   MetricsTotals dagger_total, cloning_total, expert_total;
-  for (std::uint64_t seed : {1, 2, 3}) {
+  const std::vector<std::uint64_t> seeds =
+      testing::by_scale<std::vector<std::uint64_t>>({1}, {1, 2, 3}, {1, 2, 3, 4, 5, 6});
+  for (std::uint64_t seed : seeds) {
     DaggerOptions o;
     o.world = world;
     o.seed = seed;
@@ -106,10 +111,14 @@ TEST(Dagger, BeatsBehaviourCloningWhenLatencyCompoundsErrors) {
   const std::string sums = "DAgger " + dagger_total.per_failure().str() + ", cloning " +
                            cloning_total.per_failure().str() + ", expert " +
                            expert_total.per_failure().str();
-  std::printf("over the three seeds: %s\n", sums.c_str());  // the numbers behind the verdict
+  // the numbers behind the verdict
+  std::printf("over %zu seeds: %s\n", seeds.size(), sums.c_str());
+  EXPECT_GT(expert_total.distance_m, 0.0);
+  if (testing::test_scale() == testing::TestScale::small) return;
   EXPECT_GT(dagger_total.distance_per_failure(), cloning_total.distance_per_failure()) << sums;
   EXPECT_GT(expert_total.distance_per_failure(), dagger_total.distance_per_failure()) << sums;
-  EXPECT_GE(cloning_total.failure_count(), 6) << "cloning should suffer here: " << sums;
+  EXPECT_GE(cloning_total.failure_count(), static_cast<int>(2 * seeds.size()))
+      << "cloning should suffer here: " << sums;
 }
 
 // Iteration 1 is the expert's, iteration n is policy-(n-1)'s; recordings and policies are named

@@ -13,4 +13,7 @@ forestpilot_test(drivers_tests
     forestpilot::drivers
     opencv_imgproc
   LABELS drivers
+  # sockets, watchdogs and a person's keys, timed by the clock
+  REALTIME "UdpSocket.*:TcpStream.*:TcpListener.*:Failsafe.*:PersonAtKeys.*:TerminalKeys.*"
+  REALTIME_TIMEOUT 60
 )

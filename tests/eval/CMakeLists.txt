@@ -18,10 +18,11 @@ set(POOL ${PROJECT_SOURCE_DIR}/scripts/pool_evaluations.py)
 set(EVALS ${CMAKE_CURRENT_SOURCE_DIR}/evaluations)
 add_test(NAME pool_evaluations
          COMMAND /usr/bin/python3 ${POOL} ${EVALS}/part-1.json ${EVALS}/part-2.json)
-set_tests_properties(pool_evaluations PROPERTIES LABELS eval
+set_tests_properties(pool_evaluations PROPERTIES LABELS eval TIMEOUT 30 RESOURCE_GROUPS "cores:1"
   PASS_REGULAR_EXPRESSION "^360 m, 10 failures: 36\\.0 \\[19\\.6, 75\\.1\\] m per failure")
 add_test(NAME pool_evaluations_none COMMAND /usr/bin/python3 ${POOL} ${EVALS}/none.json)
-set_tests_properties(pool_evaluations_none PROPERTIES LABELS eval
+set_tests_properties(pool_evaluations_none PROPERTIES LABELS eval TIMEOUT 30 RESOURCE_GROUPS "cores:1"
   PASS_REGULAR_EXPRESSION "^400 m, 0 failures: none \\[108\\.4, inf\\] m per failure")
 add_test(NAME pool_evaluations_bad_file COMMAND /usr/bin/python3 ${POOL} ${EVALS}/missing.json)
-set_tests_properties(pool_evaluations_bad_file PROPERTIES LABELS eval WILL_FAIL TRUE)
+set_tests_properties(pool_evaluations_bad_file PROPERTIES LABELS eval WILL_FAIL TRUE TIMEOUT 30
+                     RESOURCE_GROUPS "cores:1")

@@ -9,4 +9,7 @@ forestpilot_test(field_tests
     forestpilot::eval
     forestpilot::data
   LABELS field
+  # a policy trained, then flown through both emulators; every drone flight is in real time
+  REALTIME "EmulatorEquivalence.APolicy*:DroneDagger.*:BothDrones/DroneFlight.*"
+  REALTIME_TIMEOUT 240
 )

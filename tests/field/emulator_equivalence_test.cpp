@@ -1,7 +1,8 @@
 // Tests that the drivers and the emulators change nothing of a flight but the link: a policy
 // trained in the simulator flies a park test line through each emulator (H.264 video, navdata or
 // state strings, commands over loopback UDP, real time) with the same metrics as the simulator
-// flies it directly. Release: 200 m, as the drivers issue asks; the sanitizer build, 30 m.
+// flies it directly. At full scale (scripts/measure.sh) 200 m, as the drivers issue asks; in the
+// test command 60 m, and 30 m under the sanitizers.
 #include <gtest/gtest.h>
 
 #include <atomic>
@@ -10,6 +11,7 @@
 
 #include "../dagger/test_worlds.hpp"
 #include "../drivers/test_ports.hpp"
+#include "../support/test_scale.hpp"
 #include "forestpilot/core/rng.hpp"
 #include "forestpilot/dagger/dagger.hpp"
 #include "forestpilot/drivers/net.hpp"
@@ -20,11 +22,9 @@
 namespace forestpilot {
 namespace {
 
-#ifdef FORESTPILOT_SANITIZED
-constexpr double kTrainM = 60.0, kTestM = 30.0;
-#else
-constexpr double kTrainM = 150.0, kTestM = 200.0;
-#endif
+// DAgger's distance per iteration for the policy, and the test line's length (m)
+const double kTrainM = testing::by_scale(60.0, 150.0, 150.0);
+const double kTestM = testing::by_scale(30.0, 60.0, 200.0);
 
 using testing::free_port;
 

@@ -18,6 +18,9 @@ forestpilot_test(studio_tests
     opencv_imgcodecs
     SQLite::SQLite3
   LABELS studio
+  # servers and flights at a person's pace
+  REALTIME "StudioServer.*:PacedVehicle.*:PersonRunner.*:TeachDagger.*:BothDrones/DroneLive.*"
+  REALTIME_TIMEOUT 60
 )
 
 # The scripted person in a real headless Chromium (browser/scripted_person.py), with Debian's
@@ -28,14 +31,16 @@ add_test(NAME studio_browser_quick
   COMMAND ${FORESTPILOT_BROWSER_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/browser/scripted_person.py
           --forestpilot $<TARGET_FILE:forestpilot> --mode quick
           --work ${CMAKE_CURRENT_BINARY_DIR}/browser-quick)
-set_tests_properties(studio_browser_quick PROPERTIES LABELS "studio;browser" TIMEOUT 600)
+set_tests_properties(studio_browser_quick PROPERTIES LABELS "studio;browser;realtime" TIMEOUT 300
+                     RESOURCE_GROUPS "realtime:1" COST 300)
 if(NOT FORESTPILOT_SANITIZE)
-  # a person's time and the page's frame rate are measured: alone on the machine, optimized build
+  # a person's time and the page's frame rate are measured, in the optimized build: here on a 12 s
+  # flight; the minute of docs/teaching.md is scripts/measure.sh's
   add_test(NAME studio_browser_full
     COMMAND ${FORESTPILOT_BROWSER_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/browser/scripted_person.py
-            --forestpilot $<TARGET_FILE:forestpilot> --mode full
+            --forestpilot $<TARGET_FILE:forestpilot> --mode full --flight-s 12 --eval-distance 60
             --work ${CMAKE_CURRENT_BINARY_DIR}/browser-full
             --json ${CMAKE_CURRENT_BINARY_DIR}/browser-full.json)
-  set_tests_properties(studio_browser_full PROPERTIES LABELS "studio;browser" TIMEOUT 900
-                       RUN_SERIAL TRUE)
+  set_tests_properties(studio_browser_full PROPERTIES LABELS "studio;browser;realtime" TIMEOUT 240
+                       RESOURCE_GROUPS "realtime:1" COST 240)
 endif()

@@ -17,7 +17,8 @@ The script then checks the recording itself, with sqlite3:
            restarted server receives the rest from the page, and a reopened page continues after
            the last labelled frame;
          - a studio bound beyond loopback refuses the page without its token.
-  full   (CTest, Release; also the bench of docs/teaching.md) a 60 s flight:
+  full   (scripts/measure.sh, and the bench of docs/teaching.md) a 60 s flight; CTest runs it in
+         Release on a 12 s flight (--flight-s 12 --eval-distance 60):
          - the person's time to relabel it at 1/3 speed, loading included, is at most 3.2 min;
            the page draws at >= 30 fps at 640x360;
          - a policy trained on the browser's labels flies within noise of one trained on the
@@ -31,6 +32,7 @@ Usage: scripted_person.py --forestpilot BUILD/apps/forestpilot --work DIR [--mod
 """
 
 import argparse
+import ctypes
 import json
 import math
 import os
@@ -120,6 +122,17 @@ def write_direct_labels(db, values):
 # ------------------------------------------------------------------------------ the studio
 
 
+# every server this script started, so that main() stops those still running however the test ends
+STARTED = []
+
+
+def die_with_this_script():
+    """In a started server, before it runs: the kernel kills it (SIGKILL) when this script dies, even
+    when CTest's timeout kills the script, which then runs no cleanup of its own."""
+    PR_SET_PDEATHSIG = 1
+    ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
+
+
 class Studio:
     """`forestpilot studio RECORDING` (or `command`) in the background; its address read from the
     first line it prints."""
@@ -130,7 +143,9 @@ class Studio:
             command or [forestpilot, "studio", db, "--port", str(port), "--host", host, "--labeller", "scripted"],
             stdout=subprocess.PIPE,
             stderr=self.log,
+            preexec_fn=die_with_this_script,
         )
+        STARTED.append(self)
         line = self.proc.stdout.readline().decode()
         m = re.search(r"(http://\S+)", line)
         if not m:
@@ -750,9 +765,10 @@ def evaluate(args, policy, name):
 
 def full(args):
     db = os.path.join(args.work, "flight.db")
-    # a 60 s flight in the park (1 m/s, two flights of 30 s) with 640x360 frames (the AR.Drone 2's)
-    run([args.forestpilot, "fly", "--world", world_yaml(args, "park"), "--pilot", "expert", "--distance", "30",
-         "--flights", "2",
+    # a 60 s flight in the park (1 m/s, two flights of 30 s; --flight-s) with 640x360 frames (the
+    # AR.Drone 2's)
+    run([args.forestpilot, "fly", "--world", world_yaml(args, "park"), "--pilot", "expert",
+         "--distance", str(args.flight_s / 2), "--flights", "2",
          "--frames", "jpeg", "--out", db], stdout=subprocess.DEVNULL)
     expert = labels_of(db, "expert")
     n = len(expert)
@@ -781,9 +797,11 @@ def full(args):
                       fps_median=round(statistics.median(fps), 1), fps_min=round(min(fps), 1))
         print(json.dumps(result), flush=True)
         check(labelled >= n - 2, f"{labelled} of {n} frames labelled in one pass")
-        check(person_s <= 3.2 * 60,
+        # three times the flight, and 12 s to load and finish: 3.2 min for a minute of flight
+        most_s = 3 * n * 0.1 + 12
+        check(person_s <= most_s,
               f"relabelling a {n * 0.1:.0f} s flight at 1/3 speed took {person_s / 60:.2f} min of the person's time, "
-              f"loading ({loaded_s:.1f} s) included (at most 3.2)")
+              f"loading ({loaded_s:.1f} s) included (at most {most_s / 60:.2f})")
         check(statistics.median(fps) >= 30, f"the page drew at {statistics.median(fps):.0f} fps (median; min "
                                             f"{min(fps):.0f})")
         errors = console_errors(d)
@@ -839,6 +857,7 @@ def main():
     p.add_argument("--screenshots", help="also save the page's screenshots here (docs/teaching.md)")
     p.add_argument("--json", help="write the measurements here")
     p.add_argument("--eval-distance", type=float, default=150.0, help="full: test distance per seed (m)")
+    p.add_argument("--flight-s", type=float, default=60.0, help="full: seconds of flight to relabel")
     args = p.parse_args()
     shutil.rmtree(args.work, ignore_errors=True)
     os.makedirs(args.work)
@@ -855,6 +874,10 @@ def main():
     except Failure as e:
         print(f"FAILED: {e}", file=sys.stderr, flush=True)
         return 1
+    finally:
+        # a check that failed, or a browser that could not start, leaves no server behind
+        for started in STARTED:
+            started.stop()
     if args.json:
         with open(args.json, "w") as f:
             json.dump(result, f, indent=2)

@@ -1,0 +1,37 @@
+#!/usr/bin/env bash
+# The measurements that take minutes by nature, at the full scale the README and the docs quote.
+# The test command (scripts/test.sh) runs each in a short form; this runs them whole, in the
+# Release build, and writes what they print to OUT/NAME.log (default OUT: runs/measure):
+#   emulators  a policy trained in park flies a 200 m park test line through the Tello and the
+#              AR.Drone 2.0 emulators, in real time, against the simulator directly (docs/drones.md)
+#   dagger     DAgger against behaviour cloning with the same labelled frames, over six seeds
+#   browser    a scripted person relabels a 60 s flight at 1/3 speed in headless Chromium, and three
+#              policies trained on its labels fly (docs/teaching.md; also writes OUT/browser.json)
+# Run it alone on the machine: the emulators and the browser keep real time.
+# Usage: scripts/measure.sh [--out DIR] [NAME...]     (default: every NAME, in this order)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+out=runs/measure
+names=()
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --out) out="$2"; shift 2 ;;
+    emulators|dagger|browser) names+=("$1"); shift ;;
+    *) echo "usage: scripts/measure.sh [--out DIR] [emulators|dagger|browser]..." >&2; exit 2 ;;
+  esac
+done
+[ ${#names[@]} -gt 0 ] || names=(emulators dagger browser)
+scripts/build.sh --target forestpilot --target field_tests --target dagger_tests
+mkdir -p "$out"
+export FORESTPILOT_TEST_SCALE=full
+for name in "${names[@]}"; do
+  echo "== $name ($out/$name.log)"
+  start=$(date +%s)
+  case "$name" in
+    emulators) build/tests/field/field_tests --gtest_filter='EmulatorEquivalence.*' ;;
+    dagger) build/tests/dagger/dagger_tests --gtest_filter='Dagger.BeatsBehaviourCloning*' ;;
+    browser) /usr/bin/python3 tests/studio/browser/scripted_person.py --forestpilot build/apps/forestpilot \
+               --mode full --work build/measure-browser --json "$out/browser.json" ;;
+  esac 2>&1 | tee "$out/$name.log"
+  echo "   $name: $(( $(date +%s) - start )) s"
+done
