@@ -1,4 +1,5 @@
-// forestpilot emulate ardrone2|tello --world park [--test-line 1] [--port 9000 --state-port 9001
+// forestpilot emulate ardrone2|tello|... --world park [--test-line 1] [--port 9000 --state-port
+// 9001
 //     --video-port 9002 --truth-port 9003] [--fault video@5+3 ...] [--seconds 60]
 #include <CLI/CLI.hpp>
 #include <atomic>
@@ -6,6 +7,7 @@
 #include <csignal>
 #include <cstdio>
 #include <fstream>
+#include <functional>
 #include <nlohmann/json.hpp>
 #include <thread>
 
@@ -14,6 +16,7 @@
 #include "apps/vehicle_args.hpp"
 #include "forestpilot/core/error.hpp"
 #include "forestpilot/core/rng.hpp"
+#include "forestpilot/emulators/emulated_drone.hpp"
 #include "forestpilot/emulators/emulator.hpp"
 #include "forestpilot/eval/evaluate.hpp"
 
@@ -31,20 +34,13 @@ struct EmulateArgs {
   int port = 0, state_port = 0, video_port = 0, truth_port = 0;
   std::vector<std::string> faults;
   double battery = 100.0, battery_drain = 0.0, delay_ms = 0.0, seconds = 0.0;
-  double tello_lateral_percent = 50.0, ardrone2_lateral_tilt = 0.3;
+  drivers::DroneGains gains;  // --<scheme>-<gain> (vehicle_args.hpp)
   std::string log;
 };
 
-void run_emulate(const EmulateArgs& a) {
+// The emulator's options from the command line, in `world`.
+emulators::EmulatorOptions emulator_options(const EmulateArgs& a, const sim::World& world) {
   emulators::EmulatorOptions o;
-  drivers::DroneKind kind;
-  if (a.drone == "tello")
-    kind = drivers::DroneKind::tello;
-  else if (a.drone == "ardrone2")
-    kind = drivers::DroneKind::ardrone2;
-  else
-    throw Error("emulate '" + a.drone + "': use ardrone2 or tello");
-  const sim::World world = sim::World::load(a.world, a.world_seed);
   // the start: the test line of evaluate --seeds N (its first flight), unless --start X,Y
   EvaluationOptions eo;
   eo.seeds = {a.test_line};
@@ -68,10 +64,39 @@ void run_emulate(const EmulateArgs& a) {
   o.battery_percent = a.battery;
   o.battery_drain_per_s = a.battery_drain;
   o.delay_s = a.delay_ms / 1000.0;
-  o.tello_lateral_percent = a.tello_lateral_percent;
-  o.ardrone2_lateral_tilt = a.ardrone2_lateral_tilt;
+  o.gains = a.gains;
+  return o;
+}
 
-  emulators::Emulator emulator(world, kind, o);
+// --log: what happened, as JSON.
+void write_log(const EmulateArgs& a, const sim::World& world, const emulators::EmulatorSummary& s) {
+  nlohmann::json events = nlohmann::json::array();
+  for (const auto& e : s.events)
+    events.push_back({{"time_s", e.time_s},
+                      {"flight_time_s", e.flight_time_s},
+                      {"event", e.what},
+                      {"detail", e.detail}});
+  const nlohmann::json j = {{"drone", a.drone},
+                            {"world", world.params().name},
+                            {"distance_m", s.distance_m},
+                            {"flight_time_s", s.flight_time_s},
+                            {"collisions", s.collisions},
+                            {"frames_sent", s.frames_sent},
+                            {"motion_commands", s.motion_commands},
+                            {"hover_commands", s.hover_commands},
+                            {"landed", s.landed},
+                            {"emergency", s.emergency},
+                            {"events", events}};
+  std::ofstream out(a.log);
+  out << j.dump(2) << "\n";
+  if (!out) throw Error("--log " + a.log + ": cannot write");
+}
+
+void run_emulate(const EmulateArgs& a) {
+  if (!emulators::find_emulated_drone(a.drone))
+    throw Error("emulate '" + a.drone + "': use " + emulators::emulated_drone_list());
+  const sim::World world = sim::World::load(a.world, a.world_seed);
+  emulators::Emulator emulator(world, a.drone, emulator_options(a, world));
   StopSignals signals;
   std::printf("emulating %s in %s (test line %llu) at %s\n", a.drone.c_str(),
               world.params().name.c_str(), static_cast<unsigned long long>(a.test_line),
@@ -101,37 +126,25 @@ void run_emulate(const EmulateArgs& a) {
               s.distance_m, s.flight_time_s, static_cast<long long>(s.collisions),
               static_cast<long long>(s.frames_sent), s.landed ? ", landed" : "",
               s.emergency ? ", emergency" : "");
-  if (!a.log.empty()) {
-    nlohmann::json events = nlohmann::json::array();
-    for (const auto& e : s.events)
-      events.push_back({{"time_s", e.time_s},
-                        {"flight_time_s", e.flight_time_s},
-                        {"event", e.what},
-                        {"detail", e.detail}});
-    const nlohmann::json j = {{"drone", a.drone},
-                              {"world", world.params().name},
-                              {"distance_m", s.distance_m},
-                              {"flight_time_s", s.flight_time_s},
-                              {"collisions", s.collisions},
-                              {"frames_sent", s.frames_sent},
-                              {"motion_commands", s.motion_commands},
-                              {"hover_commands", s.hover_commands},
-                              {"landed", s.landed},
-                              {"emergency", s.emergency},
-                              {"events", events}};
-    std::ofstream out(a.log);
-    out << j.dump(2) << "\n";
-    if (!out) throw Error("--log " + a.log + ": cannot write");
-  }
+  if (!a.log.empty()) write_log(a, world, s);
+}
+
+// "ardrone2: X; tello: Y" over the emulated drones, X and Y from `what` (for the help)
+std::string per_drone(const std::function<std::string(const drivers::DroneKind&,
+                                                      const emulators::EmulatedDrone&)>& what) {
+  std::string s;
+  for (const emulators::EmulatedDrone* e : emulators::emulated_drones())
+    s += (s.empty() ? "" : "; ") + e->scheme + ": " + what(drivers::drone_kind(e->scheme), *e);
+  return s;
 }
 
 }  // namespace
 
 void add_emulate_command(CLI::App& app) {
   auto a = std::make_shared<EmulateArgs>();
-  auto* cmd = app.add_subcommand(
-      "emulate", "Serve an AR.Drone 2.0 or a Tello on loopback, backed by the simulator");
-  cmd->add_option("drone", a->drone, "ardrone2 or tello")->required();
+  auto* cmd = app.add_subcommand("emulate", "Serve a drone (" + emulators::emulated_drone_list() +
+                                                ") on loopback, backed by the simulator");
+  cmd->add_option("drone", a->drone, emulators::emulated_drone_list())->required();
   cmd->add_option("--world", a->world, "Preset or world .yaml")->capture_default_str();
   cmd->add_option("--world-seed", a->world_seed, "World seed")->capture_default_str();
   cmd->add_option("--test-line", a->test_line,
@@ -139,11 +152,16 @@ void add_emulate_command(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--start", a->start, "Start at X,Y (m) instead")->delimiter(',');
   cmd->add_option("--host", a->host, "Address to bind")->capture_default_str();
-  cmd->add_option("--port", a->port, "Command port (0: the drone's, 5556 or 8889)");
+  cmd->add_option("--port", a->port,
+                  "Command port (0: the drone's; " + per_drone([](auto& k, auto&) {
+                    return std::to_string(k.command_port);
+                  }) + ")");
   cmd->add_option("--state-port", a->state_port,
-                  "Telemetry port (AR.Drone: navdata, ours, 5554; Tello: the client's, 8890)");
+                  "Telemetry port (0: the drone's; " +
+                      per_drone([](auto&, auto& e) { return e.state_port_help; }) + ")");
   cmd->add_option("--video-port", a->video_port,
-                  "Video port (AR.Drone: TCP, ours, 5555; Tello: the client's UDP, 11111)");
+                  "Video port (0: the drone's; " +
+                      per_drone([](auto&, auto& e) { return e.video_port_help; }) + ")");
   cmd->add_option("--truth-port", a->truth_port,
                   "The client's port for the ground truth and the expert (0: none)");
   cmd->add_option("--fault", a->faults,
@@ -154,12 +172,7 @@ void add_emulate_command(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--delay-ms", a->delay_ms, "Added delay of video and telemetry (ms)")
       ->capture_default_str();
-  cmd->add_option("--tello-lateral-percent", a->tello_lateral_percent,
-                  "The driver's Tello gain (as fly's option)")
-      ->capture_default_str();
-  cmd->add_option("--ardrone2-lateral-tilt", a->ardrone2_lateral_tilt,
-                  "The driver's AR.Drone gain (as fly's option)")
-      ->capture_default_str();
+  add_gain_options(*cmd, a->gains, true);
   cmd->add_option("--seconds", a->seconds, "Stop after this many seconds (0: at Ctrl-C)")
       ->capture_default_str();
   cmd->add_option("--log", a->log, "Write what happened (events, distance, collisions) as JSON");

@@ -37,11 +37,21 @@ const std::atomic<bool>* StopSignals::flag() {
   return &g_stop;
 }
 
+void add_gain_options(CLI::App& cmd, drivers::DroneGains& gains, bool emulator) {
+  // one option per gain of every registered kind: --tello-lateral-percent, --ardrone2-lateral-tilt
+  for (const drivers::DroneKind* kind : drivers::drone_kinds())
+    for (const auto& g : kind->gains) {
+      double& value = gains[kind->gain_key(g)];  // a std::map's elements stay where they are
+      value = g.default_value;
+      cmd.add_option("--" + kind->gain_key(g), value,
+                     emulator ? "The driver's " + kind->title + " gain (as fly's option)"
+                              : kind->title + ": " + g.help)
+          ->capture_default_str();
+    }
+}
+
 void VehicleArgs::add_to(CLI::App& cmd) {
-  cmd.add_option("--vehicle", vehicle,
-                 "sim (the embedded simulator), ardrone2://HOST or tello://HOST "
-                 "(ports: HOST:CMD?state=P&video=P&truth=P)")
-      ->capture_default_str();
+  cmd.add_option("--vehicle", vehicle, drivers::vehicle_option_help())->capture_default_str();
   cmd.add_option("--connect-timeout", connect_timeout_s,
                  "Drone: link check limit (s); nothing takes off before it passes")
       ->capture_default_str();
@@ -51,12 +61,7 @@ void VehicleArgs::add_to(CLI::App& cmd) {
   cmd.add_option("--keys", keys,
                  "Drone: terminal keys (t takeover, arrows, l land, e emergency): auto, on, off")
       ->capture_default_str();
-  cmd.add_option("--tello-lateral-percent", tello_lateral_percent,
-                 "Tello: rc left-right input at a full lateral command (%)")
-      ->capture_default_str();
-  cmd.add_option("--ardrone2-lateral-tilt", ardrone2_lateral_tilt,
-                 "AR.Drone 2.0: roll at a full lateral command (fraction of the maximum tilt)")
-      ->capture_default_str();
+  add_gain_options(cmd, gains, false);
   cmd.add_option("--max-time", max_time_s, "Drone: flight time limit (s)")->capture_default_str();
 }
 
@@ -79,16 +84,13 @@ DroneFlightOptions VehicleArgs::options(int width, int height,
   } else {
     o.drone.person = nullptr;
   }
-  o.tello.lateral_percent = tello_lateral_percent;
-  o.ardrone2.lateral_tilt = ardrone2_lateral_tilt;
+  o.gains = gains;
   if (!(max_time_s > 0)) throw Error("--max-time must be positive (s)");
   o.max_time_s = max_time_s;
   std::string error;
   if (!o.drone.is_valid(&error)) throw Error("--vehicle " + vehicle + ": " + error);
-  if (!(tello_lateral_percent > 0 && tello_lateral_percent <= 100))
-    throw Error("--tello-lateral-percent must be in (0, 100]");
-  if (!(ardrone2_lateral_tilt > 0 && ardrone2_lateral_tilt <= 1))
-    throw Error("--ardrone2-lateral-tilt must be in (0, 1]");
+  for (const drivers::DroneKind* kind : drivers::drone_kinds())
+    if (!kind->gains_valid(gains, &error)) throw Error(error);
   return o;
 }
 

@@ -3,6 +3,7 @@ forestpilot_test(drivers_tests
     h264_test.cpp
     net_test.cpp
     vehicle_url_test.cpp
+    drone_kind_test.cpp
     ardrone2_protocol_test.cpp
     tello_protocol_test.cpp
     fuzz_corpus_test.cpp

@@ -9,12 +9,12 @@ namespace {
 
 TEST(VehicleUrl, DefaultsAreTheDocumentedPorts) {
   const VehicleUrl a = parse_vehicle_url("ardrone2://192.168.1.1");
-  EXPECT_EQ(a.kind, DroneKind::ardrone2);
+  EXPECT_EQ(a.scheme, "ardrone2");
   EXPECT_EQ(a.command_port, 5556);
   EXPECT_EQ(a.state_port, 5554);
   EXPECT_EQ(a.video_port, 5555);
   const VehicleUrl t = parse_vehicle_url("tello://192.168.10.1");
-  EXPECT_EQ(t.kind, DroneKind::tello);
+  EXPECT_EQ(t.scheme, "tello");
   EXPECT_EQ(t.command_port, 8889);
   EXPECT_EQ(t.state_port, 8890);
   EXPECT_EQ(t.video_port, 11111);

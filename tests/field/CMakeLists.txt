@@ -3,6 +3,7 @@ forestpilot_test(field_tests
     drone_flight_test.cpp
     emulator_equivalence_test.cpp
     drone_dagger_test.cpp
+    fake_drone_test.cpp
   DEPS
     forestpilot::field
     forestpilot::emulators

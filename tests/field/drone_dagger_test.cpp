@@ -29,7 +29,7 @@ TEST(DroneDagger, IterationsAreFlownOnTheDroneAndThePoliciesCarryItsCamera) {
   eo.state_port = free_port();
   eo.video_port = free_port();
   eo.truth_port = free_port();
-  emulators::Emulator emulator(world, drivers::DroneKind::tello, eo);
+  emulators::Emulator emulator(world, "tello", eo);
   std::atomic<bool> stop{false};
   std::thread serve([&] { emulator.run(stop); });
 

@@ -21,7 +21,6 @@
 namespace forestpilot {
 namespace {
 
-using drivers::DroneKind;
 using emulators::Emulator;
 using emulators::EmulatorFault;
 using emulators::EmulatorOptions;
@@ -121,7 +120,7 @@ PilotFactory faulty(int at, double sleep_s, bool throws) {
   return [=](const PilotContext&) { return std::make_unique<FaultyPilot>(at, sleep_s, throws); };
 }
 
-class DroneFlight : public ::testing::TestWithParam<DroneKind> {};
+class DroneFlight : public ::testing::TestWithParam<std::string> {};
 
 TEST_P(DroneFlight, TheEmulatorsExpertFliesAndLandsAtTheDistance) {
   Fixture f;
@@ -137,7 +136,7 @@ TEST_P(DroneFlight, TheEmulatorsExpertFliesAndLandsAtTheDistance) {
   // the command thread's resends: every 100 ms for the Tello (the control rate), every 30 ms for
   // the AR.Drone
   const double per_step = static_cast<double>(s.motion_commands) / static_cast<double>(r.steps);
-  if (GetParam() == DroneKind::tello)
+  if (GetParam() == "tello")
     EXPECT_NEAR(per_step, 1.0, 0.3);
   else
     EXPECT_NEAR(per_step, 100.0 / 30.0, 0.8);
@@ -172,7 +171,7 @@ TEST_P(DroneFlight, NoTakeoffUntilTheLinkCheckPassesAndTheErrorNamesWhatIsMissin
 
 TEST_P(DroneFlight, AnUnreachableDroneIsAClearError) {
   Fixture f;
-  const std::string scheme = GetParam() == DroneKind::tello ? "tello" : "ardrone2";
+  const std::string scheme = GetParam();
   const std::string url = scheme + "://127.0.0.1:" + std::to_string(free_port()) +
                           "?state=" + std::to_string(free_port()) +
                           "&video=" + std::to_string(free_port()) +
@@ -391,10 +390,9 @@ TEST_P(DroneFlight, TheLandKeyLands) {
   EXPECT_FALSE(emu.summary().emergency);
 }
 
-INSTANTIATE_TEST_SUITE_P(BothDrones, DroneFlight,
-                         ::testing::Values(DroneKind::tello, DroneKind::ardrone2),
-                         [](const ::testing::TestParamInfo<DroneKind>& p) {
-                           return std::string(p.param == DroneKind::tello ? "Tello" : "ArDrone2");
+INSTANTIATE_TEST_SUITE_P(BothDrones, DroneFlight, ::testing::Values("tello", "ardrone2"),
+                         [](const ::testing::TestParamInfo<std::string>& p) {
+                           return std::string(p.param == "tello" ? "Tello" : "ArDrone2");
                          });
 
 }  // namespace

@@ -54,7 +54,7 @@ struct DroneRun {
 };
 
 // Flies `policy` on `line` through an emulator of `kind` serving `world`.
-DroneRun fly_through(const sim::World& world, drivers::DroneKind kind, const RolloutSpec& line,
+DroneRun fly_through(const sim::World& world, const std::string& kind, const RolloutSpec& line,
                      const RolloutOptions& rollout) {
   emulators::EmulatorOptions o;
   o.port = free_port();
@@ -117,8 +117,8 @@ TEST(EmulatorEquivalence, APolicyTrainedInTheSimulatorFliesAParkLineThroughEachE
   line.max_time_s = 3.0 * kTestM / world.params().vehicle.forward_speed_mps + 10.0;
   RolloutOptions rollout;  // the default features, the expert's labels, as evaluate's
   DroneRun tello, ardrone;
-  std::thread t([&] { tello = fly_through(world, drivers::DroneKind::tello, line, rollout); });
-  ardrone = fly_through(world, drivers::DroneKind::ardrone2, line, rollout);
+  std::thread t([&] { tello = fly_through(world, "tello", line, rollout); });
+  ardrone = fly_through(world, "ardrone2", line, rollout);
   t.join();
 
   const int sim_collisions = static_cast<int>(sim_flight.collisions.size());

@@ -22,7 +22,7 @@ inline bool has_event(const emulators::EmulatorSummary& s, const std::string& wh
 // An emulator serving in its own thread for the test's lifetime; url() is its address.
 class RunningEmulator {
  public:
-  RunningEmulator(const sim::World& world, drivers::DroneKind kind, emulators::EmulatorOptions o) {
+  RunningEmulator(const sim::World& world, const std::string& kind, emulators::EmulatorOptions o) {
     o.port = free_port();
     o.state_port = free_port();
     o.video_port = free_port();

@@ -18,12 +18,11 @@
 namespace forestpilot::studio {
 namespace {
 
-using drivers::DroneKind;
 using testing::has_event;
 using testing::RunningEmulator;
 using Clock = std::chrono::steady_clock;
 
-class DroneLive : public ::testing::TestWithParam<DroneKind> {
+class DroneLive : public ::testing::TestWithParam<std::string> {
  protected:
   sim::World world = sim::World::from_yaml_string(testing::forest_yaml(0.002), 1);
   RolloutOptions rollout;
@@ -115,10 +114,9 @@ TEST_P(DroneLive, ThePagesEmergencyButtonCutsTheMotors) {
   EXPECT_TRUE(has_event(emu.summary(), "emergency"));
 }
 
-INSTANTIATE_TEST_SUITE_P(BothDrones, DroneLive,
-                         ::testing::Values(DroneKind::tello, DroneKind::ardrone2),
-                         [](const ::testing::TestParamInfo<DroneKind>& p) {
-                           return std::string(p.param == DroneKind::tello ? "Tello" : "ArDrone2");
+INSTANTIATE_TEST_SUITE_P(BothDrones, DroneLive, ::testing::Values("tello", "ardrone2"),
+                         [](const ::testing::TestParamInfo<std::string>& p) {
+                           return std::string(p.param == "tello" ? "Tello" : "ArDrone2");
                          });
 
 }  // namespace

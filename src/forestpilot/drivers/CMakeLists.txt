@@ -8,6 +8,7 @@ forestpilot_layer(drivers
     h264.cpp
     net.cpp
     vehicle_url.cpp
+    drone_kind.cpp
     ardrone2_protocol.cpp
     tello_protocol.cpp
     failsafe.cpp

@@ -38,7 +38,9 @@ class ArDrone2Link : public DroneLink {
     return "AR.Drone 2.0 at " + url_.host + ":" + std::to_string(url_.command_port);
   }
   CameraSpec stream_camera() const override {
-    return {640, 360, 30.0, url_.hfov_deg > 0 ? url_.hfov_deg : kArDrone2HfovDeg};
+    CameraSpec c = kArDrone2Camera;
+    if (url_.hfov_deg > 0) c.hfov_deg = url_.hfov_deg;
+    return c;
   }
   double command_period_s() const override { return options_.command_period_s; }
   double now_s() const override { return clock_.now_s(); }
@@ -234,6 +236,27 @@ class ArDrone2Link : public DroneLink {
 std::unique_ptr<DroneLink> make_ardrone2_link(const VehicleUrl& url,
                                               const ArDrone2Options& options) {
   return std::make_unique<ArDrone2Link>(url, options);
+}
+
+DroneKind ardrone2_drone_kind() {
+  DroneKind k;
+  k.scheme = "ardrone2";
+  k.title = "AR.Drone 2.0";
+  k.summary =
+      "Parrot AR.Drone 2.0: AT commands UDP 5556, navdata UDP 5554 and video TCP 5555 on the drone";
+  k.default_host = "192.168.1.1";
+  k.command_port = 5556;
+  k.state_port = 5554;
+  k.video_port = 5555;
+  k.camera = kArDrone2Camera;
+  k.gains = {{"lateral-tilt", "roll at a full lateral command (fraction of the maximum tilt)",
+              ArDrone2Options{}.lateral_tilt, 0.0, 1.0}};
+  k.make_link = [](const VehicleUrl& url, const DroneGains& gains) {
+    ArDrone2Options o;
+    o.lateral_tilt = drone_kind("ardrone2").gain(gains, "lateral-tilt");
+    return make_ardrone2_link(url, o);
+  };
+  return k;
 }
 
 }  // namespace forestpilot::drivers

@@ -13,6 +13,7 @@
 
 #include <memory>
 
+#include "forestpilot/drivers/drone_kind.hpp"
 #include "forestpilot/drivers/drone_link.hpp"
 #include "forestpilot/drivers/vehicle_url.hpp"
 
@@ -27,8 +28,14 @@ struct ArDrone2Options {
 };
 
 inline constexpr double kArDrone2HfovDeg = 92.0;  // documented field of view of the front camera
+// The front camera's stream: 640x360 H.264 at 30 Hz.
+inline constexpr CameraSpec kArDrone2Camera{640, 360, 30.0, kArDrone2HfovDeg};
 
 std::unique_ptr<DroneLink> make_ardrone2_link(const VehicleUrl& url,
                                               const ArDrone2Options& options = {});
+
+// The AR.Drone 2.0 in the drone registry (drone_kind.hpp): scheme `ardrone2`, 192.168.1.1, ports
+// 5556, 5554 and 5555, the gain `lateral-tilt` (ArDrone2Options::lateral_tilt).
+DroneKind ardrone2_drone_kind();
 
 }  // namespace forestpilot::drivers

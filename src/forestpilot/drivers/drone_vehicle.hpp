@@ -1,6 +1,6 @@
 // A real drone as a forestpilot::Vehicle: the same fly() loop that flies the simulator flies it.
 //
-//     auto link = make_link(parse_vehicle_url("tello://192.168.10.1"), {});
+//     auto link = make_drone_link(parse_vehicle_url("tello://192.168.10.1"));  // drone_kind.hpp
 //     DroneVehicle drone(std::move(link), options);
 //     drone.connect();   // link check: a command reply, telemetry, a decoded frame, or Error
 //     drone.takeoff();

@@ -34,7 +34,9 @@ class TelloLink : public DroneLink {
     return "Tello at " + url_.host + ":" + std::to_string(url_.command_port);
   }
   CameraSpec stream_camera() const override {
-    return {960, 720, 30.0, url_.hfov_deg > 0 ? url_.hfov_deg : kTelloHfovDeg};
+    CameraSpec c = kTelloCamera;
+    if (url_.hfov_deg > 0) c.hfov_deg = url_.hfov_deg;
+    return c;
   }
   double command_period_s() const override { return options_.command_period_s; }
   double now_s() const override { return clock_.now_s(); }
@@ -190,6 +192,27 @@ class TelloLink : public DroneLink {
 
 std::unique_ptr<DroneLink> make_tello_link(const VehicleUrl& url, const TelloOptions& options) {
   return std::make_unique<TelloLink>(url, options);
+}
+
+DroneKind tello_drone_kind() {
+  DroneKind k;
+  k.scheme = "tello";
+  k.title = "Tello";
+  k.summary =
+      "Ryze/DJI Tello: SDK commands UDP 8889; state UDP 8890 and video UDP 11111 on this computer";
+  k.default_host = "192.168.10.1";
+  k.command_port = 8889;
+  k.state_port = 8890;
+  k.video_port = 11111;
+  k.camera = kTelloCamera;
+  k.gains = {{"lateral-percent", "rc left-right input at a full lateral command (%)",
+              TelloOptions{}.lateral_percent, 0.0, 100.0}};
+  k.make_link = [](const VehicleUrl& url, const DroneGains& gains) {
+    TelloOptions o;
+    o.lateral_percent = drone_kind("tello").gain(gains, "lateral-percent");
+    return make_tello_link(url, o);
+  };
+  return k;
 }
 
 }  // namespace forestpilot::drivers

@@ -10,6 +10,7 @@
 
 #include <memory>
 
+#include "forestpilot/drivers/drone_kind.hpp"
 #include "forestpilot/drivers/drone_link.hpp"
 #include "forestpilot/drivers/vehicle_url.hpp"
 
@@ -24,7 +25,13 @@ struct TelloOptions {
 };
 
 inline constexpr double kTelloHfovDeg = 82.6;  // documented field of view of the camera
+// The stream: 960x720 H.264 at 30 Hz.
+inline constexpr CameraSpec kTelloCamera{960, 720, 30.0, kTelloHfovDeg};
 
 std::unique_ptr<DroneLink> make_tello_link(const VehicleUrl& url, const TelloOptions& options = {});
+
+// The Tello in the drone registry (drone_kind.hpp): scheme `tello`, 192.168.10.1, ports 8889,
+// 8890 and 11111, the gain `lateral-percent` (TelloOptions::lateral_percent).
+DroneKind tello_drone_kind();
 
 }  // namespace forestpilot::drivers

@@ -5,23 +5,24 @@
 //     tello://192.168.10.1                        Tello: commands 8889, state 8890, video 11111
 //     tello://127.0.0.1:9000?state=9001&video=9002&truth=9003
 //
-// Both drivers name their ports the same way: the port after the host is the command port (AT
-// commands, Tello SDK commands); `state` is the telemetry port (navdata, Tello state), `video` the
-// video port (PaVE over TCP, raw H.264 over UDP). `truth` (emulators only) is the port on which
-// `forestpilot emulate` sends its simulator's ground truth, so evaluate can measure a flight.
-// `hfov` (degrees) and `rate` (Hz) state the camera's field of view and frame rate when they are
-// not the drone's documented ones (an emulator rendering the simulator's camera says so in the
-// address it prints).
+// The scheme names a registered drone kind (drone_kind.hpp), which gives the host's and the ports'
+// defaults; the parser knows no kind by name. Every kind names its ports the same way: the port
+// after the host is the command port (AT commands, Tello SDK commands); `state` is the telemetry
+// port (navdata, Tello state), `video` the video port (PaVE over TCP, raw H.264 over UDP). `truth`
+// (emulators only) is the port on which `forestpilot emulate` sends its simulator's ground truth,
+// so evaluate can measure a flight. `hfov` (degrees) and `rate` (Hz) state the camera's field of
+// view and frame rate when they are not the drone's documented ones (an emulator rendering the
+// simulator's camera says so in the address it prints).
 #pragma once
 
 #include <string>
 
 namespace forestpilot::drivers {
 
-enum class DroneKind { ardrone2, tello };
+struct DroneKind;
 
 struct VehicleUrl {
-  DroneKind kind = DroneKind::tello;
+  std::string scheme;  // the drone kind's (drone_kind.hpp): "ardrone2", "tello"
   std::string host;
   int command_port = 0;
   int state_port = 0;
@@ -32,14 +33,15 @@ struct VehicleUrl {
   std::string str() const;
 };
 
-// True for an address of a drone ("ardrone2://..." or "tello://..."), false for "sim".
+// True for an address of a drone ("SCHEME://..."), false for "sim".
 bool is_drone_url(const std::string& text);
 
-// Parses a drone address; throws forestpilot::Error naming the address and what is wrong (unknown
-// scheme, a port outside 1-65535, an unknown query key) with an example of a valid one.
+// Parses a drone address; throws forestpilot::Error naming the address and what is wrong (a
+// scheme no kind registered, naming the registered ones; a port outside 1-65535, an unknown query
+// key) with an example of a valid one.
 VehicleUrl parse_vehicle_url(const std::string& text);
 
-// The documented default ports of each drone.
-VehicleUrl default_ports(DroneKind kind);
+// The address of `kind` at its documented host and ports.
+VehicleUrl default_ports(const DroneKind& kind);
 
 }  // namespace forestpilot::drivers

@@ -3,6 +3,7 @@
 forestpilot_layer(emulators
   SOURCES
     emulator.cpp
+    emulated_drone.cpp
     tello_server.cpp
     ardrone2_server.cpp
   PUBLIC_DEPS

@@ -4,8 +4,9 @@
 #include <vector>
 
 #include "forestpilot/drivers/ardrone2_protocol.hpp"
+#include "forestpilot/drivers/drone_kind.hpp"
 #include "forestpilot/drivers/net.hpp"
-#include "forestpilot/emulators/protocol_server.hpp"
+#include "forestpilot/emulators/emulated_drone.hpp"
 
 namespace forestpilot::emulators {
 
@@ -21,6 +22,7 @@ class ArDrone2Server : public ProtocolServer {
  public:
   explicit ArDrone2Server(const EmulatorOptions& o)
       : options_(o),
+        lateral_tilt_(drivers::drone_kind("ardrone2").gain(o.gains, "lateral-tilt")),
         at_(UdpSocket::bind(o.host, o.port > 0 ? o.port : 5556)),
         navdata_(UdpSocket::bind(o.host, o.state_port > 0 ? o.state_port : 5554)),
         video_(TcpListener::bind(o.host, o.video_port > 0 ? o.video_port : 5555)) {}
@@ -143,8 +145,7 @@ class ArDrone2Server : public ProtocolServer {
         in.forward = false;
       } else {
         // roll < 0 tilts left (+ lateral); pitch < 0 flies forward
-        in.lateral =
-            std::clamp(-static_cast<double>(roll) / options_.ardrone2_lateral_tilt, -1.0, 1.0);
+        in.lateral = std::clamp(-static_cast<double>(roll) / lateral_tilt_, -1.0, 1.0);
         in.forward = pitch < 0;
       }
     } else if (c.name == "CONFIG") {
@@ -158,6 +159,7 @@ class ArDrone2Server : public ProtocolServer {
   }
 
   EmulatorOptions options_;
+  double lateral_tilt_;  // the driver's gain (ardrone2_link.hpp)
   UdpSocket at_, navdata_;
   TcpListener video_;
   std::optional<TcpStream> video_client_;
@@ -170,8 +172,14 @@ class ArDrone2Server : public ProtocolServer {
 
 }  // namespace
 
-std::unique_ptr<ProtocolServer> make_ardrone2_server(const EmulatorOptions& o) {
-  return std::make_unique<ArDrone2Server>(o);
+EmulatedDrone ardrone2_emulated_drone() {
+  EmulatedDrone d;
+  d.scheme = "ardrone2";
+  d.hover_after_s = 2.0;  // the communication watchdog: it hovers after 2 s without a command
+  d.state_port_help = "navdata, ours, 5554";
+  d.video_port_help = "TCP, ours, 5555";
+  d.make_server = [](const EmulatorOptions& o) { return std::make_unique<ArDrone2Server>(o); };
+  return d;
 }
 
 }  // namespace forestpilot::emulators

@@ -4,6 +4,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <deque>
 #include <limits>
 #include <opencv2/imgproc.hpp>
@@ -14,11 +15,22 @@
 #include "forestpilot/drivers/h264.hpp"
 #include "forestpilot/drivers/net.hpp"
 #include "forestpilot/drivers/truth.hpp"
-#include "forestpilot/emulators/protocol_server.hpp"
+#include "forestpilot/emulators/emulated_drone.hpp"
 #include "forestpilot/experts/expert_pilot.hpp"
 #include "forestpilot/sim/sim_vehicle.hpp"
 
 namespace forestpilot::emulators {
+
+namespace {
+
+// "2 s", "15 s"
+std::string seconds(double s) {
+  char buf[32];
+  std::snprintf(buf, sizeof(buf), "%g s", s);
+  return buf;
+}
+
+}  // namespace
 
 bool EmulatorFault::active(double flight_time_s, bool flying) const {
   if (always) return true;
@@ -75,8 +87,6 @@ bool EmulatorOptions::is_valid(std::string* error) const {
   };
   for (int p : {port, state_port, video_port, truth_port})
     if (p < 0 || p > 65535) return fail("ports must be in 0-65535");
-  if (!(tello_lateral_percent > 0) || !(ardrone2_lateral_tilt > 0))
-    return fail("the lateral gains must be positive");
   if (!(battery_percent > 0 && battery_percent <= 100))
     return fail("battery must be in (0, 100] %");
   if (!(battery_drain_per_s >= 0)) return fail("battery drain must be >= 0 %/s");
@@ -87,7 +97,7 @@ bool EmulatorOptions::is_valid(std::string* error) const {
 
 struct Emulator::Impl {
   const sim::World& world;
-  drivers::DroneKind kind;
+  const EmulatedDrone& drone;  // the registry's, for the life of the process
   EmulatorOptions options;
   std::unique_ptr<ProtocolServer> server;
   std::optional<drivers::UdpSocket> truth_out;
@@ -95,9 +105,9 @@ struct Emulator::Impl {
   mutable std::mutex mutex;
   EmulatorSummary summary;
 
-  Impl(const sim::World& w, drivers::DroneKind k, const EmulatorOptions& o)
-      : world(w), kind(k), options(o) {
-    server = k == drivers::DroneKind::tello ? make_tello_server(o) : make_ardrone2_server(o);
+  Impl(const sim::World& w, const EmulatedDrone& d, const EmulatorOptions& o)
+      : world(w), drone(d), options(o) {
+    server = d.make_server(o);
     if (o.truth_port > 0) truth_out.emplace(drivers::UdpSocket::bind(o.host, 0));
   }
 
@@ -116,11 +126,16 @@ struct Emulator::Impl {
   void run(const std::atomic<bool>& stop);
 };
 
-Emulator::Emulator(const sim::World& world, drivers::DroneKind kind,
+Emulator::Emulator(const sim::World& world, const std::string& scheme,
                    const EmulatorOptions& options) {
+  const EmulatedDrone* drone = find_emulated_drone(scheme);
+  if (!drone)
+    throw Error("no emulator of the drone '" + scheme + "'; the emulated drones are " +
+                emulated_drone_list());
   std::string error;
-  if (!options.is_valid(&error)) throw Error("emulator options: " + error);
-  impl_ = std::make_unique<Impl>(world, kind, options);
+  if (!options.is_valid(&error) || !drivers::drone_kind(scheme).gains_valid(options.gains, &error))
+    throw Error("emulator options: " + error);
+  impl_ = std::make_unique<Impl>(world, *drone, options);
 }
 
 Emulator::~Emulator() = default;
@@ -205,17 +220,19 @@ class Session {
       hovering_ = hover;
       lateral_ = in.lateral.value_or(0.0);
     }
-    // the drones' own watchdogs: the AR.Drone hovers after 2 s without commands, the Tello
-    // lands after 15 s
-    watchdog_ = flying_ && now - last_motion_s_ > 2.0;
+    // the drone's own watchdogs (EmulatedDrone): the AR.Drone and the Tello hover after 2 s
+    // without commands, the Tello lands after 15 s
+    const EmulatedDrone& drone = impl_.drone;
+    watchdog_ = flying_ && now - last_motion_s_ > drone.hover_after_s;
     if (watchdog_ && !hovering_) {
       hovering_ = true;
-      impl_.event(now, ft, "watchdog", "no command for 2 s: hovering");
+      impl_.event(now, ft, "watchdog",
+                  "no command for " + seconds(drone.hover_after_s) + ": hovering");
     }
-    if (impl_.kind == drivers::DroneKind::tello && flying_ && now - last_motion_s_ > 15.0) {
+    if (flying_ && now - last_motion_s_ > drone.land_after_s) {
       flying_ = false;
       landed_ = true;
-      impl_.event(now, ft, "land", "no command for 15 s");
+      impl_.event(now, ft, "land", "no command for " + seconds(drone.land_after_s));
     }
   }
 

@@ -1,4 +1,5 @@
-// Drone emulators: the AR.Drone 2.0 and the Tello served on loopback, backed by the simulator.
+// Drone emulators: the AR.Drone 2.0, the Tello, and any emulated drone registered
+// (emulated_drone.hpp), served on loopback, backed by the simulator.
 //
 // `forestpilot emulate ardrone2|tello --world W` answers the drone's real protocol (the codecs
 // of drivers/ardrone2_protocol.hpp and drivers/tello_protocol.hpp) so that the drivers, the
@@ -26,7 +27,7 @@
 #include <string>
 #include <vector>
 
-#include "forestpilot/drivers/vehicle_url.hpp"
+#include "forestpilot/drivers/drone_kind.hpp"
 #include "forestpilot/sim/world.hpp"
 
 namespace forestpilot::emulators {
@@ -53,9 +54,9 @@ struct EmulatorOptions {
   std::uint64_t vehicle_seed = 0;  // the simulated drone's noise (SimOptions::seed)
   std::uint64_t expert_seed = 0;
   double start_x_m = 0.0, start_y_m = 0.0;
-  // The drivers' gains (tello_link.hpp, ardrone2_link.hpp), to turn inputs back into commands.
-  double tello_lateral_percent = 50.0;
-  double ardrone2_lateral_tilt = 0.3;
+  // The drivers' gains by option name (drivers/drone_kind.hpp: "tello-lateral-percent"), to turn
+  // inputs back into commands; unset: the kind's default.
+  drivers::DroneGains gains;
   double battery_percent = 100.0;    // at launch
   double battery_drain_per_s = 0.0;  // while flying (%/s)
   double delay_s = 0.0;              // added to every frame and telemetry packet (s)
@@ -87,9 +88,10 @@ struct EmulatorSummary {
 
 class Emulator {
  public:
-  // Binds the sockets (throws forestpilot::Error naming a port that is taken). `world` must
-  // outlive this.
-  Emulator(const sim::World& world, drivers::DroneKind kind, const EmulatorOptions& options);
+  // Serves the emulated drone of `scheme` (emulated_drone.hpp). Binds the sockets. Throws
+  // forestpilot::Error for a scheme without an emulator (naming the emulated ones), invalid
+  // options or gains, and a port that is taken. `world` must outlive this.
+  Emulator(const sim::World& world, const std::string& scheme, const EmulatorOptions& options);
   ~Emulator();
   Emulator(const Emulator&) = delete;
   Emulator& operator=(const Emulator&) = delete;

@@ -1,4 +1,5 @@
-// Internal to the emulators: one drone protocol's server side, driven by Emulator::run().
+// One drone protocol's server side, driven by Emulator::run(): what an emulated drone
+// (emulated_drone.hpp) implements.
 #pragma once
 
 #include <cstdint>
@@ -58,7 +59,10 @@ class ProtocolServer {
   virtual int stream_height() const = 0;
 };
 
-std::unique_ptr<ProtocolServer> make_tello_server(const EmulatorOptions& o);
-std::unique_ptr<ProtocolServer> make_ardrone2_server(const EmulatorOptions& o);
+// The emulators forestpilot ships (tello_server.cpp, ardrone2_server.cpp), registered by
+// emulated_drone.cpp.
+struct EmulatedDrone;
+EmulatedDrone tello_emulated_drone();
+EmulatedDrone ardrone2_emulated_drone();
 
 }  // namespace forestpilot::emulators

@@ -3,9 +3,10 @@
 #include <numbers>
 #include <vector>
 
+#include "forestpilot/drivers/drone_kind.hpp"
 #include "forestpilot/drivers/net.hpp"
 #include "forestpilot/drivers/tello_protocol.hpp"
-#include "forestpilot/emulators/protocol_server.hpp"
+#include "forestpilot/emulators/emulated_drone.hpp"
 
 namespace forestpilot::emulators {
 
@@ -20,6 +21,7 @@ class TelloServer : public ProtocolServer {
  public:
   explicit TelloServer(const EmulatorOptions& o)
       : options_(o),
+        lateral_percent_(drivers::drone_kind("tello").gain(o.gains, "lateral-percent")),
         commands_(UdpSocket::bind(o.host, o.port > 0 ? o.port : 8889)),
         out_(UdpSocket::bind(o.host, 0)),
         state_port_(o.state_port > 0 ? o.state_port : 8890),
@@ -56,7 +58,7 @@ class TelloServer : public ProtocolServer {
       } else if (c.name == "rc") {
         // rc a b c d: a + right (percent), b + forward; no reply (SDK 2.0)
         const double a = std::stod(c.args.at(0)), b = std::stod(c.args.at(1));
-        in.lateral = std::clamp(-a / options_.tello_lateral_percent, -1.0, 1.0);
+        in.lateral = std::clamp(-a / lateral_percent_, -1.0, 1.0);
         in.forward = b > 0;
         in.motion = true;
         ++in.motions;
@@ -122,6 +124,7 @@ class TelloServer : public ProtocolServer {
 
  private:
   EmulatorOptions options_;
+  double lateral_percent_;  // the driver's gain (tello_link.hpp)
   UdpSocket commands_, out_;
   int state_port_, video_port_;
   std::optional<Endpoint> client_;
@@ -131,8 +134,15 @@ class TelloServer : public ProtocolServer {
 
 }  // namespace
 
-std::unique_ptr<ProtocolServer> make_tello_server(const EmulatorOptions& o) {
-  return std::make_unique<TelloServer>(o);
+EmulatedDrone tello_emulated_drone() {
+  EmulatedDrone d;
+  d.scheme = "tello";
+  d.hover_after_s = 2.0;
+  d.land_after_s = 15.0;  // the Tello lands after 15 s without a command
+  d.state_port_help = "the client's UDP, 8890";
+  d.video_port_help = "the client's UDP, 11111";
+  d.make_server = [](const EmulatorOptions& o) { return std::make_unique<TelloServer>(o); };
+  return d;
 }
 
 }  // namespace forestpilot::emulators

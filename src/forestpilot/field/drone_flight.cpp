@@ -20,10 +20,12 @@ sim::ObstacleKind kind_from_string(std::string_view name) {
   return sim::ObstacleKind::tree;
 }
 
+// the kind's link, with its gains checked first
 std::unique_ptr<drivers::DroneLink> make_link(const DroneFlightOptions& o,
                                               const drivers::VehicleUrl& url) {
-  return url.kind == drivers::DroneKind::tello ? drivers::make_tello_link(url, o.tello)
-                                               : drivers::make_ardrone2_link(url, o.ardrone2);
+  std::string error;
+  if (!drivers::drone_kind(url.scheme).gains_valid(o.gains, &error)) throw Error(error);
+  return drivers::make_drone_link(url, o.gains);
 }
 
 drivers::DroneOptions drone_options(const DroneFlightOptions& o, const drivers::VehicleUrl& url) {

@@ -1,5 +1,6 @@
 // Flights on a drone: the drivers (drivers/) under the same rollouts, recordings, DAgger and
-// evaluation as the simulator.
+// evaluation as the simulator. Any registered drone kind (drivers/drone_kind.hpp) flies here; this
+// file knows none by name.
 //
 // fly_drone() is one flight: the link check, takeoff, the spine (control/controller.hpp) with the
 // pilot in control, the person's keys as a SafetyMonitor (takeover, land, emergency), the
@@ -17,18 +18,17 @@
 
 #include "forestpilot/core/progress.hpp"
 #include "forestpilot/dagger/rollout.hpp"
-#include "forestpilot/drivers/ardrone2_link.hpp"
+#include "forestpilot/drivers/drone_kind.hpp"
 #include "forestpilot/drivers/drone_vehicle.hpp"
-#include "forestpilot/drivers/tello_link.hpp"
 #include "forestpilot/drivers/vehicle_url.hpp"
 
 namespace forestpilot {
 
 struct DroneFlightOptions {
-  std::string url;                    // --vehicle (ardrone2://..., tello://...)
-  drivers::DroneOptions drone;        // control rate, frame size, failsafe, keys, stop flag
-  drivers::TelloOptions tello;        // the Tello's gains
-  drivers::ArDrone2Options ardrone2;  // the AR.Drone's gains
+  std::string url;              // --vehicle: SCHEME://HOST... of a registered drone kind
+  drivers::DroneOptions drone;  // control rate, frame size, failsafe, keys, stop flag
+  // The links' gains by option name ("tello-lateral-percent"); unset: the kind's default.
+  drivers::DroneGains gains;
   // A flight ends at the spec's distance when the drone has ground truth, and at max_time_s
   // (the spec's, or this when the spec has none) in any case.
   double max_time_s = 120.0;

@@ -1,0 +1,186 @@
+// Tests that a drone kind registered outside src/ (tests/drivers/fake_drone.hpp) flies through
+// src/forestpilot/field/drone_flight.cpp and is served by src/forestpilot/emulators/emulator.cpp
+// once it registers an emulator (emulators/emulated_drone.hpp): neither file names any kind.
+#include "../drivers/fake_drone.hpp"
+
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <chrono>
+#include <functional>
+#include <thread>
+
+#include "../dagger/test_worlds.hpp"
+#include "forestpilot/core/error.hpp"
+#include "forestpilot/emulators/emulated_drone.hpp"
+#include "forestpilot/emulators/emulator.hpp"
+#include "forestpilot/field/drone_flight.hpp"
+#include "running_emulator.hpp"
+
+namespace forestpilot {
+namespace {
+
+using testing::fake_drone_kind;
+using testing::fake_drone_log;
+
+// Flies a constant command.
+class ConstantPilot : public Pilot {
+ public:
+  explicit ConstantPilot(double command) : command_(command) {}
+  double decide(const PilotInput&) override { return command_; }
+  std::string name() const override { return "constant"; }
+
+ private:
+  double command_;
+};
+
+std::string error_of(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "no error";
+}
+
+TEST(FakeDrone, ARegisteredKindFliesARecordedFlightWithItsGain) {
+  fake_drone_kind();
+  fake_drone_log().clear();
+  DroneFlightOptions o;
+  o.url = "fakecopter://10.7.7.7?rate=10";
+  o.drone.width = 160;
+  o.drone.height = 120;
+  o.drone.link_timeout_s = 1.0;
+  o.gains["fakecopter-lateral-scale"] = 1.5;
+  o.max_time_s = 1.5;
+  RolloutOptions rollout;
+  rollout.features = testing::small_features();
+  RolloutSpec spec;
+  spec.distance_m = 10.0;
+  spec.pilot = [](const PilotContext&) { return std::make_unique<ConstantPilot>(0.5); };
+  spec.pilot_name = "constant";
+
+  // the camera a policy is checked against: the kind's, at the flight's size and the address's
+  // rate
+  const CameraSpec camera = drone_camera(o);
+  EXPECT_EQ(camera.width, 160);
+  EXPECT_DOUBLE_EQ(camera.rate_hz, 10.0);
+  EXPECT_DOUBLE_EQ(camera.hfov_deg, 70.0);
+
+  const FlightResult r = fly_drone(o, spec, rollout);
+  EXPECT_GT(r.steps, 5);
+  EXPECT_EQ(r.distance_m, 0.0);  // no ground truth: a real drone's flight
+  testing::FakeDroneLog& log = fake_drone_log();
+  std::lock_guard lock(log.mutex);
+  EXPECT_EQ(log.hosts.back(), "10.7.7.7");
+  EXPECT_EQ(log.gains.back(), 1.5);
+  EXPECT_EQ(log.takeoffs, 1);
+  EXPECT_GE(log.lands, 1);
+  EXPECT_NE(std::find(log.lateral_inputs.begin(), log.lateral_inputs.end(), 0.75),
+            log.lateral_inputs.end());
+}
+
+TEST(FakeDrone, ItsGainsAreCheckedBeforeAnythingConnects) {
+  fake_drone_kind();
+  fake_drone_log().clear();
+  DroneFlightOptions o;
+  o.url = "fakecopter://10.7.7.7";
+  o.gains["fakecopter-lateral-scale"] = 5.0;
+  RolloutSpec spec;
+  spec.distance_m = 1.0;
+  spec.pilot = [](const PilotContext&) { return std::make_unique<ConstantPilot>(0.0); };
+  const std::string e = error_of([&] { fly_drone(o, spec, RolloutOptions{}); });
+  EXPECT_NE(e.find("--fakecopter-lateral-scale must be in (0, 2]"), std::string::npos) << e;
+  std::lock_guard lock(fake_drone_log().mutex);
+  EXPECT_EQ(fake_drone_log().connects, 0);
+}
+
+// The fake kind's emulator: a server in the test that takes off at once and flies forward with
+// a lateral input of 0.2, and counts the frames it was given.
+class FakeServer : public emulators::ProtocolServer {
+ public:
+  explicit FakeServer(const emulators::EmulatorOptions& o) : options_(o) {}
+  void receive(double timeout_s, emulators::DroneInputs& in, bool) override {
+    std::this_thread::sleep_for(std::chrono::duration<double>(timeout_s));
+    if (!took_off_) in.takeoff = took_off_ = true;
+    in.motion = in.forward = true;
+    in.lateral = 0.2;
+    ++in.motions;
+  }
+  bool send_frame(std::span<const std::uint8_t>, bool, std::int64_t, double) override {
+    return true;
+  }
+  void send_telemetry(const emulators::DroneTelemetry&) override {}
+  void send_garbage(std::span<const std::uint8_t>) override {}
+  std::optional<std::string> client_host() const override { return std::nullopt; }
+  bool video_started() const override { return true; }
+  std::string url() const override {
+    return "fakecopter://" + options_.host + ":7001?state=7002&video=7003";
+  }
+  int stream_width() const override { return 320; }
+  int stream_height() const override { return 240; }
+
+ private:
+  emulators::EmulatorOptions options_;
+  bool took_off_ = false;
+};
+
+void register_fake_emulator() {
+  static std::once_flag once;
+  std::call_once(once, [] {
+    fake_drone_kind();
+    emulators::EmulatedDrone d;
+    d.scheme = "fakecopter";
+    d.land_after_s = 30.0;
+    d.state_port_help = "none";
+    d.video_port_help = "none";
+    d.make_server = [](const emulators::EmulatorOptions& o) {
+      return std::make_unique<FakeServer>(o);
+    };
+    emulators::register_emulated_drone(std::move(d));
+  });
+}
+
+TEST(FakeDrone, ARegisteredEmulatorIsServedAndListed) {
+  register_fake_emulator();
+  EXPECT_EQ(emulators::emulated_drone_list(), "ardrone2, fakecopter or tello");
+  const sim::World world = sim::World::from_yaml_string(testing::forest_yaml(0.002), 1);
+  emulators::EmulatorOptions o;
+  o.gains["fakecopter-lateral-scale"] = 1.0;
+  emulators::Emulator emulator(world, "fakecopter", o);
+  // the address names the simulator's camera
+  const drivers::VehicleUrl url = drivers::parse_vehicle_url(emulator.url());
+  EXPECT_EQ(url.scheme, "fakecopter");
+  EXPECT_EQ(url.command_port, 7001);
+  EXPECT_DOUBLE_EQ(url.hfov_deg, world.params().camera.hfov_deg);
+  EXPECT_DOUBLE_EQ(url.rate_hz, world.params().camera.rate_hz);
+  std::atomic<bool> stop{false};
+  std::thread serve([&] { emulator.run(stop); });
+  std::this_thread::sleep_for(std::chrono::milliseconds(800));
+  stop = true;
+  serve.join();
+  const auto s = emulator.summary();
+  EXPECT_TRUE(testing::has_event(s, "takeoff"));
+  EXPECT_TRUE(s.flying);
+  EXPECT_GT(s.distance_m, 0.0);
+  EXPECT_GT(s.frames_sent, 3);
+  EXPECT_GT(s.motion_commands, 3);
+}
+
+TEST(FakeDrone, EmulatorErrorsNameTheRegisteredEmulators) {
+  register_fake_emulator();
+  const sim::World world = sim::World::from_yaml_string(testing::forest_yaml(0.002), 1);
+  const std::string e = error_of([&] { emulators::Emulator(world, "bebop", {}); });
+  EXPECT_NE(e.find("ardrone2, fakecopter or tello"), std::string::npos) << e;
+  emulators::EmulatorOptions o;
+  o.gains["fakecopter-lateral-scale"] = -1.0;
+  const std::string g = error_of([&] { emulators::Emulator(world, "fakecopter", o); });
+  EXPECT_NE(g.find("--fakecopter-lateral-scale must be in (0, 2]"), std::string::npos) << g;
+  emulators::EmulatedDrone d;
+  d.scheme = "bebop";
+  const std::string k = error_of([&] { emulators::register_emulated_drone(d); });
+  EXPECT_NE(k.find("no such drone kind"), std::string::npos) << k;
+}
+
+}  // namespace
+}  // namespace forestpilot
