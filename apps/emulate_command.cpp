@@ -1,6 +1,7 @@
-// forestpilot emulate ardrone2|tello|... --world park [--test-line 1] [--port 9000 --state-port
-// 9001
-//     --video-port 9002 --truth-port 9003] [--fault video@5+3 ...] [--seconds 60]
+// forestpilot emulate ardrone2|tello|... --world park [--test-line 1] [--port 9000
+//     --state-port 9001 --video-port 9002 --truth-port 9003] [--fault video@5+3 ...] [--seconds 60]
+//
+// Any emulated drone registered (emulators/emulated_drone.hpp); the help and the errors list them.
 #include <CLI/CLI.hpp>
 #include <atomic>
 #include <chrono>
