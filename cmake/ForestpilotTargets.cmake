@@ -21,7 +21,9 @@ function(forestpilot_sanitize target)
   if(FORESTPILOT_SANITIZE)
     set(sanitizers -fsanitize=address,undefined -fno-sanitize-recover=undefined
                    -fno-omit-frame-pointer)
-    target_compile_options(${target} PRIVATE -O1 -g -UNDEBUG ${sanitizers} -Wno-maybe-uninitialized)
+    # -g1: line tables, all a sanitizer's report needs, at a fraction of full debug information's
+    # compile and link time
+    target_compile_options(${target} PRIVATE -O1 -g1 -UNDEBUG ${sanitizers} -Wno-maybe-uninitialized)
     # tests that fly in real time (the emulators) shorten their flights under the sanitizers
     target_compile_definitions(${target} PRIVATE FORESTPILOT_SANITIZED=1)
     target_link_options(${target} PRIVATE ${sanitizers})

@@ -16,6 +16,7 @@ import pytest
 import forestpilot as fp
 
 FORESTPILOT = os.environ.get("FORESTPILOT", "forestpilot")
+LAMBDA = 10.0  # the ridge strength of the policies trained here
 
 
 def cli(*args, cwd=None):
@@ -25,11 +26,12 @@ def cli(*args, cwd=None):
 
 @pytest.fixture(scope="module")
 def work(tmp_path_factory):
-    """An expert's flight, a policy trained on it, and that policy's own flight with frames."""
+    """An expert's flight, a policy trained on it, and that policy's own flight with frames. The
+    ridge strength is fixed (LAMBDA): its search at d = 6099 is the command line's, tested in C++."""
     d = tmp_path_factory.mktemp("flights")
     cli("fly", "--world", "park", "--seed", "5", "--pilot", "expert", "--distance", "25",
         "--frames", "png", "--out", d / "expert.db")
-    cli("train", "--data", d / "expert.db", "--out", d / "policy.json", "--quiet")
+    cli("train", "--data", d / "expert.db", "--out", d / "policy.json", "--lambda", LAMBDA, "--quiet")
     cli("fly", "--world", "park", "--seed", "8", "--policy", d / "policy.json", "--distance", "20",
         "--out", d / "policy.db")
     return d
@@ -148,7 +150,7 @@ def test_a_policy_predicts_the_commands_it_flew(work):
 
 
 def test_training_writes_the_command_lines_model(work, tmp_path):
-    summary = fp.train([str(work / "expert.db")], str(tmp_path / "policy.json"))
+    summary = fp.train([str(work / "expert.db")], str(tmp_path / "policy.json"), lambda_=LAMBDA)
     assert summary["samples"] > 100 and summary["lambda"] > 0
     assert (tmp_path / "policy.json").read_bytes() == (work / "policy.json").read_bytes()
     with pytest.raises(fp.Error, match="nothing.db"):
@@ -232,7 +234,7 @@ def test_the_gil_is_released_while_features_are_computed():
 def test_fitting_arrays_gives_the_model_training_a_recording_gives(work, tmp_path):
     data = fp.Recording(work / "expert.db").read()
     summary = fp.fit(data["features"], data["labels"], data["flight_id"], str(tmp_path / "fit.json"),
-                     camera=fp.Recording(work / "expert.db").camera)
+                     lambda_=LAMBDA, camera=fp.Recording(work / "expert.db").camera)
     fitted = json.loads((tmp_path / "fit.json").read_text())
     trained = json.loads((work / "policy.json").read_text())
     assert summary["samples"] == len(data["labels"])

@@ -7,6 +7,8 @@
 set -euo pipefail
 fp=$1 work=$2
 fail() { echo "FAILED: $*" >&2; exit 1; }
+# however the test ends, nothing it started in the background keeps running
+trap 'kill $(jobs -p) 2>/dev/null || true' EXIT
 rm -rf "$work" && mkdir -p "$work/one" "$work/two"
 mpi=(mpirun -np 2 --oversubscribe --bind-to none)
 if [ "$(id -u)" -eq 0 ]; then

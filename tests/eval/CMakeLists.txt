@@ -10,6 +10,9 @@ forestpilot_test(eval_tests
     SQLite::SQLite3
     nlohmann_json::nlohmann_json
   LABELS eval
+  # small but whole runs of reproduce, beyond and the report
+  SLOW "Beyond.TinyRun*:Reproduce.TinyRun*:Report.SmallRun*"
+  SLOW_TIMEOUT 200
 )
 
 # scripts/pool_evaluations.py pools evaluations with the intervals metrics_test.cpp checks in C++:

@@ -26,6 +26,7 @@ using emulators::EmulatorFault;
 using emulators::EmulatorOptions;
 using emulators::EmulatorSummary;
 using testing::has_event;
+using testing::summary_once_down;
 using testing::RunningEmulator;
 using testing::TempDir;
 using testing::wait_for_takeoff;
@@ -129,8 +130,7 @@ TEST_P(DroneFlight, TheEmulatorsExpertFliesAndLandsAtTheDistance) {
   EXPECT_GE(r.distance_m, 4.0);
   EXPECT_LT(r.distance_m, 6.0);
   EXPECT_GT(r.steps, 20);
-  std::this_thread::sleep_for(std::chrono::milliseconds(300));
-  const auto s = emu.summary();
+  const auto s = summary_once_down(emu);
   EXPECT_TRUE(has_event(s, "takeoff"));
   EXPECT_TRUE(s.landed);
   // the command thread's resends: every 100 ms for the Tello (the control rate), every 30 ms for
@@ -205,8 +205,7 @@ TEST_P(DroneFlight, AHungControlLoopHoversThenLands) {
   const FlightResult r =
       fly_drone(f.drone(emu.url()), f.spec(100.0, faulty(15, 3.0, false)), f.rollout);
   EXPECT_LT(r.distance_m, 3.0);  // landed while the pilot hung, long before the distance
-  std::this_thread::sleep_for(std::chrono::milliseconds(300));
-  const auto s = emu.summary();
+  const auto s = summary_once_down(emu);
   double hover_at = -1, land_at = -1;
   for (const auto& e : s.events) {
     if (e.what == "hover" && hover_at < 0) hover_at = e.time_s;
@@ -226,8 +225,7 @@ TEST_P(DroneFlight, LostVideoHoversAtHalfASecondAndLandsAtTwo) {
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   EXPECT_LT(r.distance_m, 3.0);
   EXPECT_LT(seconds, 7.0);  // landed, long before the 8 s limit and the distance
-  std::this_thread::sleep_for(std::chrono::milliseconds(300));
-  const auto s = emu.summary();
+  const auto s = summary_once_down(emu);
   EXPECT_TRUE(has_event(s, "hover"));
   EXPECT_TRUE(s.landed);
   double hover_at = -1, land_at = -1;
@@ -277,8 +275,7 @@ TEST_P(DroneFlight, LowBatteryLands) {
   o.drone.failsafe.battery_land_percent = 15;
   const FlightResult r = fly_drone(o, f.spec(100.0), f.rollout);
   EXPECT_LT(r.flight_time_s, 3.0);
-  std::this_thread::sleep_for(std::chrono::milliseconds(300));
-  EXPECT_TRUE(emu.summary().landed);
+  EXPECT_TRUE(summary_once_down(emu).landed);
 }
 
 TEST_P(DroneFlight, AnExceptionLandsTheDroneAndPropagates) {
@@ -286,8 +283,7 @@ TEST_P(DroneFlight, AnExceptionLandsTheDroneAndPropagates) {
   RunningEmulator emu(f.world, GetParam(), {});
   EXPECT_THROW(fly_drone(f.drone(emu.url()), f.spec(100.0, faulty(10, 0, true)), f.rollout),
                std::runtime_error);
-  std::this_thread::sleep_for(std::chrono::milliseconds(300));
-  EXPECT_TRUE(emu.summary().landed);
+  EXPECT_TRUE(summary_once_down(emu).landed);
 }
 
 TEST_P(DroneFlight, AStopRequestLands) {
@@ -303,8 +299,7 @@ TEST_P(DroneFlight, AStopRequestLands) {
   const FlightResult r = fly_drone(o, f.spec(100.0), f.rollout);
   signal.join();
   EXPECT_LT(r.flight_time_s, 2.5);
-  std::this_thread::sleep_for(std::chrono::milliseconds(300));
-  EXPECT_TRUE(emu.summary().landed);
+  EXPECT_TRUE(summary_once_down(emu).landed);
 }
 
 TEST_P(DroneFlight, GarbageOnTheLinkDoesNotStopTheFlight) {
@@ -362,9 +357,10 @@ TEST_P(DroneFlight, TheEmergencyKeyCutsTheMotors) {
   }
   keyboard.join();
   EXPECT_LT(r.flight_time_s, 2.0);
+  EXPECT_TRUE(summary_once_down(emu).emergency);
+  // the AR.Drone's emergency bit toggles: resending it must not bring the motors back (something
+  // that must not happen: the emulator gets 300 ms to handle whatever the driver sent last)
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
-  EXPECT_TRUE(emu.summary().emergency);
-  // the AR.Drone's emergency bit toggles: resending it must not bring the motors back
   EXPECT_FALSE(has_event(emu.summary(), "emergency-reset"));
   // and no takeoff after the emergency key, until the program restarts
   RolloutSpec again = f.spec(5.0);
@@ -385,8 +381,7 @@ TEST_P(DroneFlight, TheLandKeyLands) {
   }
   keyboard.join();
   EXPECT_LT(r.flight_time_s, 2.0);
-  std::this_thread::sleep_for(std::chrono::milliseconds(300));
-  EXPECT_TRUE(emu.summary().landed);
+  EXPECT_TRUE(summary_once_down(emu).landed);
   EXPECT_FALSE(emu.summary().emergency);
 }
 

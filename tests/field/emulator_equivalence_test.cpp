@@ -79,7 +79,10 @@ DroneRun fly_through(const sim::World& world, const std::string& kind, const Rol
   } catch (const std::exception& e) {
     run.error = e.what();
   }
-  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  // the landing reaches the emulator (at most 3 s) before it stops
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(3);
+  while (!emulator.summary().landed && std::chrono::steady_clock::now() < until)
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
   stop = true;
   serve.join();
   run.emulator = emulator.summary();

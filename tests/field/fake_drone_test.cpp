@@ -112,7 +112,14 @@ TEST(FakeDrone, ARegisteredEmulatorIsServedAndListed) {
   EXPECT_DOUBLE_EQ(url.rate_hz, world.params().camera.rate_hz);
   std::atomic<bool> stop{false};
   std::thread serve([&] { emulator.run(stop); });
-  std::this_thread::sleep_for(std::chrono::milliseconds(800));
+  // until the fake drone has taken off and flown (at most 5 s)
+  const auto flown = [&] {
+    const auto s = emulator.summary();
+    return testing::has_event(s, "takeoff") && s.flying && s.distance_m > 0.0;
+  };
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(5);
+  while (!flown() && std::chrono::steady_clock::now() < until)
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
   stop = true;
   serve.join();
   const auto s = emulator.summary();

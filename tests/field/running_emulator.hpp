@@ -43,9 +43,30 @@ class RunningEmulator {
   std::thread thread_;
 };
 
+// The emulator's summary once `done` holds for it, or at `limit_s` (the test's checks then fail
+// on what the emulator has): a condition with a deadline, not a fixed wait.
+template <typename Done>
+emulators::EmulatorSummary summary_once(const RunningEmulator& emu, Done done,
+                                        double limit_s = 3.0) {
+  const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(limit_s);
+  emulators::EmulatorSummary s = emu.summary();
+  while (!done(s) && std::chrono::steady_clock::now() < until) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    s = emu.summary();
+  }
+  return s;
+}
+
+// What the emulator knows once the drone's landing (or its motors' cut) has reached it.
+inline emulators::EmulatorSummary summary_once_down(const RunningEmulator& emu) {
+  return summary_once(emu, [](const emulators::EmulatorSummary& s) {
+    return s.landed || s.emergency;
+  });
+}
+
 inline void wait_for_takeoff(const RunningEmulator& emu) {
-  for (int i = 0; i < 200 && !has_event(emu.summary(), "takeoff"); ++i)
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  summary_once(emu, [](const emulators::EmulatorSummary& s) { return has_event(s, "takeoff"); },
+               10.0);
 }
 
 // The drone options of a test flight through `url` for `world`'s camera: a 3 s link check and

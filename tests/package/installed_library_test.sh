@@ -24,7 +24,8 @@ echo "ok: installed in $prefix, --version says forestpilot $version"
 
 # a policy trained on the expert's flight, then its own flight with the camera frames kept
 "$fp" fly --world park --pilot expert --distance 30 --out "$work/expert.db" >/dev/null
-"$fp" train --data "$work/expert.db" --out "$work/policy.json" --quiet >/dev/null
+# (a fixed ridge strength: the search over it is the command line tests')
+"$fp" train --data "$work/expert.db" --out "$work/policy.json" --lambda 10 --quiet >/dev/null
 "$fp" fly --world park --seed 7 --policy "$work/policy.json" --no-label --distance 15 \
   --frames png --out "$work/policy.db" >/dev/null
 echo "ok: the installed command line trained a policy and flew it"
