@@ -373,6 +373,176 @@ std::string pending_stage(const nlohmann::json& state, int it) {
   return "";
 }
 
+// One DAgger run as it goes from stage to stage: its options, world and team, and the state that
+// rank 0 keeps in state.json (every rank holds the same copy).
+struct Run {
+  const DaggerOptions& options;
+  const sim::World& world;
+  const Team& team;
+  ProgressFn say;       // progress lines, on rank 0 only
+  ProgressFn progress;  // the caller's (the learner reports through it)
+  nlohmann::json state;
+
+  // Writes the state (rank 0) and hands it to every rank.
+  void commit() {
+    std::string text;
+    if (team.leader()) {
+      write_state(options.out_dir, state);
+      text = state.dump();
+    }
+    if (team.size() == 1) return;
+    team.broadcast(text);
+    state = nlohmann::json::parse(text);
+  }
+  // The state of iteration `it` (looked up again after every commit: a rank other than 0 gets a
+  // new state object).
+  nlohmann::json& entry(int it) { return state["iterations"][it - 1]; }
+};
+
+// Reads the state of an earlier run (rank 0) for every rank, and says where a resume goes on.
+void open_state(Run& run) {
+  std::string text;
+  if (run.team.leader()) text = load_state(run.options).dump();
+  run.team.broadcast(text);
+  run.state = nlohmann::json::parse(text);
+  if (!run.options.resume || !run.say) return;
+  const int iterations = run.options.iterations;
+  int it = 1;
+  while (it <= iterations && pending_stage(run.state, it).empty()) ++it;
+  run.say(it > iterations ? "resuming " + run.options.out_dir + ": every iteration is done"
+                          : "resuming " + run.options.out_dir + " at iteration " +
+                                std::to_string(it) + ", stage " + pending_stage(run.state, it));
+}
+
+// Stage 1, collect: pi_{it-1} (`previous`; the expert in iteration 1) flies iteration `it` into
+// its recording `db`; an iteration collected before is read back from the state instead.
+IterationSummary collect_stage(Run& run, int it, const std::string& previous, const std::string& db,
+                               const std::string& what, const Stopwatch& watch) {
+  const DaggerOptions& options = run.options;
+  IterationSummary s;
+  if (it <= static_cast<int>(run.state["iterations"].size())) {
+    s = iteration_from_json(run.entry(it)["collect"]);
+    try {
+      recording_files(db);
+    } catch (const Error& e) {
+      throw Error(options.out_dir + ": iteration " + std::to_string(it) +
+                  " is recorded as collected but its recording is missing (" + e.what() +
+                  "); restore it or remove the directory to start over");
+    }
+    return s;
+  }
+  s.iteration = it;
+  auto specs = iteration_flights(run.world, options, it, options.distance_per_iteration_m);
+  s.pilot = it == 1 ? "expert" : "policy-" + std::to_string(it - 1);
+  PilotFactory pilot;
+  if (it > 1) pilot = policy_pilot_factory(load_policy(previous), false, s.pilot);
+  for (auto& spec : specs) {
+    spec.pilot = pilot;
+    spec.pilot_name = s.pilot;
+  }
+  const double beta =
+      it >= 2 && it - 2 < static_cast<int>(options.beta.size()) ? options.beta[it - 2] : 0.0;
+  s.results = fly_and_record(run.world, specs, options, beta, db, run.say,
+                             what + " (" + s.pilot + " flies)");
+  add_results(s, s.results);
+  s.seconds = watch.elapsed();
+  run.state["iterations"].push_back({{"iteration", it}, {"collect", to_json(s)}});
+  run.commit();
+  if (!run.team.leader()) s = iteration_from_json(run.entry(it)["collect"]);
+  return s;
+}
+
+// Stage 2, label: every frame of `db` (or label_fraction of them) labelled by the run's source.
+// Returns what the run waits for ("" when the labels are there).
+std::string label_stage(Run& run, int it, IterationSummary& s, const std::string& db,
+                        const std::string& what) {
+  const DaggerOptions& options = run.options;
+  const LabelCoverage coverage = label_coverage(db, options);
+  s.labelled = coverage.labelled;
+  if (static_cast<double>(coverage.labelled) <
+      options.label_fraction * static_cast<double>(coverage.frames)) {
+    run.entry(it).erase("label");
+    run.entry(it).erase("train");
+    run.commit();
+    return what + " waits for labels: " + std::to_string(coverage.labelled) + " of " +
+           std::to_string(coverage.frames) + " frames of " + db + " are labelled by '" +
+           options.label_source + "' (" + fmt(100 * options.label_fraction, 0) +
+           "% needed); add them to its labels table, then run again with --resume";
+  }
+  if (!run.entry(it).contains("label")) {
+    run.entry(it)["label"] = {{"source", options.label_source},
+                              {"frames", coverage.frames},
+                              {"labelled", coverage.labelled}};
+    run.commit();
+  }
+  return "";
+}
+
+// Stage 3, train: pi_it on the labelled frames of `dbs` (iterations 1..it), unless trained before.
+void train_stage(Run& run, int it, IterationSummary& s, const std::vector<std::string>& dbs,
+                 const std::string& what, const Stopwatch& watch) {
+  s.model_path = policy_path(run.options.out_dir, it);
+  if (run.entry(it).contains("train") && fs::exists(s.model_path)) {
+    s.training = fit_summary_from_json(run.entry(it)["train"]);
+    if (run.say) run.say(what + ": done before, resumed");
+    return;
+  }
+  s.training = train(dbs, run.options, s.model_path, run.progress);
+  s.seconds += watch.elapsed();
+  run.entry(it)["collect"]["seconds"] = s.seconds;
+  run.entry(it)["train"] = to_json(s.training);
+  run.commit();
+  if (run.say)
+    run.say(what + ": " + fmt(s.distance_m) + " m, " + std::to_string(s.collisions) +
+            " collisions, " + std::to_string(s.interventions) + " interventions; trained " +
+            s.model_path + " on " + std::to_string(s.training.samples) + " frames (" +
+            s.training.learner + ")");
+}
+
+// The last policy (`policy`, pi_last) on validation flights of its own, with takeover; flown once
+// per policy (a resume that adds no iteration reads them back).
+IterationSummary validation_stage(Run& run, int last, const std::string& policy) {
+  const DaggerOptions& options = run.options;
+  const auto cached = run.state.value("validation", nlohmann::json());
+  if (cached.is_object() && cached.value("policy", 0) == last && cached.contains("iteration") &&
+      cached["imitation_mse"].is_number())
+    return iteration_from_json(cached);
+  const double distance = options.validation_distance_m > 0 ? options.validation_distance_m
+                                                            : options.distance_per_iteration_m / 2;
+  const std::string name = "policy-" + std::to_string(last);
+  auto specs = validation_flights(run.world, options, distance);
+  const PilotFactory pilot = policy_pilot_factory(load_policy(policy), false, name);
+  for (auto& spec : specs) {
+    spec.pilot = pilot;
+    spec.pilot_name = name;
+  }
+  const auto results = fly_and_record(run.world, specs, options, 0.0,
+                                      (fs::path(options.out_dir) / "validation.db").string(),
+                                      run.say, "validation of " + name);
+  IterationSummary v;
+  v.iteration = last;
+  v.pilot = name;
+  add_results(v, results);
+  run.state["validation"] = to_json(v);
+  run.state["validation"]["policy"] = last;
+  run.commit();
+  return run.team.leader() ? v : iteration_from_json(run.state["validation"]);
+}
+
+// Selection: the policy with the lowest score (1-based; ties: the earlier one); none known (no
+// labels of the run's source on the policies' own flights): the last policy.
+int best_policy(const std::vector<double>& scores) {
+  int best = static_cast<int>(scores.size());
+  for (int n = 1; n <= static_cast<int>(scores.size()); ++n) {
+    const double score = scores[n - 1];
+    const double best_score = scores[best - 1];
+    if (std::isfinite(score) &&
+        (!std::isfinite(best_score) || score < best_score || (score == best_score && n < best)))
+      best = n;
+  }
+  return best;
+}
+
 }  // namespace
 
 DaggerSummary run_dagger(const DaggerOptions& given, const ProgressFn& progress) {
@@ -386,34 +556,11 @@ DaggerSummary run_dagger(const DaggerOptions& given, const ProgressFn& progress)
   if (!world.params().arena)
     iteration_flights(world, options, options.iterations, options.distance_per_iteration_m);
   const Team& team = team_of(options);
-  const ProgressFn say = team.leader() ? progress : ProgressFn();
   fs::create_directories(options.out_dir);
   check_shared_directory(options);
   // rank 0 keeps the state; every change reaches the other ranks
-  nlohmann::json state;
-  auto commit = [&] {
-    std::string text;
-    if (team.leader()) {
-      write_state(options.out_dir, state);
-      text = state.dump();
-    }
-    if (team.size() == 1) return;
-    team.broadcast(text);
-    state = nlohmann::json::parse(text);
-  };
-  {
-    std::string text;
-    if (team.leader()) text = load_state(options).dump();
-    team.broadcast(text);
-    state = nlohmann::json::parse(text);
-  }
-  if (options.resume && say) {
-    int it = 1;
-    while (it <= options.iterations && pending_stage(state, it).empty()) ++it;
-    say(it > options.iterations ? "resuming " + options.out_dir + ": every iteration is done"
-                                : "resuming " + options.out_dir + " at iteration " +
-                                      std::to_string(it) + ", stage " + pending_stage(state, it));
-  }
+  Run run{options, world, team, team.leader() ? progress : ProgressFn(), progress, {}};
+  open_state(run);
 
   DaggerSummary summary;
   std::vector<std::string> dbs;
@@ -423,83 +570,15 @@ DaggerSummary run_dagger(const DaggerOptions& given, const ProgressFn& progress)
     const std::string what =
         "iteration " + std::to_string(it) + "/" + std::to_string(options.iterations);
     Stopwatch watch;
-    IterationSummary s;
-
-    // 1. collect
-    if (it <= static_cast<int>(state["iterations"].size())) {
-      s = iteration_from_json(state["iterations"][it - 1]["collect"]);
-      try {
-        recording_files(dbs.back());
-      } catch (const Error& e) {
-        throw Error(options.out_dir + ": iteration " + std::to_string(it) +
-                    " is recorded as collected but its recording is missing (" + e.what() +
-                    "); restore it or remove the directory to start over");
-      }
-    } else {
-      s.iteration = it;
-      auto specs = iteration_flights(world, options, it, options.distance_per_iteration_m);
-      s.pilot = it == 1 ? "expert" : "policy-" + std::to_string(it - 1);
-      PilotFactory pilot;
-      if (it > 1) pilot = policy_pilot_factory(load_policy(previous), false, s.pilot);
-      for (auto& spec : specs) {
-        spec.pilot = pilot;
-        spec.pilot_name = s.pilot;
-      }
-      const double beta =
-          it >= 2 && it - 2 < static_cast<int>(options.beta.size()) ? options.beta[it - 2] : 0.0;
-      s.results = fly_and_record(world, specs, options, beta, dbs.back(), say,
-                                 what + " (" + s.pilot + " flies)");
-      add_results(s, s.results);
-      s.seconds = watch.elapsed();
-      state["iterations"].push_back({{"iteration", it}, {"collect", to_json(s)}});
-      commit();
-      if (!team.leader()) s = iteration_from_json(state["iterations"][it - 1]["collect"]);
-    }
-    // (looked up again after every commit: a rank other than 0 gets a new state object)
-    auto entry = [&]() -> nlohmann::json& { return state["iterations"][it - 1]; };
-
-    // 2. label: every frame (or label_fraction of them) labelled by the run's source
-    const LabelCoverage coverage = label_coverage(dbs.back(), options);
-    s.labelled = coverage.labelled;
-    if (static_cast<double>(coverage.labelled) <
-        options.label_fraction * static_cast<double>(coverage.frames)) {
-      entry().erase("label");
-      entry().erase("train");
-      commit();
-      summary.pending = what + " waits for labels: " + std::to_string(coverage.labelled) + " of " +
-                        std::to_string(coverage.frames) + " frames of " + dbs.back() +
-                        " are labelled by '" + options.label_source + "' (" +
-                        fmt(100 * options.label_fraction, 0) +
-                        "% needed); add them to its labels table, then run again with --resume";
-      if (say) say(summary.pending);
+    IterationSummary s = collect_stage(run, it, previous, dbs.back(), what, watch);
+    summary.pending = label_stage(run, it, s, dbs.back(), what);
+    if (!summary.pending.empty()) {
+      if (run.say) run.say(summary.pending);
       summary.iterations.push_back(std::move(s));
       summary.seconds = total.elapsed();
       return summary;
     }
-    if (!entry().contains("label")) {
-      entry()["label"] = {{"source", options.label_source},
-                          {"frames", coverage.frames},
-                          {"labelled", coverage.labelled}};
-      commit();
-    }
-
-    // 3. train pi_it on everything so far
-    s.model_path = policy_path(options.out_dir, it);
-    if (entry().contains("train") && fs::exists(s.model_path)) {
-      s.training = fit_summary_from_json(entry()["train"]);
-      if (say) say(what + ": done before, resumed");
-    } else {
-      s.training = train(dbs, options, s.model_path, progress);
-      s.seconds += watch.elapsed();
-      entry()["collect"]["seconds"] = s.seconds;
-      entry()["train"] = to_json(s.training);
-      commit();
-      if (say)
-        say(what + ": " + fmt(s.distance_m) + " m, " + std::to_string(s.collisions) +
-            " collisions, " + std::to_string(s.interventions) + " interventions; trained " +
-            s.model_path + " on " + std::to_string(s.training.samples) + " frames (" +
-            s.training.learner + ")");
-    }
+    train_stage(run, it, s, dbs, what, watch);
     previous = s.model_path;
     summary.iterations.push_back(std::move(s));
   }
@@ -508,44 +587,9 @@ DaggerSummary run_dagger(const DaggerOptions& given, const ProgressFn& progress)
   const int last = options.iterations;
   for (int n = 1; n < last; ++n)
     summary.policy_scores.push_back(summary.iterations[n].imitation_mse);
-  const auto cached = state.value("validation", nlohmann::json());
-  if (cached.is_object() && cached.value("policy", 0) == last && cached.contains("iteration") &&
-      cached["imitation_mse"].is_number()) {
-    // flown before for this very policy (a resume that adds no iteration)
-    summary.validation = iteration_from_json(cached);
-  } else {
-    const double distance = options.validation_distance_m > 0
-                                ? options.validation_distance_m
-                                : options.distance_per_iteration_m / 2;
-    const std::string name = "policy-" + std::to_string(last);
-    auto specs = validation_flights(world, options, distance);
-    const PilotFactory pilot = policy_pilot_factory(load_policy(previous), false, name);
-    for (auto& spec : specs) {
-      spec.pilot = pilot;
-      spec.pilot_name = name;
-    }
-    const auto results = fly_and_record(world, specs, options, 0.0,
-                                        (fs::path(options.out_dir) / "validation.db").string(), say,
-                                        "validation of " + name);
-    IterationSummary v;
-    v.iteration = last;
-    v.pilot = name;
-    add_results(v, results);
-    state["validation"] = to_json(v);
-    state["validation"]["policy"] = last;
-    commit();
-    summary.validation = team.leader() ? std::move(v) : iteration_from_json(state["validation"]);
-  }
+  summary.validation = validation_stage(run, last, previous);
   summary.policy_scores.push_back(summary.validation.imitation_mse);
-  // the best score; none known (no expert labels: a person teaches): the last policy
-  summary.best_policy = last;
-  for (int n = 1; n <= static_cast<int>(summary.policy_scores.size()); ++n) {
-    const double score = summary.policy_scores[n - 1];
-    const double best = summary.policy_scores[summary.best_policy - 1];
-    if (std::isfinite(score) &&
-        (!std::isfinite(best) || score < best || (score == best && n < summary.best_policy)))
-      summary.best_policy = n;
-  }
+  summary.best_policy = best_policy(summary.policy_scores);
   summary.best_model_path = summary.iterations[summary.best_policy - 1].model_path;
   summary.labelled_frames = summary.iterations.back().training.samples;
   summary.seconds = total.elapsed();
