@@ -2,6 +2,7 @@
 //     [--studio: the live view; --pilot human: the person flies from the page]
 // forestpilot dagger --world W --iterations 3 --distance-per-iteration 400 --out runs/NAME
 //     [--resume] [--teacher human: a person flies, watches, takes over and relabels]
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -19,11 +20,17 @@
 #include "forestpilot/cluster/mpi_team.hpp"
 #include "forestpilot/core/error.hpp"
 #include "forestpilot/dagger/dagger.hpp"
+#include "forestpilot/dagger/teachers.hpp"
+#include "forestpilot/experts/expert_teacher.hpp"
 #include "forestpilot/field/drone_flight.hpp"
 #include "forestpilot/studio/teaching.hpp"
 
 namespace forestpilot::app {
 namespace {
+
+// --teacher's name for the person at the studio's page: not in the registry, since the person
+// comes with the studio this command starts.
+constexpr const char* kPersonTeacher = "human";
 
 struct FlyArgs {
   std::string world = "park";
@@ -153,7 +160,7 @@ void run_fly(const FlyArgs& a) {
 
   RolloutOptions ro;
   ro.features = a.features.options();
-  ro.expert = a.expert.options();
+  ro.teacher = make_teacher("expert", a.expert.options());
   ro.label = !a.no_label;
   ro.safety_takeover = a.takeover;
   const RecorderOptions recording = a.frames.options();
@@ -240,7 +247,7 @@ struct DaggerArgs {
   int flights = 4;
   std::vector<double> beta;
   LearnerArgs learner;
-  std::string label_source = "expert";
+  std::string label_source;  // empty: the teacher's
   double label_fraction = 1.0;
   int threads = 2;
   std::string out;
@@ -265,29 +272,39 @@ DaggerOptions dagger_options(const DaggerArgs& a, drivers::PersonAtKeys* person)
   o.flights_per_iteration = a.flights;
   o.beta = a.beta;
   o.learner = a.learner.make();
-  o.label_source = a.label_source;
   o.label_fraction = a.label_fraction;
   o.recording = a.frames.options();
   o.threads = a.threads;
   o.team = &process_team();  // the ranks of an mpirun job, or this process
   o.rollout.features = a.features.options();
-  o.rollout.expert = a.expert.options();
   o.rollout.safety_takeover = !a.no_takeover;
   o.out_dir = a.out;
   o.resume = a.resume;
-  if (a.teacher != "expert" && a.teacher != "human")
-    throw Error("--teacher '" + a.teacher + "': use expert (simulated) or human (the studio)");
-  if (a.teacher == "human") {
+  if (a.teacher == kPersonTeacher) {
+    // the person at the studio's page: studio::teach_dagger makes the teacher with the studio
     o.label_source = "human";
     o.rollout.safety_takeover = false;  // the person takes over
+  } else {
+    const auto names = teacher_names();
+    if (std::find(names.begin(), names.end(), a.teacher) == names.end()) {
+      std::string known;
+      for (const auto& n : names) known += (known.empty() ? "" : ", ") + n;
+      throw Error("--teacher '" + a.teacher + "': use " + kPersonTeacher +
+                  " (a person in the studio's page) or a registered teacher (" + known +
+                  "; expert: the simulated one)");
+    }
+    // a registered teacher's settings are the --expert-* options (the simulated expert's)
+    o.rollout.teacher = make_teacher(a.teacher, a.expert.options());
+    o.label_source = o.rollout.teacher->label_source();
   }
+  if (!a.label_source.empty()) o.label_source = a.label_source;
   if (a.vehicle.is_drone()) {
     // every flight on the drone, one after the other; the recordings carry the drone's camera
     a.view.check_sim_only(true);
     const sim::World world = sim::World::load(a.world, a.seed);
     DroneFlightOptions drone =
         a.vehicle.options(world.params().camera.width, world.params().camera.height, person);
-    if (a.teacher == "human") drone.drone.person = person;  // the page's takeover and emergency
+    if (a.teacher == kPersonTeacher) drone.drone.person = person;  // the page's takeover, emergency
     o.runner = drone_runner(drone);
     o.camera = drone_camera(drone);
     o.threads = 1;
@@ -300,9 +317,9 @@ DaggerOptions dagger_options(const DaggerArgs& a, drivers::PersonAtKeys* person)
 void run_dagger_command(const DaggerArgs& a) {
   cv::setNumThreads(0);
   std::optional<StopSignals> signals;
-  if (a.vehicle.is_drone() || a.teacher == "human") signals.emplace();
+  if (a.vehicle.is_drone() || a.teacher == kPersonTeacher) signals.emplace();
   std::optional<LiveStudio> live;
-  if (a.teacher == "human") live.emplace(a.studio_args);
+  if (a.teacher == kPersonTeacher) live.emplace(a.studio_args);
   drivers::PersonAtKeys own_person;
   drivers::PersonAtKeys* person = live ? &live->person : &own_person;
   const DaggerOptions o = dagger_options(a, person);
@@ -369,9 +386,9 @@ void add_dagger_command(CLI::App& app) {
   cmd->add_option("--beta", a->beta, "beta_n for iterations 2, 3, ... (default 0)")->delimiter(',');
   a->learner.add_to(*cmd);
   cmd->add_option("--label-source", a->label_source,
-                  "Labels to learn from: expert (the simulated expert, written while flying) or "
-                  "a source that labels the recordings later, e.g. human")
-      ->capture_default_str();
+                  "Labels to learn from and score on (default: the teacher's): expert (the "
+                  "simulated expert, written while flying) or a source that labels the "
+                  "recordings later, e.g. human");
   cmd->add_option("--label-fraction", a->label_fraction,
                   "Share of an iteration's frames that must be labelled before it trains")
       ->capture_default_str();
@@ -380,8 +397,9 @@ void add_dagger_command(CLI::App& app) {
   cmd->add_flag("--resume", a->resume, "Continue the run in --out");
   cmd->add_flag("--no-takeover", a->no_takeover, "No safety takeover by the expert");
   cmd->add_option("--teacher", a->teacher,
-                  "Who teaches: expert (the simulated one) or human (a person in the studio's "
-                  "page: flies iteration 1, watches and takes over, relabels each later flight)")
+                  "Who teaches: a registered teacher (expert: the simulated one) or human (a "
+                  "person in the studio's page: flies iteration 1, watches and takes over, "
+                  "relabels each later flight)")
       ->capture_default_str();
   a->studio_args.add_to(*cmd, "studio-");
   a->vehicle.add_to(*cmd);

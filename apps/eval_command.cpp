@@ -13,7 +13,9 @@
 #include "apps/vehicle_args.hpp"
 #include "forestpilot/cluster/mpi_team.hpp"
 #include "forestpilot/core/error.hpp"
+#include "forestpilot/dagger/teachers.hpp"
 #include "forestpilot/eval/reproduce.hpp"
+#include "forestpilot/experts/expert_teacher.hpp"
 #include "forestpilot/field/drone_flight.hpp"
 
 namespace forestpilot::app {
@@ -131,7 +133,7 @@ void run_evaluate(const EvaluateArgs& a) {
   eo.seeds = parse_seeds(a.seeds);
   eo.threads = a.threads;
   eo.rollout.features = a.features.options();
-  eo.rollout.expert = a.expert.options();
+  eo.rollout.teacher = make_teacher("expert", a.expert.options());
   eo.team = &process_team();  // under mpirun the ranks share the test lines
   std::string error;
   if (!eo.is_valid(&error)) throw Error("evaluate: " + error);

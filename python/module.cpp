@@ -33,6 +33,7 @@
 #include "forestpilot/data/datasets.hpp"
 #include "forestpilot/data/recording.hpp"
 #include "forestpilot/experts/expert_pilot.hpp"
+#include "forestpilot/experts/expert_teacher.hpp"
 #include "forestpilot/learning/policy.hpp"
 #include "forestpilot/sim/sim_vehicle.hpp"
 #include "forestpilot/sim/world.hpp"
@@ -229,7 +230,8 @@ class SimEnv {
       extractor_ = std::make_unique<FeatureExtractor>(rollout_.features);
       spine_ = std::make_unique<SpineFeatures>(*extractor_);
       if (options_.expert)
-        expert_ = std::make_unique<ExpertPilot>(*vehicle_, rollout_expert_options(spec_, rollout_));
+        expert_ = std::make_unique<ExpertPilot>(*vehicle_,
+                                                expert_flight_options(ExpertOptions{}, spec_.seed));
       time_limit_s_ = rollout_time_limit_s(*world_, spec_);
       executed_ = 0.0;
       if (!vehicle_->next_observation(obs_)) {

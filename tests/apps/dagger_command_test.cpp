@@ -218,6 +218,15 @@ TEST_F(DaggerCommand, DaggerRejectsABadLambda) {
   EXPECT_NE(r.output.find("--lambda"), std::string::npos) << r.output;
 }
 
+TEST_F(DaggerCommand, AnUnknownTeacherListsTheKnownOnes) {
+  const auto r = run_forestpilot("dagger" + small() + "--teacher robot --out " + path("run"));
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("--teacher 'robot'"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("human"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("expert"), std::string::npos) << r.output;
+  EXPECT_FALSE(std::filesystem::exists(path("run") + "/state.json"));
+}
+
 TEST_F(DaggerCommand, BadExpertOptionsNameTheOption) {
   for (const std::string bad :
        {"--expert-blend -1", "--expert-memory -2", "--expert-horizon 0.5", "--expert-margin 0"}) {

@@ -47,7 +47,8 @@ TEST(StudioCommand, RefusesBadInputWithTheFix) {
   expect_error("fly --world park --pilot expert --studio --distance 5 --out " + dir.path("b.db"),
                "the person at the page is the expert");
   expect_error("dagger --world park --teacher robot --out " + dir.path("run"),
-               "--teacher 'robot': use expert (simulated) or human (the studio)");
+               "--teacher 'robot': use human (a person in the studio's page) or a registered "
+               "teacher (expert; expert: the simulated one)");
   EXPECT_FALSE(std::filesystem::exists(dir.path("run")));
 }
 

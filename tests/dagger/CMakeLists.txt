@@ -2,6 +2,7 @@ forestpilot_test(dagger_tests
   SOURCES
     rollout_test.cpp
     dagger_test.cpp
+    teacher_test.cpp
   DEPS
     forestpilot::dagger
     forestpilot::eval

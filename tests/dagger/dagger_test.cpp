@@ -91,7 +91,7 @@ TEST(Dagger, BeatsBehaviourCloningWhenLatencyCompoundsErrors) {
     eo.distance_m = 40.0;
     eo.seeds = {1, 2, 3, 4};
     eo.rollout.features = o.rollout.features;
-    eo.rollout.expert = o.rollout.expert;
+    eo.rollout.teacher = o.rollout.teacher;
     auto policy = [](const std::string& p, const std::string& name) {
       return policy_pilot_factory(load_policy(p), false, name);
     };
@@ -362,9 +362,8 @@ TEST(Dagger, BehaviourCloningFliesTheExpertForAboutTheFrames) {
 
 // Labels every frame of iteration `it` of the run with `value`, as a person relabelling in the
 // browser would (source "human").
-void label_iteration(const DaggerOptions& o, int it, double value) {
-  const std::string db =
-      (fs::path(o.out_dir) / ("iteration-" + std::to_string(it) + ".db")).string();
+// Labels every frame of the recording `db` with `value`, as a person would (source "human").
+void label_recording(const std::string& db, double value) {
   std::vector<LabelRecord> labels;
   {
     const RecordingReader reader(db);
@@ -374,6 +373,11 @@ void label_iteration(const DaggerOptions& o, int it, double value) {
   }
   Recorder rec(db, RecordingReader(db).layout(), {});
   rec.write_labels("human", "test pilot", labels);
+}
+
+void label_iteration(const DaggerOptions& o, int it, double value) {
+  label_recording((fs::path(o.out_dir) / ("iteration-" + std::to_string(it) + ".db")).string(),
+                  value);
 }
 
 // The three stages: with labels of a source that is not written while flying, every iteration
@@ -432,6 +436,106 @@ TEST(Dagger, WaitsForLabelsOfItsSourceThenTrainsOnThem) {
   EXPECT_TRUE(fs::exists(fs::path(o.out_dir) / "policy-2.json"));
   EXPECT_EQ(done.iterations[1].training.samples,
             done.iterations[0].frames + done.iterations[1].frames);
+}
+
+// Policy selection scores against the run's teacher, not the simulated expert: with labels of a
+// person (source "human", written afterwards) policy 1's score is its loss against those labels
+// on iteration 2's frames, the last policy has no score until its validation flights are
+// labelled too, and the best policy is chosen among the known scores.
+TEST(Dagger, PolicySelectionScoresAgainstTheRunsLabelsNotTheSimulatedExpert) {
+  TempDir dir("dagger_selection");
+  DaggerOptions o = small_run(dir, "run");
+  o.label_source = "human";
+  o.recording.frames = FrameEncoding::none;
+  ASSERT_FALSE(run_dagger(o).pending.empty());
+  DaggerOptions again = o;
+  again.resume = true;
+  label_iteration(o, 1, 0.3);
+  ASSERT_FALSE(run_dagger(again).pending.empty());
+  label_iteration(o, 2, 0.3);
+  const DaggerSummary done = run_dagger(again);
+  ASSERT_TRUE(done.pending.empty()) << done.pending;
+  ASSERT_EQ(done.policy_scores.size(), 2u);
+  const std::string db2 = (fs::path(o.out_dir) / "iteration-2.db").string();
+  const std::string against = " FROM frames f JOIN labels l USING (segment_id, frame_index) WHERE ";
+  const double vs_person = testing::query_row(
+      db2, "SELECT AVG((f.policy_command - l.value) * (f.policy_command - l.value))" + against +
+               "l.source = 'human'")[0];
+  const double vs_expert = testing::query_row(
+      db2, "SELECT AVG((f.policy_command - l.value) * (f.policy_command - l.value))" + against +
+               "l.source = 'expert'")[0];
+  EXPECT_NEAR(done.policy_scores[0], vs_person, 1e-12);
+  EXPECT_GT(std::abs(vs_person - vs_expert), 1e-3) << "the test cannot tell the two apart";
+  EXPECT_NEAR(done.iterations[1].imitation_mse, vs_expert, 1e-9);  // the flight's own loss
+  EXPECT_TRUE(std::isnan(done.policy_scores[1]))
+      << "validation flights without the person's labels";
+  EXPECT_EQ(done.best_policy, 1);
+
+  // the person labels the validation flights: the last policy is scored too
+  label_recording((fs::path(o.out_dir) / "validation.db").string(), 0.3);
+  const DaggerSummary scored = run_dagger(again);
+  EXPECT_TRUE(scored.iterations[1].results.empty());  // nothing flown again
+  const double validation =
+      testing::query_row((fs::path(o.out_dir) / "validation.db").string(),
+                         "SELECT AVG((f.policy_command - l.value) * (f.policy_command - l.value))" +
+                             against + "l.source = 'human'")[0];
+  EXPECT_NEAR(scored.policy_scores[1], validation, 1e-12);
+  EXPECT_EQ(scored.best_policy, validation < scored.policy_scores[0] ? 2 : 1);
+}
+
+// state.json of version 2 (written before the teacher registry: the expert's settings with
+// arrays) is still resumed; an unknown version fails with one line naming the file and the fix.
+TEST(Dagger, ResumesAStateOfVersion2AndRefusesAnUnknownOne) {
+  TempDir dir("dagger_state_v2");
+  DaggerOptions o = small_run(dir, "run");
+  o.iterations = 1;
+  o.recording.frames = FrameEncoding::none;
+  const DaggerSummary first = run_dagger(o);
+  ASSERT_TRUE(first.pending.empty());
+  const auto state_path = fs::path(o.out_dir) / "state.json";
+  nlohmann::json state = nlohmann::json::parse(read_bytes(state_path.string()));
+  EXPECT_EQ(state.at("version"), 3);
+  EXPECT_EQ(state.at("options").at("teacher").at("name"), "expert");
+  // the same run as version 2 wrote it
+  const nlohmann::json e = state["options"]["teacher"]["settings"];
+  state["version"] = 2;
+  state["options"].erase("teacher");
+  state["options"]["expert"] = {
+      {"horizon_s", e["horizon_s"]},
+      {"switch_s", e["switch_s"]},
+      {"step_s", e["step_s"]},
+      {"command_levels", e["command_levels"]},
+      {"knowledge", e["knowledge"]},
+      {"memory_s", e["memory_s"]},
+      {"view_range_m", e["view_range_m"]},
+      {"safety_margin_m", e["safety_margin_m"]},
+      {"room_distance_m", e["room_distance_m"]},
+      {"weights",
+       {e["w_clearance"], e["w_room"], e["w_deviation"], e["w_effort"], e["w_smoothness"]}},
+      {"blend_temperature", e["blend_temperature"]},
+      {"takeover", {e["takeover_lookahead_s"], e["takeover_margin_m"]}},
+      {"imperfections", {e["reaction_delay_s"], e["noise_stddev"], e["overcorrection_gain"]}}};
+  testing::write_text(state_path.string(), state.dump(2));
+  DaggerOptions again = o;
+  again.resume = true;
+  const DaggerSummary resumed = run_dagger(again);
+  EXPECT_TRUE(resumed.pending.empty());
+  EXPECT_TRUE(resumed.iterations[0].results.empty()) << "iteration 1 was flown again";
+  EXPECT_EQ(resumed.best_model_path, first.best_model_path);
+  EXPECT_EQ(resumed.policy_scores, first.policy_scores);
+  // a version this forestpilot does not know
+  state["version"] = 9;
+  testing::write_text(state_path.string(), state.dump(2));
+  try {
+    run_dagger(again);
+    FAIL() << "a state of version 9 was resumed";
+  } catch (const Error& err) {
+    const std::string what = err.what();
+    EXPECT_NE(what.find(state_path.string()), std::string::npos) << what;
+    EXPECT_NE(what.find("version 9"), std::string::npos) << what;
+    EXPECT_NE(what.find("another --out"), std::string::npos) << what;
+    EXPECT_EQ(what.find('\n'), std::string::npos) << what;
+  }
 }
 
 // A second learner, written here without touching dagger/ or eval/: the mean label as a constant

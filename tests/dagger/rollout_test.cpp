@@ -8,6 +8,7 @@
 #include <set>
 
 #include "forestpilot/core/error.hpp"
+#include "forestpilot/experts/expert_teacher.hpp"
 #include "forestpilot/pilots/policy_pilot.hpp"
 #include "query.hpp"
 #include "test_worlds.hpp"
@@ -216,5 +217,80 @@ TEST(Rollout, RejectsAPolicyOfAnotherLayoutOrCamera) {
   EXPECT_THROW(run_rollout(world, nullptr, spec, bad), Error);
 }
 
+// A flight result travels between ranks as named JSON with a version, exactly; the arrays of
+// version 1 (before the names) are still read, and a version from elsewhere is a clear error.
+TEST(Rollout, FlightResultJsonIsNamedVersionedAndReadsVersion1) {
+  FlightResult r;
+  r.spec.flight_id = 1002;
+  r.spec.iteration = 2;
+  r.spec.seed = 18446744073709551557ull;
+  r.spec.scenario = -1;
+  r.spec.start_y_m = 41.5;
+  r.spec.distance_m = 15.0;
+  r.spec.pilot_name = "policy-1";
+  r.distance_m = 15.123456789012345;
+  r.flight_time_s = 17.3;
+  r.steps = 173;
+  r.interventions = 2;
+  r.segments = 2;
+  r.collisions.push_back({42, sim::ObstacleKind::branch, false, 3.1, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0});
+  r.imitation_sse = 0.1 + 0.2;
+  r.labelled = 173;
+  r.trajectory = {{0.1, 0.5, 41.5, -0.25, false}, {0.2, 0.6, 41.4, 1.0, true}};
+  r.times = {0.01, 0.02, 0.03};
+  const nlohmann::json j = to_json(r);
+  EXPECT_EQ(j.at("version"), 2);
+  EXPECT_EQ(j.at("spec").at("pilot_name"), "policy-1");
+  EXPECT_EQ(j.at("collisions").at(0).at("kind"), "branch");
+  EXPECT_EQ(j.at("trajectory").at(1).at("intervention"), true);
+  const FlightResult back = flight_result_from_json(nlohmann::json::parse(j.dump()));
+  EXPECT_EQ(to_json(back), j);
+  EXPECT_EQ(back.spec.seed, r.spec.seed);
+  EXPECT_EQ(back.imitation_sse, r.imitation_sse);  // exactly
+
+  // version 1, as forestpilot wrote it before the names
+  const FlightResult old = flight_result_from_json(nlohmann::json::parse(R"({
+    "spec": [1002, 2, 18446744073709551557, -1, 0.0, 41.5, 15.0, 0.0, "policy-1"],
+    "distance_m": 15.123456789012345, "flight_time_s": 17.3, "steps": 173, "interventions": 2,
+    "segments": 2, "goal_reached": false,
+    "collisions": [[42, 1, false, 3.1, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0]],
+    "imitation_sse": 0.30000000000000004, "labelled": 173,
+    "trajectory": [[0.1, 0.5, 41.5, -0.25, false], [0.2, 0.6, 41.4, 1.0, true]],
+    "times": [0.01, 0.02, 0.03]})"));
+  EXPECT_EQ(to_json(old), j);
+
+  nlohmann::json future = j;
+  future["version"] = 7;
+  try {
+    flight_result_from_json(future);
+    FAIL() << "a result of version 7 was read";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("version 7"), std::string::npos) << e.what();
+  }
+  nlohmann::json broken = j;
+  broken["spec"].erase("seed");
+  EXPECT_THROW(flight_result_from_json(broken), Error);
+}
+
+// The teacher chooses what the flight records under: another teacher's source and labeller.
+TEST(Rollout, RecordsLabelsUnderTheTeachersSource) {
+  TempDir dir("rollout_teacher");
+  const auto world = sim::World::from_yaml_string(testing::forest_yaml(0.05), 3);
+  RolloutOptions o = options();
+  ExpertOptions careful;
+  careful.safety_margin_m = 0.5;
+  o.teacher = make_teacher("expert", careful);
+  RolloutSpec spec = outdoor(10.0, 5);
+  const std::string db = dir.path("flight.db");
+  {
+    Recorder recorder(db, o.features.layout(), {"test-forest", 3});
+    std::mutex mutex;
+    run_rollout(world, nullptr, spec, o, {&recorder, &mutex});
+  }
+  EXPECT_GT(query_row(db,
+                      "SELECT COUNT(*) FROM labels WHERE source = 'expert' AND labeller = "
+                      "'simulator'")[0],
+            50.0);
+}
 }  // namespace
 }  // namespace forestpilot

@@ -11,9 +11,18 @@
 
 #include "../dagger/test_worlds.hpp"
 #include "forestpilot/core/error.hpp"
+#include "forestpilot/dagger/teachers.hpp"
+#include "forestpilot/experts/expert_teacher.hpp"
 
 namespace forestpilot {
 namespace {
+
+// The simulated expert that knows every obstacle of the world.
+std::shared_ptr<const Teacher> full_map_expert() {
+  ExpertOptions e;
+  e.knowledge = ExpertKnowledge::full_map;
+  return make_teacher("expert", e);
+}
 
 EvaluationOptions small_options(double distance_m, std::vector<std::uint64_t> seeds) {
   EvaluationOptions o;
@@ -67,7 +76,7 @@ TEST(Evaluate, ArenaFliesEveryScenarioPerSeedToItsGoal) {
   EXPECT_EQ(specs[2].scenario, 0);
   EXPECT_NE(specs[0].seed, specs[2].seed);
   o.seeds = {1};
-  o.rollout.expert.knowledge = ExpertKnowledge::full_map;
+  o.rollout.teacher = full_map_expert();
   const auto r = evaluate(world, {}, "expert", o);
   ASSERT_EQ(r.flights.size(), 2u);
   for (const auto& f : r.flights) {
@@ -96,7 +105,7 @@ TEST(Evaluate, SamePilotOnSameLinesGivesIdenticalMetrics) {
 TEST(Evaluate, StraightFlightFailsAndTheFullMapExpertFailsLess) {
   const auto world = sim::World::from_yaml_string(testing::forest_yaml(0.2), 5);
   EvaluationOptions o = small_options(40.0, {1, 2});
-  o.rollout.expert.knowledge = ExpertKnowledge::full_map;
+  o.rollout.teacher = full_map_expert();
   const auto straight = evaluate(world, baseline_pilot_factory("straight"), "straight", o);
   const auto expert = evaluate(world, {}, "expert", o);
   EXPECT_GE(straight.totals.failure_count(), 3);

@@ -250,7 +250,12 @@ TEST(TeachDagger, WaitsForThePersonsRelabellingThenTrainsAndGoesOn) {
   ASSERT_EQ(s.iterations.size(), 2u);
   EXPECT_GE(relabelled.load(), 1);
   EXPECT_TRUE(std::filesystem::exists(o.out_dir + "/policy-2.json"));
-  EXPECT_EQ(s.best_policy, 2);  // no expert labels to score with: the last policy
+  // scored against the person's labels, not the simulated expert's: policy 1 on iteration 2's
+  // relabelled frames; policy 2 not yet, its validation flights are not relabelled
+  ASSERT_EQ(s.policy_scores.size(), 2u);
+  EXPECT_TRUE(std::isfinite(s.policy_scores[0]));
+  EXPECT_TRUE(std::isnan(s.policy_scores[1]));
+  EXPECT_EQ(s.best_policy, 1);
   // iteration 1: the person's demonstration, fully labelled by flying
   const auto demo = frames_of(iteration_recording(o.out_dir, 1), "human");
   ASSERT_FALSE(demo.empty());

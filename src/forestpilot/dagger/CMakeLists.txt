@@ -1,6 +1,7 @@
 forestpilot_layer(dagger
   SOURCES
     lines.cpp
+    teachers.cpp
     rollout.cpp
     dagger.cpp
   PUBLIC_DEPS

@@ -10,6 +10,7 @@
 #include "forestpilot/core/error.hpp"
 #include "forestpilot/core/stopwatch.hpp"
 #include "forestpilot/dagger/lines.hpp"
+#include "forestpilot/dagger/teachers.hpp"
 #include "forestpilot/data/datasets.hpp"
 
 namespace forestpilot {
@@ -18,6 +19,10 @@ namespace fs = std::filesystem;
 
 std::string iteration_recording(const std::string& out_dir, int iteration) {
   return (fs::path(out_dir) / ("iteration-" + std::to_string(iteration) + ".db")).string();
+}
+
+std::string validation_recording(const std::string& out_dir) {
+  return (fs::path(out_dir) / "validation.db").string();
 }
 
 namespace {
@@ -30,21 +35,10 @@ const Team& team_of(const DaggerOptions& options) {
   return options.team ? *options.team : solo_team();
 }
 
-nlohmann::json expert_json(const ExpertOptions& e) {
-  return {{"horizon_s", e.horizon_s},
-          {"switch_s", e.switch_s},
-          {"step_s", e.step_s},
-          {"command_levels", e.command_levels},
-          {"knowledge", to_string(e.knowledge)},
-          {"memory_s", e.memory_s},
-          {"view_range_m", e.view_range_m},
-          {"safety_margin_m", e.safety_margin_m},
-          {"room_distance_m", e.room_distance_m},
-          {"weights", {e.w_clearance, e.w_room, e.w_deviation, e.w_effort, e.w_smoothness}},
-          {"blend_temperature", e.blend_temperature},
-          {"takeover", {e.takeover_lookahead_s, e.takeover_margin_m}},
-          {"imperfections", {e.reaction_delay_s, e.noise_stddev, e.overcorrection_gain}}};
-}
+// The version of state.json this forestpilot writes. Version 2 (forestpilot 0.x up to the
+// teacher registry) named the simulated expert's settings in "options"."expert", its weights,
+// takeover and imperfections as arrays; it is read and upgraded (upgrade_state_v2).
+constexpr int kStateVersion = 3;
 
 // The options that must match for a resume.
 nlohmann::json fingerprint(const DaggerOptions& o) {
@@ -60,28 +54,30 @@ nlohmann::json fingerprint(const DaggerOptions& o) {
                       {"frames", to_string(o.recording.frames)},
                       {"layout", o.rollout.features.layout().to_json()},
                       {"flow", to_string(o.rollout.features.flow_method)},
-                      {"expert", expert_json(o.rollout.expert)},
+                      {"teacher", rollout_teacher(o.rollout).fingerprint()},
                       {"safety_takeover", o.rollout.safety_takeover}};
   if (o.view.on()) j["view"] = {{"hfov_deg", o.view.hfov_deg}, {"views", o.view.views}};
   return j;
 }
 
-nlohmann::json to_json(const IterationSummary& s) {
-  return {{"iteration", s.iteration},
-          {"pilot", s.pilot},
-          {"flights", s.flights},
-          {"distance_m", s.distance_m},
-          {"collisions", s.collisions},
-          {"interventions", s.interventions},
-          {"flights_with_intervention", s.flights_with_intervention},
-          {"frames", s.frames},
-          {"imitation_mse",
-           std::isnan(s.imitation_mse) ? nlohmann::json() : nlohmann::json(s.imitation_mse)},
-          {"seconds", s.seconds}};
+}  // namespace
+
+void to_json(nlohmann::json& j, const IterationSummary& s) {
+  j = {{"iteration", s.iteration},
+       {"pilot", s.pilot},
+       {"flights", s.flights},
+       {"distance_m", s.distance_m},
+       {"collisions", s.collisions},
+       {"interventions", s.interventions},
+       {"flights_with_intervention", s.flights_with_intervention},
+       {"frames", s.frames},
+       {"imitation_mse",
+        std::isnan(s.imitation_mse) ? nlohmann::json() : nlohmann::json(s.imitation_mse)},
+       {"seconds", s.seconds}};
 }
 
-IterationSummary iteration_from_json(const nlohmann::json& j) {
-  IterationSummary s;
+void from_json(const nlohmann::json& j, IterationSummary& s) {
+  s = IterationSummary{};
   s.iteration = j.at("iteration");
   s.pilot = j.at("pilot");
   s.flights = j.at("flights");
@@ -93,7 +89,15 @@ IterationSummary iteration_from_json(const nlohmann::json& j) {
   s.imitation_mse =
       j.at("imitation_mse").is_null() ? std::nan("") : j.at("imitation_mse").get<double>();
   s.seconds = j.at("seconds");
+}
+
+namespace {
+
+nlohmann::json to_json(const IterationSummary& s) {
   return s;
+}
+IterationSummary iteration_from_json(const nlohmann::json& j) {
+  return j.get<IterationSummary>();
 }
 
 void write_state(const std::string& dir, const nlohmann::json& state) {
@@ -333,11 +337,37 @@ std::vector<RolloutSpec> validation_flights(const sim::World& world, const Dagge
 
 namespace {
 
+// A state.json of version 2 as version 3: its options named the simulated expert's settings
+// ("expert", with arrays); version 3 names the run's teacher and its settings field by field.
+nlohmann::json upgrade_state_v2(nlohmann::json state) {
+  nlohmann::json& options = state["options"];
+  if (options.is_object() && options.contains("expert")) {
+    const nlohmann::json e = options["expert"];
+    nlohmann::json settings = e;
+    for (const char* key : {"weights", "takeover", "imperfections"}) settings.erase(key);
+    const auto& w = e.at("weights");
+    settings["w_clearance"] = w.at(0);
+    settings["w_room"] = w.at(1);
+    settings["w_deviation"] = w.at(2);
+    settings["w_effort"] = w.at(3);
+    settings["w_smoothness"] = w.at(4);
+    settings["takeover_lookahead_s"] = e.at("takeover").at(0);
+    settings["takeover_margin_m"] = e.at("takeover").at(1);
+    settings["reaction_delay_s"] = e.at("imperfections").at(0);
+    settings["noise_stddev"] = e.at("imperfections").at(1);
+    settings["overcorrection_gain"] = e.at("imperfections").at(2);
+    options.erase("expert");
+    options["teacher"] = {{"name", "expert"}, {"settings", settings}};
+  }
+  state["version"] = kStateVersion;
+  return state;
+}
+
 // What an earlier run of this directory did (or a fresh state).
 nlohmann::json load_state(const DaggerOptions& options) {
   const auto state_path = fs::path(options.out_dir) / "state.json";
   nlohmann::json state = {{"format", "forestpilot-dagger-run"},
-                          {"version", 2},
+                          {"version", kStateVersion},
                           {"options", fingerprint(options)},
                           {"iterations", nlohmann::json::array()}};
   if (!fs::exists(state_path)) return state;
@@ -349,14 +379,16 @@ nlohmann::json load_state(const DaggerOptions& options) {
   nlohmann::json old;
   try {
     old = nlohmann::json::parse(in);
-  } catch (const std::exception& e) {
+    const int version = old.value("version", 0);
+    if (version == 2) old = upgrade_state_v2(std::move(old));
+    if (version != 2 && version != kStateVersion)
+      throw Error(state_path.string() + ": a run of another forestpilot (state version " +
+                  std::to_string(version) + "; this one reads 2 and " +
+                  std::to_string(kStateVersion) + "); start a new run in another --out directory");
+  } catch (const nlohmann::json::exception& e) {
     throw Error(state_path.string() + ": corrupt run state (" + e.what() +
                 "); remove the directory to start over");
   }
-  if (old.value("version", 0) != 2)
-    throw Error(state_path.string() + ": a run of an older forestpilot (state version " +
-                std::to_string(old.value("version", 0)) +
-                "); start a new run in another --out directory");
   if (old.value("options", nlohmann::json()) != state["options"])
     throw Error(options.out_dir + ": --resume with other options than the run was started with (" +
                 old.value("options", nlohmann::json()).dump() + "); use the same options");
@@ -433,7 +465,7 @@ IterationSummary collect_stage(Run& run, int it, const std::string& previous, co
   }
   s.iteration = it;
   auto specs = iteration_flights(run.world, options, it, options.distance_per_iteration_m);
-  s.pilot = it == 1 ? "expert" : "policy-" + std::to_string(it - 1);
+  s.pilot = it == 1 ? rollout_teacher(options.rollout).name() : "policy-" + std::to_string(it - 1);
   PilotFactory pilot;
   if (it > 1) pilot = policy_pilot_factory(load_policy(previous), false, s.pilot);
   for (auto& spec : specs) {
@@ -471,6 +503,7 @@ std::string label_stage(Run& run, int it, IterationSummary& s, const std::string
   }
   if (!run.entry(it).contains("label")) {
     run.entry(it)["label"] = {{"source", options.label_source},
+                              {"teacher", rollout_teacher(options.rollout).name()},
                               {"frames", coverage.frames},
                               {"labelled", coverage.labelled}};
     run.commit();
@@ -505,7 +538,7 @@ IterationSummary validation_stage(Run& run, int last, const std::string& policy)
   const DaggerOptions& options = run.options;
   const auto cached = run.state.value("validation", nlohmann::json());
   if (cached.is_object() && cached.value("policy", 0) == last && cached.contains("iteration") &&
-      cached["imitation_mse"].is_number())
+      cached.contains("imitation_mse"))
     return iteration_from_json(cached);
   const double distance = options.validation_distance_m > 0 ? options.validation_distance_m
                                                             : options.distance_per_iteration_m / 2;
@@ -516,9 +549,9 @@ IterationSummary validation_stage(Run& run, int last, const std::string& policy)
     spec.pilot = pilot;
     spec.pilot_name = name;
   }
-  const auto results = fly_and_record(run.world, specs, options, 0.0,
-                                      (fs::path(options.out_dir) / "validation.db").string(),
-                                      run.say, "validation of " + name);
+  const auto results =
+      fly_and_record(run.world, specs, options, 0.0, validation_recording(options.out_dir), run.say,
+                     "validation of " + name);
   IterationSummary v;
   v.iteration = last;
   v.pilot = name;
@@ -527,6 +560,37 @@ IterationSummary validation_stage(Run& run, int last, const std::string& policy)
   run.state["validation"]["policy"] = last;
   run.commit();
   return run.team.leader() ? v : iteration_from_json(run.state["validation"]);
+}
+
+// True when the run's labels are those its teacher gives while flying: the flights' imitation
+// losses are then its scores. Otherwise the labels are written into the recordings afterwards
+// (a person relabelling, another program) and the scores are read back from there.
+bool labels_of_run_online(const DaggerOptions& options) {
+  const Teacher& teacher = rollout_teacher(options.rollout);
+  return teacher.labels_online() && options.rollout.label &&
+         teacher.label_source() == options.label_source;
+}
+
+// A policy's score from the recording `db` of its own flights: the mean of (its command - the
+// label of `source`)^2 over the frames with both; NaN when none has a label yet (or the
+// recording is not there).
+double recorded_score(const std::string& db, const std::string& source) {
+  std::vector<std::string> files;
+  try {
+    files = recording_files(db);
+  } catch (const Error&) {
+    return std::nan("");
+  }
+  double sse = 0.0;
+  std::int64_t n = 0;
+  for (const auto& file : files)
+    for (const FrameView& f : RecordingReader(file).frame_views(source))
+      if (f.label && f.policy_command) {
+        const double e = *f.policy_command - *f.label;
+        sse += e * e;
+        ++n;
+      }
+  return n > 0 ? sse / static_cast<double>(n) : std::nan("");
 }
 
 // Selection: the policy with the lowest score (1-based; ties: the earlier one); none known (no
@@ -583,12 +647,17 @@ DaggerSummary run_dagger(const DaggerOptions& given, const ProgressFn& progress)
     summary.iterations.push_back(std::move(s));
   }
 
-  // every policy on flights it flew itself: pi_n on iteration n + 1, the last on validation
+  // every policy on flights it flew itself: pi_n on iteration n + 1, the last on validation;
+  // scored against the run's labels (the teacher's, online or written afterwards)
   const int last = options.iterations;
+  const bool online = labels_of_run_online(options);
   for (int n = 1; n < last; ++n)
-    summary.policy_scores.push_back(summary.iterations[n].imitation_mse);
+    summary.policy_scores.push_back(online ? summary.iterations[n].imitation_mse
+                                           : recorded_score(dbs[n], options.label_source));
   summary.validation = validation_stage(run, last, previous);
-  summary.policy_scores.push_back(summary.validation.imitation_mse);
+  summary.policy_scores.push_back(
+      online ? summary.validation.imitation_mse
+             : recorded_score(validation_recording(options.out_dir), options.label_source));
   summary.best_policy = best_policy(summary.policy_scores);
   summary.best_model_path = summary.iterations[summary.best_policy - 1].model_path;
   summary.labelled_frames = summary.iterations.back().training.samples;
@@ -622,10 +691,13 @@ DaggerSummary run_behaviour_cloning(const DaggerOptions& given, std::int64_t fra
       for (auto spec : iteration_flights(world, options, it, distance / rounds))
         specs.push_back(spec);
   }
-  for (auto& spec : specs) spec.iteration = 1;  // the expert flies: an empty PilotFactory
+  for (auto& spec : specs) {  // the teacher flies: an empty PilotFactory
+    spec.iteration = 1;
+    spec.pilot_name = rollout_teacher(options.rollout).name();
+  }
   IterationSummary s;
   s.iteration = 1;
-  s.pilot = "expert";
+  s.pilot = rollout_teacher(options.rollout).name();
   const std::string db = iteration_recording(options.out_dir, 1);
   s.results = fly_and_record(world, specs, options, 0.0, db, progress, "behaviour cloning");
   add_results(s, s.results);

@@ -1,22 +1,26 @@
 // DAgger (Ross, Gordon and Bagnell 2011) as docs/spec/learning.md describes it, and behaviour
-// cloning, as three stages per iteration over recordings:
+// cloning, as three stages per iteration over recordings, taught by the run's teacher
+// (options.rollout.teacher, control/teacher.hpp: the simulated expert unless told otherwise):
 //
-//   collect   iteration 1: the expert flies; iteration n: pi_{n-1} flies while the expert labels
-//             every frame (executed with probability beta_n; 0 by default) and takes over when a
-//             collision is imminent. Frames, features, commands, the simulator's ground truth and
-//             the expert's labels (source "expert") go into iteration-N.db, complete once renamed
-//             from iteration-N.db.partial.
-//   label     the iteration's frames need labels of the run's label source: the simulated
-//             expert's are written while collecting; any other source (a person relabelling in
-//             the browser, another program) writes them into the recording's labels table later.
+//   collect   iteration 1: the teacher flies (a demonstration); iteration n: pi_{n-1} flies
+//             while the teacher labels every frame it can while flying (executed with
+//             probability beta_n; 0 by default) and takes over when a collision is imminent.
+//             Frames, features, commands, the simulator's ground truth and the teacher's labels
+//             (the expert's: source "expert") go into iteration-N.db, complete once renamed from
+//             iteration-N.db.partial.
+//   label     the iteration's frames need labels of the run's label source: a teacher labelling
+//             while flying has written them; any other source (a person relabelling in the
+//             browser, another program) writes them into the recording's labels table later.
 //             Until label_fraction of the frames have one, the run stops here and says so.
 //   train     the Learner (ridge regression unless told otherwise) fits pi_n to the labelled
 //             frames of iterations 1..n and writes policy-N.json.
 //   selection every policy is scored on flights it flew itself and never trained on (pi_n on
-//             iteration n + 1's flights, the last one on validation flights); the one that
-//             mimics the expert best on its own distribution is returned. Without the
-//             simulated expert's labels (a person teaches) the scores are unknown: the last
-//             policy is returned.
+//             iteration n + 1's flights, the last one on validation flights) against the run's
+//             labels: the flights' imitation losses when the teacher gives them while flying,
+//             else read back from the recordings (iteration-N.db, validation.db) once their
+//             labels are written; the one that mimics the teacher best on its own distribution
+//             is returned. A policy whose flights have no labels yet has no score; none known:
+//             the last policy is returned.
 //
 // On the ranks of an MPI job (options.team; docs/cluster.md) every rank flies its contiguous share
 // of each stage's flights into its own shard of the recording (recording_shard()), rank 0 gathers
@@ -24,12 +28,14 @@
 // model bit for bit as one process), and every rank reads the policy for the next stage from
 // OUT_DIR, which must be a directory all ranks share.
 //
-// state.json records each finished stage. --resume continues at whichever stage is pending and
-// says which; a resumed run repeats no finished stage and gives the same policies as an
-// uninterrupted one; the thread count changes nothing either.
+// state.json (version 3; named fields; version 2 is read and upgraded) records each finished
+// stage. --resume continues at whichever stage is pending and says which; a resumed run repeats
+// no finished stage and gives the same policies as an uninterrupted one; the thread count changes
+// nothing either.
 #pragma once
 
 #include <functional>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -54,10 +60,10 @@ struct DaggerOptions {
                                             // an iteration's distance
   std::vector<double> beta;  // beta_n for n = 2, 3, ...; missing entries are 0 (the paper)
   int threads = 2;           // rollouts in parallel
-  RolloutOptions rollout;    // features, expert, takeover
+  RolloutOptions rollout;    // features, teacher, takeover
   // the train stage: null = grouped ridge regression with lambda chosen on held-out flights
   std::shared_ptr<const Learner> learner;
-  std::string label_source = "expert";  // whose labels the policies learn from
+  std::string label_source = "expert";  // whose labels the policies learn and are scored on
   double label_fraction = 1.0;  // share of an iteration's frames that must be labelled to train
   RecorderOptions recording = default_recording();  // camera frames kept for relabelling
   std::string out_dir;
@@ -84,7 +90,8 @@ struct IterationSummary {
   std::int64_t interventions = 0;
   int flights_with_intervention = 0;  // scenarios (arena) or flights with at least one
   std::int64_t frames = 0;
-  double imitation_mse = 0.0;  // of the pilot in control vs the expert (NaN for the expert)
+  double imitation_mse = 0.0;  // of the pilot in control vs the teacher's labels while flying
+                               // (NaN without: the teacher flew, or labels come afterwards)
   double seconds = 0.0;        // wall time of the rollouts and training
   std::int64_t labelled = 0;   // frames with a label of the run's source (label stage)
   std::string model_path;      // policy-N.json trained after this iteration
@@ -94,7 +101,8 @@ struct IterationSummary {
 
 struct DaggerSummary {
   std::vector<IterationSummary> iterations;
-  std::vector<double> policy_scores;  // imitation MSE of pi_n on its own flights (n = 1..N)
+  // imitation MSE of pi_n on its own flights against the run's labels (n = 1..N; NaN: unknown)
+  std::vector<double> policy_scores;
   // The last policy's own flights (validation.db, with takeover): its interventions are the
   // paper's "after the last iteration" (the arena: scenarios in which the expert took over).
   IterationSummary validation;
@@ -113,14 +121,21 @@ struct DaggerSummary {
 std::vector<RolloutSpec> iteration_flights(const sim::World& world, const DaggerOptions& options,
                                            int iteration, double distance_m);
 
-// The recording of iteration `iteration` in a run's directory: OUT_DIR/iteration-N.db.
+// The recording of iteration `iteration` in a run's directory: OUT_DIR/iteration-N.db; the last
+// policy's validation flights: OUT_DIR/validation.db.
 std::string iteration_recording(const std::string& out_dir, int iteration);
+std::string validation_recording(const std::string& out_dir);
+
+// An iteration's summary as state.json keeps it, by name ({"iteration": 1, "pilot": "expert",
+// ..., "imitation_mse": null when unknown}); the flight results and training are not part of it.
+void to_json(nlohmann::json& j, const IterationSummary& summary);
+void from_json(const nlohmann::json& j, IterationSummary& summary);
 
 // Runs DAgger. Throws forestpilot::Error on invalid options, an out_dir that holds another run
 // (without resume), or a resume whose options differ from the recorded ones.
 DaggerSummary run_dagger(const DaggerOptions& options, const ProgressFn& progress = {});
 
-// Behaviour cloning with (about) `frames` labelled frames, all flown by the expert, trained once;
+// Behaviour cloning with (about) `frames` labelled frames, all flown by the teacher, trained once;
 // files in options.out_dir as for DAgger (iteration-1.db, policy-1.json).
 DaggerSummary run_behaviour_cloning(const DaggerOptions& options, std::int64_t frames,
                                     const ProgressFn& progress = {});

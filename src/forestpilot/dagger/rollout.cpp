@@ -7,6 +7,7 @@
 
 #include "forestpilot/control/paced_vehicle.hpp"
 #include "forestpilot/core/error.hpp"
+#include "forestpilot/dagger/teachers.hpp"
 
 namespace forestpilot {
 
@@ -17,14 +18,17 @@ bool RolloutOptions::is_valid(std::string* error) const {
   };
   std::string why;
   if (!features.is_valid(&why)) return fail("features: " + why);
-  if (!expert.is_valid(&why)) return fail("expert: " + why);
   if (!(beta >= 0 && beta <= 1)) return fail("beta must be in [0, 1]");
-  if (safety_takeover && !label) return fail("safety_takeover needs label (the expert's command)");
-  if (label_source.empty()) return fail("label_source must not be empty");
+  const Teacher& t = rollout_teacher(*this);
+  if (safety_takeover && !label && t.labels_online())
+    return fail("safety_takeover needs label (the " + t.name() + "'s command is its label)");
+  if (t.label_source().empty()) return fail("the teacher's label_source must not be empty");
   if (!(pace >= 0 && std::isfinite(pace))) return fail("pace must be >= 0 (1 = real time)");
-  if (person && safety_takeover)
-    return fail("a person watching is the safety monitor; turn safety_takeover off");
   return true;
+}
+
+const Teacher& rollout_teacher(const RolloutOptions& options) {
+  return options.teacher ? *options.teacher : *default_teacher();
 }
 
 double FlightResult::imitation_mse() const {
@@ -32,27 +36,6 @@ double FlightResult::imitation_mse() const {
 }
 
 namespace {
-
-// The expert as labeller and safety monitor at once: its label of the step is what it executes
-// when it takes over.
-class ExpertSupervisor : public Pilot, public SafetyMonitor {
- public:
-  explicit ExpertSupervisor(ExpertPilot& expert) : expert_(expert) {}
-  double decide(const PilotInput& input) override {
-    last_ = expert_.decide(input);
-    return last_;
-  }
-  void reset() override { expert_.reset(); }
-  std::string name() const override { return expert_.name(); }
-  bool should_take_over(const PilotInput&, double proposed) override {
-    return expert_.imminent_collision(proposed);
-  }
-  double takeover_command(const PilotInput&) override { return last_; }
-
- private:
-  ExpertPilot& expert_;
-  double last_ = 0.0;
-};
 
 // What the simulator tells about a rollout: distance, collisions, imitation, the trajectory; ends
 // the flight at the requested distance. The recording is RecordingObserver's.
@@ -98,13 +81,7 @@ sim::SimOptions rollout_vehicle_options(const RolloutSpec& spec, const RolloutOp
   o.start_x_m = spec.start_x_m;
   o.start_y_m = spec.start_y_m;
   o.free_start = true;  // a test or training line never starts inside a tree
-  o.render_ids = options.render_ids || options.expert.knowledge == ExpertKnowledge::visible;
-  return o;
-}
-
-ExpertOptions rollout_expert_options(const RolloutSpec& spec, const RolloutOptions& options) {
-  ExpertOptions o = options.expert;
-  o.seed = derive_seed(spec.seed, "expert");
+  o.render_ids = options.render_ids || rollout_teacher(options).needs_obstacle_ids();
   return o;
 }
 
@@ -124,20 +101,25 @@ FlightResult run_rollout(const sim::World& world, std::shared_ptr<const sim::Ren
   std::string error;
   if (!options.is_valid(&error)) throw Error("rollout options: " + error);
 
-  // the vehicle, the features, the pilots
+  // the vehicle, the features, the teacher, the pilots
   sim::SimVehicle vehicle(world, rollout_vehicle_options(spec, options), std::move(renderer));
   FeatureExtractor extractor(options.features);
-  ExpertPilot expert(vehicle, rollout_expert_options(spec, options));
-  ExpertSupervisor supervisor(expert);
+  const Teacher& teacher = rollout_teacher(options);
+  const std::unique_ptr<FlightTeacher> taught = teacher.teach({vehicle, spec.seed});
+  if (!taught)
+    throw Error("flight " + std::to_string(spec.flight_id) + ": the teacher '" + teacher.name() +
+                "' cannot teach in the simulator; choose another teacher");
   const CameraSpec camera = vehicle.camera();
   std::unique_ptr<Pilot> flier;
   if (spec.pilot) flier = spec.pilot(PilotContext{extractor.layout(), camera});
-  Pilot& pilot = flier ? *flier : static_cast<Pilot&>(expert);
-  // the expert labels the frames; flying itself, its commands are its labels (a person's too)
-  Pilot* labeller = options.label ? (flier ? static_cast<Pilot*>(&supervisor) : &pilot) : nullptr;
-  if (options.pilot_labels) labeller = &pilot;
-  SafetyMonitor* monitor = flier && options.safety_takeover ? &supervisor : nullptr;
-  if (options.person) monitor = options.person;
+  Pilot* demonstrator = flier ? nullptr : taught->demonstrator();
+  if (!flier && !demonstrator)
+    throw Error("flight " + std::to_string(spec.flight_id) + ": no pilot to fly; the teacher '" +
+                teacher.name() + "' flies no demonstrations: give the flight a pilot");
+  Pilot& pilot = flier ? *flier : *demonstrator;
+  // the teacher labels the frames; flying itself, its commands are its labels
+  Pilot* labeller = options.label ? (flier ? taught->labeller() : &pilot) : nullptr;
+  SafetyMonitor* monitor = options.safety_takeover ? taught->monitor(pilot) : nullptr;
   PacedVehicle paced(vehicle, options.pace);
 
   FlightOptions flight;
@@ -151,7 +133,7 @@ FlightResult run_rollout(const sim::World& world, std::shared_ptr<const sim::Ren
   if (!extra) extra = options.watcher;
   RecordingObserver recording(recorder,
                               {spec.flight_id, spec.iteration, spec.pilot_name, world.params().name,
-                               spec.seed, options.label_source, options.labeller},
+                               spec.seed, teacher.label_source(), teacher.labeller()},
                               extractor.layout());
   RolloutObserver observer(vehicle, spec, result, recording, extra);
   Vehicle& flown = options.pace > 0 ? static_cast<Vehicle&>(paced) : vehicle;
@@ -202,32 +184,48 @@ std::vector<FlightResult> run_rollouts(const sim::World& world,
   return results;
 }
 
-nlohmann::json to_json(const FlightResult& r) {
-  const RolloutSpec& s = r.spec;
-  nlohmann::json collisions = nlohmann::json::array();
-  for (const auto& c : r.collisions)
-    collisions.push_back({c.obstacle_id, static_cast<int>(c.kind), c.thin_tree, c.time_s, c.x_m,
-                          c.y_m, c.obstacle_x_m, c.obstacle_y_m, c.respawn_x_m, c.respawn_y_m});
-  nlohmann::json trajectory = nlohmann::json::array();
-  for (const auto& p : r.trajectory)
-    trajectory.push_back({p.time_s, p.x_m, p.y_m, p.command, p.intervention});
-  return {{"spec",
-           {s.flight_id, s.iteration, s.seed, s.scenario, s.start_x_m, s.start_y_m, s.distance_m,
-            s.max_time_s, s.pilot_name}},
-          {"distance_m", r.distance_m},
-          {"flight_time_s", r.flight_time_s},
-          {"steps", r.steps},
-          {"interventions", r.interventions},
-          {"segments", r.segments},
-          {"goal_reached", r.goal_reached},
-          {"collisions", collisions},
-          {"imitation_sse", r.imitation_sse},
-          {"labelled", r.labelled},
-          {"trajectory", trajectory},
-          {"times", {r.times.features_s, r.times.pilot_s, r.times.vehicle_s}}};
+namespace {
+
+// Version 2 of a flight result's JSON: named fields. Version 1 (no "version") had arrays.
+constexpr int kFlightResultVersion = 2;
+
+sim::ObstacleKind obstacle_kind(const std::string& name) {
+  for (int k = 0; k < sim::kObstacleKindCount; ++k)
+    if (sim::to_string(static_cast<sim::ObstacleKind>(k)) == name)
+      return static_cast<sim::ObstacleKind>(k);
+  throw Error("flight result: unknown obstacle kind '" + name + "'");
 }
 
-FlightResult flight_result_from_json(const nlohmann::json& j) {
+nlohmann::json collision_json(const sim::CollisionEvent& c) {
+  return {{"obstacle_id", c.obstacle_id},
+          {"kind", sim::to_string(c.kind)},
+          {"thin_tree", c.thin_tree},
+          {"time_s", c.time_s},
+          {"x_m", c.x_m},
+          {"y_m", c.y_m},
+          {"obstacle_x_m", c.obstacle_x_m},
+          {"obstacle_y_m", c.obstacle_y_m},
+          {"respawn_x_m", c.respawn_x_m},
+          {"respawn_y_m", c.respawn_y_m}};
+}
+
+sim::CollisionEvent collision_from_json(const nlohmann::json& c) {
+  sim::CollisionEvent e;
+  e.obstacle_id = c.at("obstacle_id");
+  e.kind = obstacle_kind(c.at("kind"));
+  e.thin_tree = c.at("thin_tree");
+  e.time_s = c.at("time_s");
+  e.x_m = c.at("x_m");
+  e.y_m = c.at("y_m");
+  e.obstacle_x_m = c.at("obstacle_x_m");
+  e.obstacle_y_m = c.at("obstacle_y_m");
+  e.respawn_x_m = c.at("respawn_x_m");
+  e.respawn_y_m = c.at("respawn_y_m");
+  return e;
+}
+
+// Version 1: the spec, collisions, trajectory points and stage times as arrays.
+FlightResult flight_result_from_v1(const nlohmann::json& j) {
   FlightResult r;
   const auto& s = j.at("spec");
   r.spec.flight_id = s.at(0);
@@ -266,6 +264,108 @@ FlightResult flight_result_from_json(const nlohmann::json& j) {
   const auto& t = j.at("times");
   r.times = {t.at(0), t.at(1), t.at(2)};
   return r;
+}
+
+}  // namespace
+
+void to_json(nlohmann::json& j, const RolloutSpec& s) {
+  j = {{"flight_id", s.flight_id},   {"iteration", s.iteration},   {"seed", s.seed},
+       {"scenario", s.scenario},     {"start_x_m", s.start_x_m},   {"start_y_m", s.start_y_m},
+       {"distance_m", s.distance_m}, {"max_time_s", s.max_time_s}, {"pilot_name", s.pilot_name}};
+}
+
+void from_json(const nlohmann::json& j, RolloutSpec& s) {
+  s.flight_id = j.at("flight_id");
+  s.iteration = j.at("iteration");
+  s.seed = j.at("seed");
+  s.scenario = j.at("scenario");
+  s.start_x_m = j.at("start_x_m");
+  s.start_y_m = j.at("start_y_m");
+  s.distance_m = j.at("distance_m");
+  s.max_time_s = j.at("max_time_s");
+  s.pilot_name = j.at("pilot_name");
+}
+
+void to_json(nlohmann::json& j, const TrajectoryPoint& p) {
+  j = {{"time_s", p.time_s},
+       {"x_m", p.x_m},
+       {"y_m", p.y_m},
+       {"command", p.command},
+       {"intervention", p.intervention}};
+}
+
+void from_json(const nlohmann::json& j, TrajectoryPoint& p) {
+  p.time_s = j.at("time_s");
+  p.x_m = j.at("x_m");
+  p.y_m = j.at("y_m");
+  p.command = j.at("command");
+  p.intervention = j.at("intervention");
+}
+
+void to_json(nlohmann::json& j, const FlightResult& r) {
+  nlohmann::json collisions = nlohmann::json::array();
+  for (const auto& c : r.collisions) collisions.push_back(collision_json(c));
+  j = {{"format", "forestpilot-flight-result"},
+       {"version", kFlightResultVersion},
+       {"spec", r.spec},
+       {"distance_m", r.distance_m},
+       {"flight_time_s", r.flight_time_s},
+       {"steps", r.steps},
+       {"interventions", r.interventions},
+       {"segments", r.segments},
+       {"goal_reached", r.goal_reached},
+       {"collisions", collisions},
+       {"imitation_sse", r.imitation_sse},
+       {"labelled", r.labelled},
+       {"trajectory", r.trajectory},
+       {"times",
+        {{"features_s", r.times.features_s},
+         {"pilot_s", r.times.pilot_s},
+         {"vehicle_s", r.times.vehicle_s}}}};
+}
+
+void from_json(const nlohmann::json& j, FlightResult& r) {
+  if (!j.is_object())
+    throw Error("flight result: not a JSON object (" + j.dump().substr(0, 40) + ")");
+  const int version = j.contains("version") ? j.at("version").get<int>() : 1;
+  try {
+    if (version == 1) {
+      r = flight_result_from_v1(j);
+      return;
+    }
+    if (version != kFlightResultVersion)
+      throw Error("flight result of version " + std::to_string(version) +
+                  " (this forestpilot reads " + "1 and " + std::to_string(kFlightResultVersion) +
+                  "); run every rank with the same forestpilot");
+    r = FlightResult{};
+    r.spec = j.at("spec").get<RolloutSpec>();
+    r.distance_m = j.at("distance_m");
+    r.flight_time_s = j.at("flight_time_s");
+    r.steps = j.at("steps");
+    r.interventions = j.at("interventions");
+    r.segments = j.at("segments");
+    r.goal_reached = j.at("goal_reached");
+    for (const auto& c : j.at("collisions")) r.collisions.push_back(collision_from_json(c));
+    r.imitation_sse = j.at("imitation_sse");
+    r.labelled = j.at("labelled");
+    r.trajectory = j.at("trajectory").get<std::vector<TrajectoryPoint>>();
+    const auto& t = j.at("times");
+    r.times = {t.at("features_s"), t.at("pilot_s"), t.at("vehicle_s")};
+  } catch (const nlohmann::json::exception& e) {
+    throw Error(std::string("flight result (version ") + std::to_string(version) +
+                "): missing or malformed field (" + e.what() +
+                "); run every rank with the same forestpilot");
+  }
+}
+
+nlohmann::json to_json(const FlightResult& result) {
+  nlohmann::json j;
+  to_json(j, result);
+  return j;
+}
+
+FlightResult flight_result_from_json(const nlohmann::json& j) {
+  return j.get<FlightResult>();
 }
 
 }  // namespace forestpilot

@@ -154,7 +154,7 @@ BeyondResult run_arm(const BeyondArm& arm, const BeyondOptions& options,
   // the same unseen lines of the training forest for every arm
   EvaluationOptions eo;
   eo.rollout.features = arm.features;
-  eo.rollout.expert = d.rollout.expert;
+  eo.rollout.teacher = d.rollout.teacher;
   eo.threads = options.threads;
   eo.team = options.team;
   eo.seeds.clear();

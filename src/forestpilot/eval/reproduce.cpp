@@ -124,7 +124,7 @@ ExperimentResult run_experiment(const std::string& name, const std::string& worl
   // the test lines: every DAgger policy, then cloning and the baselines
   EvaluationOptions eo;
   eo.rollout.features = d.rollout.features;
-  eo.rollout.expert = d.rollout.expert;
+  eo.rollout.teacher = d.rollout.teacher;
   eo.threads = options.threads;
   eo.team = options.team;
   // the test seeds: the run's, and in the arena one more per extra pass over the scenarios

@@ -116,23 +116,33 @@ FlightResult fly_drone(const DroneFlightOptions& options, const RolloutSpec& spe
   if (!(spec.distance_m > 0)) throw Error("the flight's distance must be positive (m)");
   const drivers::VehicleUrl url = drivers::parse_vehicle_url(options.url);
   const bool emulated = url.truth_port > 0;
-  if (!spec.pilot && !emulated)
+  drivers::DroneVehicle drone(make_link(options, url), drone_options(options, url));
+  FeatureExtractor extractor(rollout.features);
+  // the teacher on this drone (a person), or none: the simulated expert has no simulator here,
+  // and through an emulator the emulator's expert stands in for it
+  const Teacher& teacher = rollout_teacher(rollout);
+  const std::unique_ptr<FlightTeacher> taught = teacher.teach({drone, spec.seed});
+  drivers::EmulatorExpertPilot expert(drone);
+  if (!spec.pilot && !taught && !emulated)
     throw Error(
         "--vehicle " + options.url +
         ": no pilot to fly; a real drone has no simulated expert: pass --policy FILE (and take "
         "over with the keys), or fly an emulator's expert with truth=PORT in the address");
-  drivers::DroneVehicle drone(make_link(options, url), drone_options(options, url));
-  FeatureExtractor extractor(rollout.features);
   // the pilot first: a policy for another camera is refused before anything flies
   std::unique_ptr<Pilot> flier;
   const CameraSpec camera = drone.camera();
   if (spec.pilot) flier = spec.pilot(PilotContext{extractor.layout(), camera});
-  drivers::EmulatorExpertPilot expert(drone);
-  Pilot& pilot = flier ? *flier : static_cast<Pilot&>(expert);
-  Pilot* labeller =
-      rollout.label && emulated ? (flier ? static_cast<Pilot*>(&expert) : &pilot) : nullptr;
-  if (rollout.pilot_labels) labeller = &pilot;  // a person's demonstration
-  SafetyMonitor* monitor = rollout.person ? rollout.person : options.drone.person;
+  Pilot* demonstrator = flier ? nullptr : taught ? taught->demonstrator() : &expert;
+  if (!flier && !demonstrator)
+    throw Error("--vehicle " + options.url + ": no pilot to fly; the teacher '" + teacher.name() +
+                "' flies no demonstrations: pass --policy FILE");
+  Pilot& pilot = flier ? *flier : *demonstrator;
+  // a demonstration labels itself; the teacher (or the emulator's expert) labels another pilot
+  Pilot* labeller = nullptr;
+  if (rollout.label && !flier && (taught || emulated)) labeller = &pilot;
+  if (rollout.label && flier) labeller = taught ? taught->labeller() : emulated ? &expert : nullptr;
+  SafetyMonitor* monitor = taught && rollout.safety_takeover ? taught->monitor(pilot) : nullptr;
+  if (!monitor) monitor = options.drone.person;  // the person's keys
 
   if (progress) progress("connecting to " + drone.name() + " (" + url.str() + ")");
   drone.connect();
@@ -140,14 +150,13 @@ FlightResult fly_drone(const DroneFlightOptions& options, const RolloutSpec& spe
 
   FlightResult result;
   result.spec = spec;
-  const FlightTag tag{
-      spec.flight_id,
-      spec.iteration,
-      spec.pilot_name,
-      url.str(),
-      spec.seed,
-      labeller && !rollout.pilot_labels ? rollout.label_source : std::string("human"),
-      rollout.labeller == "simulator" ? std::string() : rollout.labeller};
+  const FlightTag tag{spec.flight_id,
+                      spec.iteration,
+                      spec.pilot_name,
+                      url.str(),
+                      spec.seed,
+                      taught || labeller ? teacher.label_source() : std::string("human"),
+                      taught ? teacher.labeller() : std::string()};
   RecordingObserver recording(recorder, tag, extractor.layout());
   DroneResultObserver observer(result, recording, rollout.watcher);
   observer.set_goal(spec.distance_m, emulated);

@@ -37,9 +37,11 @@ struct DroneFlightOptions {
 // The drone's camera as the loop sees it, without connecting (for checking a policy first).
 CameraSpec drone_camera(const DroneFlightOptions& options);
 
-// Flies `spec` once on the drone. The pilot in control is the spec's factory, or the emulator's
-// expert when it has none; the labeller is the emulator's expert when options.label and the
-// vehicle has one (label source `label_source`), else the person's takeovers (source "human").
+// Flies `spec` once on the drone. The pilot in control is the spec's factory, or the teacher's
+// demonstrator (rollout.teacher, when it teaches on a drone: a person), or else the emulator's
+// expert. The labeller is the teacher's, or (the simulated expert has no simulator here) the
+// emulator's expert when options.label and the vehicle has one (source "expert"), else the
+// person's takeovers (source "human"); the monitor is the teacher's, else the person's keys.
 // Throws forestpilot::Error on a failed link check (nothing took off) or a policy for another
 // camera; any other error lands the drone first, then propagates.
 FlightResult fly_drone(const DroneFlightOptions& options, const RolloutSpec& spec,

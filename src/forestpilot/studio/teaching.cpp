@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <optional>
 #include <thread>
 
 #include "forestpilot/core/error.hpp"
@@ -11,12 +12,53 @@ namespace forestpilot::studio {
 
 namespace {
 
+// A person's flight: they fly a demonstration (PersonPilot: the keys fly without a takeover
+// while it lives, so it is made only when a demonstration is flown) and watch every flight.
+class PersonFlightTeacher : public FlightTeacher {
+ public:
+  explicit PersonFlightTeacher(drivers::PersonAtKeys& person) : person_(person) {}
+  Pilot* labeller() override { return nullptr; }  // the relabelling comes afterwards
+  Pilot* demonstrator() override {
+    if (!pilot_) pilot_.emplace(person_);
+    return &*pilot_;
+  }
+  SafetyMonitor* monitor(const Pilot&) override { return &person_; }
+
+ private:
+  drivers::PersonAtKeys& person_;
+  std::optional<drivers::PersonPilot> pilot_;
+};
+
+class PersonTeacher : public Teacher {
+ public:
+  PersonTeacher(drivers::PersonAtKeys& person, std::string labeller)
+      : person_(person), labeller_(std::move(labeller)) {}
+  std::string name() const override { return "human"; }
+  std::string label_source() const override { return "human"; }
+  std::string labeller() const override { return labeller_; }
+  bool labels_online() const override { return false; }
+  bool takes_over() const override { return true; }
+  nlohmann::json fingerprint() const override { return {{"name", name()}}; }
+  std::unique_ptr<FlightTeacher> teach(const TeacherContext&) const override {
+    return std::make_unique<PersonFlightTeacher>(person_);
+  }
+
+ private:
+  drivers::PersonAtKeys& person_;
+  std::string labeller_;
+};
+
 std::string flight_title(const RolloutSpec& spec, std::size_t k, std::size_t n) {
   return "iteration " + std::to_string(spec.iteration) + ", flight " + std::to_string(k + 1) +
          " of " + std::to_string(n);
 }
 
 }  // namespace
+
+std::shared_ptr<const Teacher> person_teacher(drivers::PersonAtKeys& person,
+                                              const std::string& labeller) {
+  return std::make_shared<PersonTeacher>(person, labeller);
+}
 
 FlightRunner person_runner(drivers::PersonAtKeys& person, LiveView& live,
                            const std::string& labeller, FlightRunner inner) {
@@ -28,20 +70,12 @@ FlightRunner person_runner(drivers::PersonAtKeys& person, LiveView& live,
     for (std::size_t k = 0; k < specs.size(); ++k) {
       RolloutSpec spec = specs[k];
       RolloutOptions options = given;
-      options.label = false;  // the person labels, not the simulated expert
-      options.safety_takeover = false;
-      options.person = &person;
+      options.teacher = person_teacher(person, labeller);  // not the simulated expert
+      options.label = true;                                // a demonstration labels itself
+      options.safety_takeover = true;                      // the person watches and takes over
       options.watcher = &live;
-      options.label_source = "human";
-      options.labeller = labeller;
       options.pace = 1.0;
-      options.pilot_labels = !spec.pilot;
-      if (!spec.pilot) {  // a demonstration: the person flies
-        spec.pilot = [&person](const PilotContext&) -> std::unique_ptr<Pilot> {
-          return std::make_unique<drivers::PersonPilot>(person);
-        };
-        spec.pilot_name = "human";
-      }
+      if (!spec.pilot) spec.pilot_name = "human";  // a demonstration: the person flies
       if (!live.wait_for_page())
         throw Error(flight_title(spec, k, specs.size()) +
                     ": stopped before the page was opened; --resume flies this stage again");
@@ -77,6 +111,7 @@ DaggerSummary teach_dagger(DaggerOptions options, StudioServer& studio, LiveView
                            drivers::PersonAtKeys& person, const std::string& labeller,
                            const TeachOptions& teach, const ProgressFn& progress) {
   options.runner = person_runner(person, live, labeller, options.runner);
+  options.rollout.teacher = person_teacher(person, labeller);
   options.threads = 1;
   options.label_source = "human";
   auto say = [&](const std::string& line) {

@@ -23,10 +23,18 @@
 
 namespace forestpilot::studio {
 
-// A FlightRunner flying every spec in turn with the person: the live view watches, the person is
-// the safety monitor (no expert takes over or labels), specs without a pilot (DAgger's first
-// iteration) are flown by the person. `inner` flies the specs (a drone's runner); empty = the
-// simulator, paced to real time.
+// The person at the keys (and the page) as a Teacher (control/teacher.hpp): flies demonstrations
+// (their commands are the labels), watches every flight and takes over (the frames of a takeover
+// are labelled with the person's commands), and relabels the rest afterwards in the page: labels
+// of source "human" by `labeller`, written into the recording, not while flying. Made here, not by
+// name in the registry: the person comes with the studio. `person` must outlive it.
+std::shared_ptr<const Teacher> person_teacher(drivers::PersonAtKeys& person,
+                                              const std::string& labeller);
+
+// A FlightRunner flying every spec in turn with the person as teacher (person_teacher()): the
+// live view watches, the person is the safety monitor (no expert takes over or labels), specs
+// without a pilot (DAgger's first iteration) are flown by the person. `inner` flies the specs (a
+// drone's runner); empty = the simulator, paced to real time.
 FlightRunner person_runner(drivers::PersonAtKeys& person, LiveView& live,
                            const std::string& labeller, FlightRunner inner = {});
 
@@ -36,9 +44,10 @@ struct TeachOptions {
   const std::atomic<bool>* stop = nullptr;  // set: stop waiting (the run stays resumable)
 };
 
-// Runs DAgger with the person as teacher: options.runner is wrapped by person_runner() (the
-// studio's live view and labeller), and each label stage waits for the person, relabelling in
-// `studio`, instead of stopping. Returns the finished run, or the pending one when told to stop.
+// Runs DAgger with the person as teacher: options.rollout.teacher is person_teacher(),
+// options.runner is wrapped by person_runner() (the studio's live view), and each label stage
+// waits for the person, relabelling in `studio`, instead of stopping. Returns the finished run, or
+// the pending one when told to stop.
 DaggerSummary teach_dagger(DaggerOptions options, StudioServer& studio, LiveView& live,
                            drivers::PersonAtKeys& person, const std::string& labeller,
                            const TeachOptions& teach = {}, const ProgressFn& progress = {});
