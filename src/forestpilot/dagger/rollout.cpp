@@ -119,7 +119,8 @@ FlightResult run_rollout(const sim::World& world, std::shared_ptr<const sim::Ren
   Pilot& pilot = flier ? *flier : *demonstrator;
   // the teacher labels the frames; flying itself, its commands are its labels
   Pilot* labeller = options.label ? (flier ? taught->labeller() : &pilot) : nullptr;
-  SafetyMonitor* monitor = options.safety_takeover ? taught->monitor(pilot) : nullptr;
+  SafetyMonitor* monitor =
+      options.safety_takeover && teacher.takes_over() ? taught->monitor(pilot) : nullptr;
   PacedVehicle paced(vehicle, options.pace);
 
   FlightOptions flight;
