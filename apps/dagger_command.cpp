@@ -290,8 +290,7 @@ DaggerOptions dagger_options(const DaggerArgs& a, drivers::PersonAtKeys* person)
       std::string known;
       for (const auto& n : names) known += (known.empty() ? "" : ", ") + n;
       throw Error("--teacher '" + a.teacher + "': use " + kPersonTeacher +
-                  " (a person in the studio's page) or a registered teacher (" + known +
-                  "; expert: the simulated one)");
+                  " (a person in the studio's page) or a registered teacher (" + known + ")");
     }
     // a registered teacher's settings are the --expert-* options (the simulated expert's)
     o.rollout.teacher = make_teacher(a.teacher, a.expert.options());

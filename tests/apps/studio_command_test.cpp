@@ -48,7 +48,7 @@ TEST(StudioCommand, RefusesBadInputWithTheFix) {
                "the person at the page is the expert");
   expect_error("dagger --world park --teacher robot --out " + dir.path("run"),
                "--teacher 'robot': use human (a person in the studio's page) or a registered "
-               "teacher (expert; expert: the simulated one)");
+               "teacher (expert)");
   EXPECT_FALSE(std::filesystem::exists(dir.path("run")));
 }
 
