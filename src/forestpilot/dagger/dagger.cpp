@@ -266,7 +266,10 @@ bool DaggerOptions::is_valid(std::string* error) const {
   if (!recording.is_valid(&why)) return fail("recording: " + why);
   if (team && team->size() > 1 && runner)
     return fail("a drone flies in one process: start the run without mpirun");
-  if (team && team->size() > 1 && label_source != "expert")
+  const Teacher& teacher = rollout_teacher(rollout);
+  const bool labelled_while_flying =
+      teacher.labels_online() && teacher.label_source() == label_source;
+  if (team && team->size() > 1 && !labelled_while_flying)
     return fail("labels of '" + label_source +
                 "' are written in one process (a person relabels in the studio): start the run "
                 "without mpirun");
@@ -446,7 +449,7 @@ void open_state(Run& run) {
                                 std::to_string(it) + ", stage " + pending_stage(run.state, it));
 }
 
-// Stage 1, collect: pi_{it-1} (`previous`; the expert in iteration 1) flies iteration `it` into
+// Stage 1, collect: pi_{it-1} (`previous`; the teacher in iteration 1) flies iteration `it` into
 // its recording `db`; an iteration collected before is read back from the state instead.
 IterationSummary collect_stage(Run& run, int it, const std::string& previous, const std::string& db,
                                const std::string& what, const Stopwatch& watch) {
@@ -677,7 +680,7 @@ DaggerSummary run_behaviour_cloning(const DaggerOptions& given, std::int64_t fra
   const sim::World world = sim::load_world(options.world, options.seed, options.view);
   const auto& p = world.params();
 
-  // the expert flies the routes DAgger's iterations fly, for as many frames as DAgger labelled
+  // the teacher flies the routes DAgger's iterations fly, for as many frames as DAgger labelled
   std::vector<RolloutSpec> specs;
   if (p.arena) {
     // the scenarios once per DAgger iteration, as DAgger flies them

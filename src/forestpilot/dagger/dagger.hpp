@@ -104,7 +104,7 @@ struct DaggerSummary {
   // imitation MSE of pi_n on its own flights against the run's labels (n = 1..N; NaN: unknown)
   std::vector<double> policy_scores;
   // The last policy's own flights (validation.db, with takeover): its interventions are the
-  // paper's "after the last iteration" (the arena: scenarios in which the expert took over).
+  // paper's "after the last iteration" (the arena: scenarios in which the teacher took over).
   IterationSummary validation;
   int best_policy = 0;  // 1-based
   std::string best_model_path;
