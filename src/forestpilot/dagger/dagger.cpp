@@ -10,6 +10,7 @@
 #include "forestpilot/core/error.hpp"
 #include "forestpilot/core/stopwatch.hpp"
 #include "forestpilot/dagger/lines.hpp"
+#include "forestpilot/dagger/teachers.hpp"
 #include "forestpilot/data/datasets.hpp"
 
 namespace forestpilot {
@@ -18,6 +19,10 @@ namespace fs = std::filesystem;
 
 std::string iteration_recording(const std::string& out_dir, int iteration) {
   return (fs::path(out_dir) / ("iteration-" + std::to_string(iteration) + ".db")).string();
+}
+
+std::string validation_recording(const std::string& out_dir) {
+  return (fs::path(out_dir) / "validation.db").string();
 }
 
 namespace {
@@ -30,21 +35,10 @@ const Team& team_of(const DaggerOptions& options) {
   return options.team ? *options.team : solo_team();
 }
 
-nlohmann::json expert_json(const ExpertOptions& e) {
-  return {{"horizon_s", e.horizon_s},
-          {"switch_s", e.switch_s},
-          {"step_s", e.step_s},
-          {"command_levels", e.command_levels},
-          {"knowledge", to_string(e.knowledge)},
-          {"memory_s", e.memory_s},
-          {"view_range_m", e.view_range_m},
-          {"safety_margin_m", e.safety_margin_m},
-          {"room_distance_m", e.room_distance_m},
-          {"weights", {e.w_clearance, e.w_room, e.w_deviation, e.w_effort, e.w_smoothness}},
-          {"blend_temperature", e.blend_temperature},
-          {"takeover", {e.takeover_lookahead_s, e.takeover_margin_m}},
-          {"imperfections", {e.reaction_delay_s, e.noise_stddev, e.overcorrection_gain}}};
-}
+// The version of state.json this forestpilot writes. Version 2 (forestpilot 0.x up to the
+// teacher registry) named the simulated expert's settings in "options"."expert", its weights,
+// takeover and imperfections as arrays; it is read and upgraded (upgrade_state_v2).
+constexpr int kStateVersion = 3;
 
 // The options that must match for a resume.
 nlohmann::json fingerprint(const DaggerOptions& o) {
@@ -60,28 +54,30 @@ nlohmann::json fingerprint(const DaggerOptions& o) {
                       {"frames", to_string(o.recording.frames)},
                       {"layout", o.rollout.features.layout().to_json()},
                       {"flow", to_string(o.rollout.features.flow_method)},
-                      {"expert", expert_json(o.rollout.expert)},
+                      {"teacher", rollout_teacher(o.rollout).fingerprint()},
                       {"safety_takeover", o.rollout.safety_takeover}};
   if (o.view.on()) j["view"] = {{"hfov_deg", o.view.hfov_deg}, {"views", o.view.views}};
   return j;
 }
 
-nlohmann::json to_json(const IterationSummary& s) {
-  return {{"iteration", s.iteration},
-          {"pilot", s.pilot},
-          {"flights", s.flights},
-          {"distance_m", s.distance_m},
-          {"collisions", s.collisions},
-          {"interventions", s.interventions},
-          {"flights_with_intervention", s.flights_with_intervention},
-          {"frames", s.frames},
-          {"imitation_mse",
-           std::isnan(s.imitation_mse) ? nlohmann::json() : nlohmann::json(s.imitation_mse)},
-          {"seconds", s.seconds}};
+}  // namespace
+
+void to_json(nlohmann::json& j, const IterationSummary& s) {
+  j = {{"iteration", s.iteration},
+       {"pilot", s.pilot},
+       {"flights", s.flights},
+       {"distance_m", s.distance_m},
+       {"collisions", s.collisions},
+       {"interventions", s.interventions},
+       {"flights_with_intervention", s.flights_with_intervention},
+       {"frames", s.frames},
+       {"imitation_mse",
+        std::isnan(s.imitation_mse) ? nlohmann::json() : nlohmann::json(s.imitation_mse)},
+       {"seconds", s.seconds}};
 }
 
-IterationSummary iteration_from_json(const nlohmann::json& j) {
-  IterationSummary s;
+void from_json(const nlohmann::json& j, IterationSummary& s) {
+  s = IterationSummary{};
   s.iteration = j.at("iteration");
   s.pilot = j.at("pilot");
   s.flights = j.at("flights");
@@ -93,7 +89,15 @@ IterationSummary iteration_from_json(const nlohmann::json& j) {
   s.imitation_mse =
       j.at("imitation_mse").is_null() ? std::nan("") : j.at("imitation_mse").get<double>();
   s.seconds = j.at("seconds");
+}
+
+namespace {
+
+nlohmann::json to_json(const IterationSummary& s) {
   return s;
+}
+IterationSummary iteration_from_json(const nlohmann::json& j) {
+  return j.get<IterationSummary>();
 }
 
 void write_state(const std::string& dir, const nlohmann::json& state) {
@@ -262,7 +266,10 @@ bool DaggerOptions::is_valid(std::string* error) const {
   if (!recording.is_valid(&why)) return fail("recording: " + why);
   if (team && team->size() > 1 && runner)
     return fail("a drone flies in one process: start the run without mpirun");
-  if (team && team->size() > 1 && label_source != "expert")
+  const Teacher& teacher = rollout_teacher(rollout);
+  const bool labelled_while_flying =
+      teacher.labels_online() && teacher.label_source() == label_source;
+  if (team && team->size() > 1 && !labelled_while_flying)
     return fail("labels of '" + label_source +
                 "' are written in one process (a person relabels in the studio): start the run "
                 "without mpirun");
@@ -333,11 +340,37 @@ std::vector<RolloutSpec> validation_flights(const sim::World& world, const Dagge
 
 namespace {
 
+// A state.json of version 2 as version 3: its options named the simulated expert's settings
+// ("expert", with arrays); version 3 names the run's teacher and its settings field by field.
+nlohmann::json upgrade_state_v2(nlohmann::json state) {
+  nlohmann::json& options = state["options"];
+  if (options.is_object() && options.contains("expert")) {
+    const nlohmann::json e = options["expert"];
+    nlohmann::json settings = e;
+    for (const char* key : {"weights", "takeover", "imperfections"}) settings.erase(key);
+    const auto& w = e.at("weights");
+    settings["w_clearance"] = w.at(0);
+    settings["w_room"] = w.at(1);
+    settings["w_deviation"] = w.at(2);
+    settings["w_effort"] = w.at(3);
+    settings["w_smoothness"] = w.at(4);
+    settings["takeover_lookahead_s"] = e.at("takeover").at(0);
+    settings["takeover_margin_m"] = e.at("takeover").at(1);
+    settings["reaction_delay_s"] = e.at("imperfections").at(0);
+    settings["noise_stddev"] = e.at("imperfections").at(1);
+    settings["overcorrection_gain"] = e.at("imperfections").at(2);
+    options.erase("expert");
+    options["teacher"] = {{"name", "expert"}, {"settings", settings}};
+  }
+  state["version"] = kStateVersion;
+  return state;
+}
+
 // What an earlier run of this directory did (or a fresh state).
 nlohmann::json load_state(const DaggerOptions& options) {
   const auto state_path = fs::path(options.out_dir) / "state.json";
   nlohmann::json state = {{"format", "forestpilot-dagger-run"},
-                          {"version", 2},
+                          {"version", kStateVersion},
                           {"options", fingerprint(options)},
                           {"iterations", nlohmann::json::array()}};
   if (!fs::exists(state_path)) return state;
@@ -349,14 +382,16 @@ nlohmann::json load_state(const DaggerOptions& options) {
   nlohmann::json old;
   try {
     old = nlohmann::json::parse(in);
-  } catch (const std::exception& e) {
+    const int version = old.value("version", 0);
+    if (version == 2) old = upgrade_state_v2(std::move(old));
+    if (version != 2 && version != kStateVersion)
+      throw Error(state_path.string() + ": a run of another forestpilot (state version " +
+                  std::to_string(version) + "; this one reads 2 and " +
+                  std::to_string(kStateVersion) + "); start a new run in another --out directory");
+  } catch (const nlohmann::json::exception& e) {
     throw Error(state_path.string() + ": corrupt run state (" + e.what() +
                 "); remove the directory to start over");
   }
-  if (old.value("version", 0) != 2)
-    throw Error(state_path.string() + ": a run of an older forestpilot (state version " +
-                std::to_string(old.value("version", 0)) +
-                "); start a new run in another --out directory");
   if (old.value("options", nlohmann::json()) != state["options"])
     throw Error(options.out_dir + ": --resume with other options than the run was started with (" +
                 old.value("options", nlohmann::json()).dump() + "); use the same options");
@@ -373,6 +408,208 @@ std::string pending_stage(const nlohmann::json& state, int it) {
   return "";
 }
 
+// One DAgger run as it goes from stage to stage: its options, world and team, and the state that
+// rank 0 keeps in state.json (every rank holds the same copy).
+struct Run {
+  const DaggerOptions& options;
+  const sim::World& world;
+  const Team& team;
+  ProgressFn say;       // progress lines, on rank 0 only
+  ProgressFn progress;  // the caller's (the learner reports through it)
+  nlohmann::json state;
+
+  // Writes the state (rank 0) and hands it to every rank.
+  void commit() {
+    std::string text;
+    if (team.leader()) {
+      write_state(options.out_dir, state);
+      text = state.dump();
+    }
+    if (team.size() == 1) return;
+    team.broadcast(text);
+    state = nlohmann::json::parse(text);
+  }
+  // The state of iteration `it` (looked up again after every commit: a rank other than 0 gets a
+  // new state object).
+  nlohmann::json& entry(int it) { return state["iterations"][it - 1]; }
+};
+
+// Reads the state of an earlier run (rank 0) for every rank, and says where a resume goes on.
+void open_state(Run& run) {
+  std::string text;
+  if (run.team.leader()) text = load_state(run.options).dump();
+  run.team.broadcast(text);
+  run.state = nlohmann::json::parse(text);
+  if (!run.options.resume || !run.say) return;
+  const int iterations = run.options.iterations;
+  int it = 1;
+  while (it <= iterations && pending_stage(run.state, it).empty()) ++it;
+  run.say(it > iterations ? "resuming " + run.options.out_dir + ": every iteration is done"
+                          : "resuming " + run.options.out_dir + " at iteration " +
+                                std::to_string(it) + ", stage " + pending_stage(run.state, it));
+}
+
+// Stage 1, collect: pi_{it-1} (`previous`; the teacher in iteration 1) flies iteration `it` into
+// its recording `db`; an iteration collected before is read back from the state instead.
+IterationSummary collect_stage(Run& run, int it, const std::string& previous, const std::string& db,
+                               const std::string& what, const Stopwatch& watch) {
+  const DaggerOptions& options = run.options;
+  IterationSummary s;
+  if (it <= static_cast<int>(run.state["iterations"].size())) {
+    s = iteration_from_json(run.entry(it)["collect"]);
+    try {
+      recording_files(db);
+    } catch (const Error& e) {
+      throw Error(options.out_dir + ": iteration " + std::to_string(it) +
+                  " is recorded as collected but its recording is missing (" + e.what() +
+                  "); restore it or remove the directory to start over");
+    }
+    return s;
+  }
+  s.iteration = it;
+  auto specs = iteration_flights(run.world, options, it, options.distance_per_iteration_m);
+  s.pilot = it == 1 ? rollout_teacher(options.rollout).name() : "policy-" + std::to_string(it - 1);
+  PilotFactory pilot;
+  if (it > 1) pilot = policy_pilot_factory(load_policy(previous), false, s.pilot);
+  for (auto& spec : specs) {
+    spec.pilot = pilot;
+    spec.pilot_name = s.pilot;
+  }
+  const double beta =
+      it >= 2 && it - 2 < static_cast<int>(options.beta.size()) ? options.beta[it - 2] : 0.0;
+  s.results = fly_and_record(run.world, specs, options, beta, db, run.say,
+                             what + " (" + s.pilot + " flies)");
+  add_results(s, s.results);
+  s.seconds = watch.elapsed();
+  run.state["iterations"].push_back({{"iteration", it}, {"collect", to_json(s)}});
+  run.commit();
+  if (!run.team.leader()) s = iteration_from_json(run.entry(it)["collect"]);
+  return s;
+}
+
+// Stage 2, label: every frame of `db` (or label_fraction of them) labelled by the run's source.
+// Returns what the run waits for ("" when the labels are there).
+std::string label_stage(Run& run, int it, IterationSummary& s, const std::string& db,
+                        const std::string& what) {
+  const DaggerOptions& options = run.options;
+  const LabelCoverage coverage = label_coverage(db, options);
+  s.labelled = coverage.labelled;
+  if (static_cast<double>(coverage.labelled) <
+      options.label_fraction * static_cast<double>(coverage.frames)) {
+    run.entry(it).erase("label");
+    run.entry(it).erase("train");
+    run.commit();
+    return what + " waits for labels: " + std::to_string(coverage.labelled) + " of " +
+           std::to_string(coverage.frames) + " frames of " + db + " are labelled by '" +
+           options.label_source + "' (" + fmt(100 * options.label_fraction, 0) +
+           "% needed); add them to its labels table, then run again with --resume";
+  }
+  if (!run.entry(it).contains("label")) {
+    run.entry(it)["label"] = {{"source", options.label_source},
+                              {"teacher", rollout_teacher(options.rollout).name()},
+                              {"frames", coverage.frames},
+                              {"labelled", coverage.labelled}};
+    run.commit();
+  }
+  return "";
+}
+
+// Stage 3, train: pi_it on the labelled frames of `dbs` (iterations 1..it), unless trained before.
+void train_stage(Run& run, int it, IterationSummary& s, const std::vector<std::string>& dbs,
+                 const std::string& what, const Stopwatch& watch) {
+  s.model_path = policy_path(run.options.out_dir, it);
+  if (run.entry(it).contains("train") && fs::exists(s.model_path)) {
+    s.training = fit_summary_from_json(run.entry(it)["train"]);
+    if (run.say) run.say(what + ": done before, resumed");
+    return;
+  }
+  s.training = train(dbs, run.options, s.model_path, run.progress);
+  s.seconds += watch.elapsed();
+  run.entry(it)["collect"]["seconds"] = s.seconds;
+  run.entry(it)["train"] = to_json(s.training);
+  run.commit();
+  if (run.say)
+    run.say(what + ": " + fmt(s.distance_m) + " m, " + std::to_string(s.collisions) +
+            " collisions, " + std::to_string(s.interventions) + " interventions; trained " +
+            s.model_path + " on " + std::to_string(s.training.samples) + " frames (" +
+            s.training.learner + ")");
+}
+
+// The last policy (`policy`, pi_last) on validation flights of its own, with takeover; flown once
+// per policy (a resume that adds no iteration reads them back).
+IterationSummary validation_stage(Run& run, int last, const std::string& policy) {
+  const DaggerOptions& options = run.options;
+  const auto cached = run.state.value("validation", nlohmann::json());
+  if (cached.is_object() && cached.value("policy", 0) == last && cached.contains("iteration") &&
+      cached.contains("imitation_mse"))
+    return iteration_from_json(cached);
+  const double distance = options.validation_distance_m > 0 ? options.validation_distance_m
+                                                            : options.distance_per_iteration_m / 2;
+  const std::string name = "policy-" + std::to_string(last);
+  auto specs = validation_flights(run.world, options, distance);
+  const PilotFactory pilot = policy_pilot_factory(load_policy(policy), false, name);
+  for (auto& spec : specs) {
+    spec.pilot = pilot;
+    spec.pilot_name = name;
+  }
+  const auto results =
+      fly_and_record(run.world, specs, options, 0.0, validation_recording(options.out_dir), run.say,
+                     "validation of " + name);
+  IterationSummary v;
+  v.iteration = last;
+  v.pilot = name;
+  add_results(v, results);
+  run.state["validation"] = to_json(v);
+  run.state["validation"]["policy"] = last;
+  run.commit();
+  return run.team.leader() ? v : iteration_from_json(run.state["validation"]);
+}
+
+// True when the run's labels are those its teacher gives while flying: the flights' imitation
+// losses are then its scores. Otherwise the labels are written into the recordings afterwards
+// (a person relabelling, another program) and the scores are read back from there.
+bool labels_of_run_online(const DaggerOptions& options) {
+  const Teacher& teacher = rollout_teacher(options.rollout);
+  return teacher.labels_online() && options.rollout.label &&
+         teacher.label_source() == options.label_source;
+}
+
+// A policy's score from the recording `db` of its own flights: the mean of (its command - the
+// label of `source`)^2 over the frames with both; NaN when none has a label yet (or the
+// recording is not there).
+double recorded_score(const std::string& db, const std::string& source) {
+  std::vector<std::string> files;
+  try {
+    files = recording_files(db);
+  } catch (const Error&) {
+    return std::nan("");
+  }
+  double sse = 0.0;
+  std::int64_t n = 0;
+  for (const auto& file : files)
+    for (const FrameView& f : RecordingReader(file).frame_views(source))
+      if (f.label && f.policy_command) {
+        const double e = *f.policy_command - *f.label;
+        sse += e * e;
+        ++n;
+      }
+  return n > 0 ? sse / static_cast<double>(n) : std::nan("");
+}
+
+// Selection: the policy with the lowest score (1-based; ties: the earlier one); none known (no
+// labels of the run's source on the policies' own flights): the last policy.
+int best_policy(const std::vector<double>& scores) {
+  int best = static_cast<int>(scores.size());
+  for (int n = 1; n <= static_cast<int>(scores.size()); ++n) {
+    const double score = scores[n - 1];
+    const double best_score = scores[best - 1];
+    if (std::isfinite(score) &&
+        (!std::isfinite(best_score) || score < best_score || (score == best_score && n < best)))
+      best = n;
+  }
+  return best;
+}
+
 }  // namespace
 
 DaggerSummary run_dagger(const DaggerOptions& given, const ProgressFn& progress) {
@@ -386,34 +623,11 @@ DaggerSummary run_dagger(const DaggerOptions& given, const ProgressFn& progress)
   if (!world.params().arena)
     iteration_flights(world, options, options.iterations, options.distance_per_iteration_m);
   const Team& team = team_of(options);
-  const ProgressFn say = team.leader() ? progress : ProgressFn();
   fs::create_directories(options.out_dir);
   check_shared_directory(options);
   // rank 0 keeps the state; every change reaches the other ranks
-  nlohmann::json state;
-  auto commit = [&] {
-    std::string text;
-    if (team.leader()) {
-      write_state(options.out_dir, state);
-      text = state.dump();
-    }
-    if (team.size() == 1) return;
-    team.broadcast(text);
-    state = nlohmann::json::parse(text);
-  };
-  {
-    std::string text;
-    if (team.leader()) text = load_state(options).dump();
-    team.broadcast(text);
-    state = nlohmann::json::parse(text);
-  }
-  if (options.resume && say) {
-    int it = 1;
-    while (it <= options.iterations && pending_stage(state, it).empty()) ++it;
-    say(it > options.iterations ? "resuming " + options.out_dir + ": every iteration is done"
-                                : "resuming " + options.out_dir + " at iteration " +
-                                      std::to_string(it) + ", stage " + pending_stage(state, it));
-  }
+  Run run{options, world, team, team.leader() ? progress : ProgressFn(), progress, {}};
+  open_state(run);
 
   DaggerSummary summary;
   std::vector<std::string> dbs;
@@ -423,129 +637,31 @@ DaggerSummary run_dagger(const DaggerOptions& given, const ProgressFn& progress)
     const std::string what =
         "iteration " + std::to_string(it) + "/" + std::to_string(options.iterations);
     Stopwatch watch;
-    IterationSummary s;
-
-    // 1. collect
-    if (it <= static_cast<int>(state["iterations"].size())) {
-      s = iteration_from_json(state["iterations"][it - 1]["collect"]);
-      try {
-        recording_files(dbs.back());
-      } catch (const Error& e) {
-        throw Error(options.out_dir + ": iteration " + std::to_string(it) +
-                    " is recorded as collected but its recording is missing (" + e.what() +
-                    "); restore it or remove the directory to start over");
-      }
-    } else {
-      s.iteration = it;
-      auto specs = iteration_flights(world, options, it, options.distance_per_iteration_m);
-      s.pilot = it == 1 ? "expert" : "policy-" + std::to_string(it - 1);
-      PilotFactory pilot;
-      if (it > 1) pilot = policy_pilot_factory(load_policy(previous), false, s.pilot);
-      for (auto& spec : specs) {
-        spec.pilot = pilot;
-        spec.pilot_name = s.pilot;
-      }
-      const double beta =
-          it >= 2 && it - 2 < static_cast<int>(options.beta.size()) ? options.beta[it - 2] : 0.0;
-      s.results = fly_and_record(world, specs, options, beta, dbs.back(), say,
-                                 what + " (" + s.pilot + " flies)");
-      add_results(s, s.results);
-      s.seconds = watch.elapsed();
-      state["iterations"].push_back({{"iteration", it}, {"collect", to_json(s)}});
-      commit();
-      if (!team.leader()) s = iteration_from_json(state["iterations"][it - 1]["collect"]);
-    }
-    // (looked up again after every commit: a rank other than 0 gets a new state object)
-    auto entry = [&]() -> nlohmann::json& { return state["iterations"][it - 1]; };
-
-    // 2. label: every frame (or label_fraction of them) labelled by the run's source
-    const LabelCoverage coverage = label_coverage(dbs.back(), options);
-    s.labelled = coverage.labelled;
-    if (static_cast<double>(coverage.labelled) <
-        options.label_fraction * static_cast<double>(coverage.frames)) {
-      entry().erase("label");
-      entry().erase("train");
-      commit();
-      summary.pending = what + " waits for labels: " + std::to_string(coverage.labelled) + " of " +
-                        std::to_string(coverage.frames) + " frames of " + dbs.back() +
-                        " are labelled by '" + options.label_source + "' (" +
-                        fmt(100 * options.label_fraction, 0) +
-                        "% needed); add them to its labels table, then run again with --resume";
-      if (say) say(summary.pending);
+    IterationSummary s = collect_stage(run, it, previous, dbs.back(), what, watch);
+    summary.pending = label_stage(run, it, s, dbs.back(), what);
+    if (!summary.pending.empty()) {
+      if (run.say) run.say(summary.pending);
       summary.iterations.push_back(std::move(s));
       summary.seconds = total.elapsed();
       return summary;
     }
-    if (!entry().contains("label")) {
-      entry()["label"] = {{"source", options.label_source},
-                          {"frames", coverage.frames},
-                          {"labelled", coverage.labelled}};
-      commit();
-    }
-
-    // 3. train pi_it on everything so far
-    s.model_path = policy_path(options.out_dir, it);
-    if (entry().contains("train") && fs::exists(s.model_path)) {
-      s.training = fit_summary_from_json(entry()["train"]);
-      if (say) say(what + ": done before, resumed");
-    } else {
-      s.training = train(dbs, options, s.model_path, progress);
-      s.seconds += watch.elapsed();
-      entry()["collect"]["seconds"] = s.seconds;
-      entry()["train"] = to_json(s.training);
-      commit();
-      if (say)
-        say(what + ": " + fmt(s.distance_m) + " m, " + std::to_string(s.collisions) +
-            " collisions, " + std::to_string(s.interventions) + " interventions; trained " +
-            s.model_path + " on " + std::to_string(s.training.samples) + " frames (" +
-            s.training.learner + ")");
-    }
+    train_stage(run, it, s, dbs, what, watch);
     previous = s.model_path;
     summary.iterations.push_back(std::move(s));
   }
 
-  // every policy on flights it flew itself: pi_n on iteration n + 1, the last on validation
+  // every policy on flights it flew itself: pi_n on iteration n + 1, the last on validation;
+  // scored against the run's labels (the teacher's, online or written afterwards)
   const int last = options.iterations;
+  const bool online = labels_of_run_online(options);
   for (int n = 1; n < last; ++n)
-    summary.policy_scores.push_back(summary.iterations[n].imitation_mse);
-  const auto cached = state.value("validation", nlohmann::json());
-  if (cached.is_object() && cached.value("policy", 0) == last && cached.contains("iteration") &&
-      cached["imitation_mse"].is_number()) {
-    // flown before for this very policy (a resume that adds no iteration)
-    summary.validation = iteration_from_json(cached);
-  } else {
-    const double distance = options.validation_distance_m > 0
-                                ? options.validation_distance_m
-                                : options.distance_per_iteration_m / 2;
-    const std::string name = "policy-" + std::to_string(last);
-    auto specs = validation_flights(world, options, distance);
-    const PilotFactory pilot = policy_pilot_factory(load_policy(previous), false, name);
-    for (auto& spec : specs) {
-      spec.pilot = pilot;
-      spec.pilot_name = name;
-    }
-    const auto results = fly_and_record(world, specs, options, 0.0,
-                                        (fs::path(options.out_dir) / "validation.db").string(), say,
-                                        "validation of " + name);
-    IterationSummary v;
-    v.iteration = last;
-    v.pilot = name;
-    add_results(v, results);
-    state["validation"] = to_json(v);
-    state["validation"]["policy"] = last;
-    commit();
-    summary.validation = team.leader() ? std::move(v) : iteration_from_json(state["validation"]);
-  }
-  summary.policy_scores.push_back(summary.validation.imitation_mse);
-  // the best score; none known (no expert labels: a person teaches): the last policy
-  summary.best_policy = last;
-  for (int n = 1; n <= static_cast<int>(summary.policy_scores.size()); ++n) {
-    const double score = summary.policy_scores[n - 1];
-    const double best = summary.policy_scores[summary.best_policy - 1];
-    if (std::isfinite(score) &&
-        (!std::isfinite(best) || score < best || (score == best && n < summary.best_policy)))
-      summary.best_policy = n;
-  }
+    summary.policy_scores.push_back(online ? summary.iterations[n].imitation_mse
+                                           : recorded_score(dbs[n], options.label_source));
+  summary.validation = validation_stage(run, last, previous);
+  summary.policy_scores.push_back(
+      online ? summary.validation.imitation_mse
+             : recorded_score(validation_recording(options.out_dir), options.label_source));
+  summary.best_policy = best_policy(summary.policy_scores);
   summary.best_model_path = summary.iterations[summary.best_policy - 1].model_path;
   summary.labelled_frames = summary.iterations.back().training.samples;
   summary.seconds = total.elapsed();
@@ -564,7 +680,7 @@ DaggerSummary run_behaviour_cloning(const DaggerOptions& given, std::int64_t fra
   const sim::World world = sim::load_world(options.world, options.seed, options.view);
   const auto& p = world.params();
 
-  // the expert flies the routes DAgger's iterations fly, for as many frames as DAgger labelled
+  // the teacher flies the routes DAgger's iterations fly, for as many frames as DAgger labelled
   std::vector<RolloutSpec> specs;
   if (p.arena) {
     // the scenarios once per DAgger iteration, as DAgger flies them
@@ -578,10 +694,13 @@ DaggerSummary run_behaviour_cloning(const DaggerOptions& given, std::int64_t fra
       for (auto spec : iteration_flights(world, options, it, distance / rounds))
         specs.push_back(spec);
   }
-  for (auto& spec : specs) spec.iteration = 1;  // the expert flies: an empty PilotFactory
+  for (auto& spec : specs) {  // the teacher flies: an empty PilotFactory
+    spec.iteration = 1;
+    spec.pilot_name = rollout_teacher(options.rollout).name();
+  }
   IterationSummary s;
   s.iteration = 1;
-  s.pilot = "expert";
+  s.pilot = rollout_teacher(options.rollout).name();
   const std::string db = iteration_recording(options.out_dir, 1);
   s.results = fly_and_record(world, specs, options, 0.0, db, progress, "behaviour cloning");
   add_results(s, s.results);
