@@ -328,7 +328,10 @@ struct FrameSetup {
   float haze_lut_scale = 0.f;            // entries per metre
   float obj_top = 0.f, obj_depth = 0.f;  // bounds of the obstacle being splatted
   double wedge_tan = 0.0, wedge_sec = 0.0;  // half-angle of the level view wedge
-  int pre_c0 = -1, pre_c1 = -1;  // column range of the current primitive, if already known
+  int pre_c0 = -1, pre_c1 = -1;           // column range of the current primitive, if already known
+  double cos_roll = 0.0, sin_roll = 0.0;  // of the camera's roll
+  int width = 0, height = 0;              // of the view's strip of the frame (px)
+  int R0 = 0, NR = 0;  // level image: NR rows, row r at b' = r - R0 + 0.5 (prepare_level_rows)
 };
 
 // Haze share at a distance: 1 - exp(-d / haze distance), faded to 1 over the last 30% of the
@@ -796,49 +799,21 @@ void splat(FrameSetup& fs, const Obstacle& o) {
   fs.pre_c0 = -1;
 }
 
-}  // namespace
+// ---- the stages of one view (Renderer::render_pinhole runs them in this order) ----
 
-void Renderer::render(const CameraPose& pose, int scenario, std::uint64_t noise_index,
-                      RenderScratch& s, cv::Mat& frame, const RenderBuffers& buffers) const {
-  const CameraParams& cam = world_->params().camera;
-  const int W = cam.width, H = cam.height;
-  frame.create(H, W, CV_8UC3);
-  if (buffers.depth_m) buffers.depth_m->create(H, W, CV_32FC1);
-  if (buffers.ids) buffers.ids->create(H, W, CV_32SC1);
-  camera_views(cam, s.views);
-  for (const PinholeView& view : s.views) {
-    // each virtual camera's strip of the frame; the body's roll is a rotation about the forward
-    // axis, which a camera turned by yaw_offset sees as roll * cos(yaw_offset) (and a pitch,
-    // which this renderer leaves out: docs/beyond.md)
-    const cv::Rect strip(view.x0, 0, view.width, H);
-    cv::Mat part = frame(strip);
-    cv::Mat depth_part, ids_part;
-    if (buffers.depth_m) depth_part = (*buffers.depth_m)(strip);
-    if (buffers.ids) ids_part = (*buffers.ids)(strip);
-    CameraPose turned = pose;
-    turned.yaw_rad += view.yaw_offset_rad;
-    turned.roll_rad *= std::cos(view.yaw_offset_rad);
-    render_pinhole(turned, view, scenario, s, part, buffers.depth_m ? &depth_part : nullptr,
-                   buffers.ids ? &ids_part : nullptr);
-  }
-  add_sensor_effects(noise_index, frame);
-}
-
-void Renderer::render_pinhole(const CameraPose& pose, const PinholeView& pinhole, int scenario,
-                              RenderScratch& s, cv::Mat& frame, cv::Mat* depth_out,
-                              cv::Mat* ids_out) const {
-  const World& world = *world_;
-  const WorldParams& wp = world.params();
+// Stage 1, setup: the level camera's columns, wide enough for the rolled image, each column's ray,
+// the view wedge and the haze table; the scratch's per-column arrays sized and cleared.
+FrameSetup setup_view(const CameraPose& pose, const PinholeView& pinhole, int height,
+                      const WorldParams& wp, const Renderer::Textures& tex, RenderScratch& s) {
   const CameraParams& cam = wp.camera;
   const Appearance& ap = wp.appearance;
-  const Textures& tex = *tex_;
-  const int W = pinhole.width, H = frame.rows;
-
-  // ---- setup: level columns wide enough for the rolled image ----
+  const int W = pinhole.width, H = height;
   FrameSetup fs{};
   fs.tex = &tex;
   fs.ap = &ap;
   fs.s = &s;
+  fs.width = W;
+  fs.height = H;
   fs.f = pinhole.focal_px;
   fs.cam_x = pose.x_m;
   fs.cam_y = pose.y_m;
@@ -849,6 +824,8 @@ void Renderer::render_pinhole(const CameraPose& pose, const PinholeView& pinhole
   fs.left_y = fs.fwd_x;
   fs.range_m = cam.max_range_m > 0.0 ? cam.max_range_m : 2.0 * ap.haze_distance_m;
   const double cr = std::cos(pose.roll_rad), sr = std::sin(pose.roll_rad);
+  fs.cos_roll = cr;
+  fs.sin_roll = sr;
   const double amax = 0.5 * W * std::abs(cr) + 0.5 * H * std::abs(sr) + 2.0;
   fs.bmax = 0.5 * W * std::abs(sr) + 0.5 * H * std::abs(cr) + 2.0;
   fs.A0 = static_cast<int>(std::ceil(amax));
@@ -891,101 +868,125 @@ void Renderer::render_pinhole(const CameraPose& pose, const PinholeView& pinhole
     s.sky_u[static_cast<std::size_t>(c)] =
         static_cast<int>(std::floor(az / (2.0 * kPi) * 512.0 * 2.0)) & 511;
   }
-
-  // ---- columns: obstacles front to back ----
   const double half_tan = amax / fs.f;
   fs.wedge_tan = half_tan;
   fs.wedge_sec = std::sqrt(1.0 + half_tan * half_tan);
-  const double far_l = fs.range_m * half_tan;
+  return fs;
+}
+
+// The ground the view can see: around the wedge's triangle out to the draw distance, 1 m wider.
+Rect view_area(const FrameSetup& fs) {
+  const double far_l = fs.range_m * fs.wedge_tan;
   const double px[3] = {fs.cam_x, fs.cam_x + fs.range_m * fs.fwd_x + far_l * fs.left_x,
                         fs.cam_x + fs.range_m * fs.fwd_x - far_l * fs.left_x};
   const double py[3] = {fs.cam_y, fs.cam_y + fs.range_m * fs.fwd_y + far_l * fs.left_y,
                         fs.cam_y + fs.range_m * fs.fwd_y - far_l * fs.left_y};
-  const Rect view{*std::min_element(px, px + 3) - 1.0, *std::max_element(px, px + 3) + 1.0,
-                  *std::min_element(py, py + 3) - 1.0, *std::max_element(py, py + 3) + 1.0};
+  return {*std::min_element(px, px + 3) - 1.0, *std::max_element(px, px + 3) + 1.0,
+          *std::min_element(py, py + 3) - 1.0, *std::max_element(py, py + 3) + 1.0};
+}
+
+// The forest's procedural tiles in view, nearest first, their obstacles splatted; a tile whose
+// every column is already closed for its nearest point and the tallest obstacle (`max_top_m`) is
+// skipped whole (most of the far forest in dense worlds).
+void splat_tiles(FrameSetup& fs, const World& world, double max_top_m) {
+  const Rect view = view_area(fs);
+  const double t = world.params().tile_size_m, m = world.max_reach_m();
+  const auto tx0 = static_cast<std::int64_t>(std::floor((view.xmin - m) / t));
+  const auto tx1 = static_cast<std::int64_t>(std::floor((view.xmax + m) / t));
+  const auto ty0 = static_cast<std::int64_t>(std::floor((view.ymin - m) / t));
+  const auto ty1 = static_cast<std::int64_t>(std::floor((view.ymax + m) / t));
+  struct TileRef {
+    double d2;
+    std::int64_t tx, ty;
+  };
+  thread_local std::vector<TileRef> order;
+  order.clear();
+  for (std::int64_t tx = tx0; tx <= tx1; ++tx) {
+    for (std::int64_t ty = ty0; ty <= ty1; ++ty) {
+      const double mx = (static_cast<double>(tx) + 0.5) * t - fs.cam_x;
+      const double my = (static_cast<double>(ty) + 0.5) * t - fs.cam_y;
+      // skip tiles entirely behind the camera
+      const double df = mx * fs.fwd_x + my * fs.fwd_y;
+      if (df < -(0.75 * t + m)) continue;
+      order.push_back({mx * mx + my * my, tx, ty});
+    }
+  }
+  std::sort(order.begin(), order.end(), [](const TileRef& a, const TileRef& b) {
+    return a.d2 < b.d2 || (a.d2 == b.d2 && (a.tx < b.tx || (a.tx == b.tx && a.ty < b.ty)));
+  });
+  const double tile_rad = 0.7072 * t + m;
+  for (const auto& tr : order) {
+    const double tcx = (static_cast<double>(tr.tx) + 0.5) * t;
+    const double tcy = (static_cast<double>(tr.ty) + 0.5) * t;
+    int c0 = 0, c1 = 0;
+    if (!column_range(fs, tcx, tcy, tile_rad, c0, c1)) continue;
+    const double df = (tcx - fs.cam_x) * fs.fwd_x + (tcy - fs.cam_y) * fs.fwd_y;
+    const double dmin = std::max(df - tile_rad, static_cast<double>(kNear_m));
+    fs.obj_depth = static_cast<float>(dmin);
+    fs.obj_top = static_cast<float>((fs.cam_z - max_top_m) * fs.f / dmin);
+    bool any = false;
+    for (int c = c0; c <= c1 && !any; ++c) any = !closed(fs, c);
+    if (!any) continue;
+    for (const auto& o : fs.s->tiles.tile(world, tr.tx, tr.ty)) splat(fs, o);
+  }
+}
+
+// Indoors: the camouflage wall behind everything, in every column not yet closed.
+void splat_backdrop(FrameSetup& fs) {
+  const Appearance& ap = *fs.ap;
+  if (!ap.indoor || !(ap.backdrop_radius_m > 0.0)) return;
+  const RenderScratch& s = *fs.s;
+  fs.obj_top = -1e30f;
+  fs.obj_depth = 1e30f;
+  const double ox = fs.cam_x - ap.backdrop_x_m, oy = fs.cam_y - ap.backdrop_y_m;
+  const double rr = ap.backdrop_radius_m;
+  const float camo[3] = {ap.leaves[0] * 0.9f, ap.leaves[1] * 0.9f, ap.leaves[2] * 0.9f};
+  for (int c = 0; c < fs.NC; ++c) {
+    if (closed(fs, c)) continue;
+    const double dx = s.dir_x[static_cast<std::size_t>(c)],
+                 dy = s.dir_y[static_cast<std::size_t>(c)];
+    const double a = dx * dx + dy * dy, b = dx * ox + dy * oy, cc = ox * ox + oy * oy - rr * rr;
+    const double disc = b * b - a * cc;
+    if (disc < 0.0) continue;
+    const double t = (-b + std::sqrt(disc)) / a;
+    if (t < kNear_m) continue;
+    Span sp;
+    sp.depth_m = static_cast<float>(t);
+    sp.top = static_cast<float>((fs.cam_z - ap.backdrop_height_m) * fs.f / t);
+    sp.bot = static_cast<float>(fs.cam_z * fs.f / t);
+    sp.id = 0;
+    const double ang = fast_atan2(oy + t * dy, ox + t * dx);
+    const int u = static_cast<int>((ang / (2.0 * kPi) + 0.5) * kTexU * 8);
+    shade(fs, sp, camo, static_cast<float>(ap.ambient + 0.3), t * std::sqrt(a),
+          Renderer::Textures::camo, u, *fs.tex);
+    add_span(fs, c, sp, true);
+  }
+}
+
+// Stage 2, columns: every obstacle near the view wedge into the spans of the columns it touches,
+// front to back: the world's own obstacles, the scenario's, the forest's tiles, then the wall.
+void splat_scene(FrameSetup& fs, const World& world, int scenario, double max_top_m) {
   for (const auto& o : world.explicit_obstacles()) splat(fs, o);
   if (scenario >= 0)
     for (const auto& o : world.scenario(scenario).obstacles) splat(fs, o);
-  if (!wp.populations.empty()) {
-    const double t = wp.tile_size_m, m = world.max_reach_m();
-    const auto tx0 = static_cast<std::int64_t>(std::floor((view.xmin - m) / t));
-    const auto tx1 = static_cast<std::int64_t>(std::floor((view.xmax + m) / t));
-    const auto ty0 = static_cast<std::int64_t>(std::floor((view.ymin - m) / t));
-    const auto ty1 = static_cast<std::int64_t>(std::floor((view.ymax + m) / t));
-    struct TileRef {
-      double d2;
-      std::int64_t tx, ty;
-    };
-    thread_local std::vector<TileRef> order;
-    order.clear();
-    for (std::int64_t tx = tx0; tx <= tx1; ++tx) {
-      for (std::int64_t ty = ty0; ty <= ty1; ++ty) {
-        const double mx = (static_cast<double>(tx) + 0.5) * t - fs.cam_x;
-        const double my = (static_cast<double>(ty) + 0.5) * t - fs.cam_y;
-        // skip tiles entirely behind the camera
-        const double df = mx * fs.fwd_x + my * fs.fwd_y;
-        if (df < -(0.75 * t + m)) continue;
-        order.push_back({mx * mx + my * my, tx, ty});
-      }
-    }
-    std::sort(order.begin(), order.end(), [](const TileRef& a, const TileRef& b) {
-      return a.d2 < b.d2 || (a.d2 == b.d2 && (a.tx < b.tx || (a.tx == b.tx && a.ty < b.ty)));
-    });
-    // a tile whose every column is already closed for its nearest point and the tallest
-    // obstacle is skipped whole (most of the far forest in dense worlds)
-    const double tile_rad = 0.7072 * t + m;
-    for (const auto& tr : order) {
-      const double tcx = (static_cast<double>(tr.tx) + 0.5) * t;
-      const double tcy = (static_cast<double>(tr.ty) + 0.5) * t;
-      int c0 = 0, c1 = 0;
-      if (!column_range(fs, tcx, tcy, tile_rad, c0, c1)) continue;
-      const double df = (tcx - fs.cam_x) * fs.fwd_x + (tcy - fs.cam_y) * fs.fwd_y;
-      const double dmin = std::max(df - tile_rad, static_cast<double>(kNear_m));
-      fs.obj_depth = static_cast<float>(dmin);
-      fs.obj_top = static_cast<float>((fs.cam_z - max_top_m_) * fs.f / dmin);
-      bool any = false;
-      for (int c = c0; c <= c1 && !any; ++c) any = !closed(fs, c);
-      if (!any) continue;
-      for (const auto& o : s.tiles.tile(world, tr.tx, tr.ty)) splat(fs, o);
-    }
-  }
-  // indoor: the camouflage wall behind everything
-  if (ap.indoor && ap.backdrop_radius_m > 0.0) {
-    fs.obj_top = -1e30f;
-    fs.obj_depth = 1e30f;
-    const double ox = fs.cam_x - ap.backdrop_x_m, oy = fs.cam_y - ap.backdrop_y_m;
-    const double rr = ap.backdrop_radius_m;
-    const float camo[3] = {ap.leaves[0] * 0.9f, ap.leaves[1] * 0.9f, ap.leaves[2] * 0.9f};
-    for (int c = 0; c < fs.NC; ++c) {
-      if (closed(fs, c)) continue;
-      const double dx = s.dir_x[static_cast<std::size_t>(c)],
-                   dy = s.dir_y[static_cast<std::size_t>(c)];
-      const double a = dx * dx + dy * dy, b = dx * ox + dy * oy, cc = ox * ox + oy * oy - rr * rr;
-      const double disc = b * b - a * cc;
-      if (disc < 0.0) continue;
-      const double t = (-b + std::sqrt(disc)) / a;
-      if (t < kNear_m) continue;
-      Span sp;
-      sp.depth_m = static_cast<float>(t);
-      sp.top = static_cast<float>((fs.cam_z - ap.backdrop_height_m) * fs.f / t);
-      sp.bot = static_cast<float>(fs.cam_z * fs.f / t);
-      sp.id = 0;
-      const double ang = fast_atan2(oy + t * dy, ox + t * dx);
-      const int u = static_cast<int>((ang / (2.0 * kPi) + 0.5) * kTexU * 8);
-      shade(fs, sp, camo, static_cast<float>(ap.ambient + 0.3), t * std::sqrt(a), Textures::camo, u,
-            tex);
-      add_span(fs, c, sp, true);
-    }
-  }
+  if (!world.params().populations.empty()) splat_tiles(fs, world, max_top_m);
+  splat_backdrop(fs);
+}
 
-  // ---- per-row tables of the level image (row r is at b' = r - R0 + 0.5) ----
+// Per-row tables of the level image (row r is at b' = r - R0 + 0.5): the depth of the ground below
+// the horizon or of the canopy above it, its haze, and the sky's elevation index; the level image
+// sized for the buffers asked for.
+void prepare_level_rows(FrameSetup& fs, bool want_depth, bool want_ids) {
+  RenderScratch& s = *fs.s;
+  const Appearance& ap = *fs.ap;
   const float f = static_cast<float>(fs.f);
   const float zf = static_cast<float>(fs.cam_z * fs.f);
   const auto range = static_cast<float>(fs.range_m);
-  const int R0 = static_cast<int>(std::ceil(fs.bmax));
-  const int NR = 2 * R0;
+  fs.R0 = static_cast<int>(std::ceil(fs.bmax));
+  fs.NR = 2 * fs.R0;
+  const int R0 = fs.R0, NR = fs.NR;
+  const auto NC = static_cast<std::size_t>(fs.NC);
   const auto NRs = static_cast<std::size_t>(NR);
-  const bool want_depth = depth_out != nullptr, want_ids = ids_out != nullptr;
   s.level_bgr.resize(NC * NRs * 3);
   if (want_depth) s.level_depth.resize(NC * NRs);
   if (want_ids) s.level_id.resize(NC * NRs);
@@ -993,7 +994,6 @@ void Renderer::render_pinhole(const CameraPose& pose, const PinholeView& pinhole
   s.row_d.resize(NRs);
   s.row_h.resize(NRs);
   s.row_e.resize(NRs);
-  const bool canopy_on = tex.canopy_threshold > 0;
   const float canopy_dz = static_cast<float>(ap.canopy_height_m - fs.cam_z);
   const float elev_scale = 255.f / (0.5f * static_cast<float>(kPi));
   for (int r = 0; r < NR; ++r) {
@@ -1011,30 +1011,112 @@ void Renderer::render_pinhole(const CameraPose& pose, const PinholeView& pinhole
       s.row_e[ri] = std::min(255, static_cast<int>(std::atan(-bpr / f) * elev_scale));
     }
   }
+}
+
+// What the ground, the sky and the canopy of the level image need, computed once per view.
+struct Backdrop {
+  float ground_lut[256][3];  // lit ground colour per texel value, by ground patch texel
+  float sky_lut[256][3];     // sky colour by elevation index
+  bool canopy_on;            // a canopy above (texels below its threshold are leaves)
+  float canopy_light, canopy_thr;
+  // camera position in ground texels (1/16 m), split into integer (mod 2^16) and fraction
+  int gxo, gyo;
+  float gxf, gyf;
+  // the arena's goal marker (drawn on the floor, not an obstacle), relative to the camera (m)
+  bool has_goal;
+  float goal_dx, goal_dy;
+};
+
+Backdrop make_backdrop(const FrameSetup& fs, const World& world, int scenario) {
+  const WorldParams& wp = world.params();
+  const Appearance& ap = *fs.ap;
+  const Renderer::Textures& tex = *fs.tex;
+  Backdrop bd;
+  bd.canopy_on = tex.canopy_threshold > 0;
   const float ground_light =
       static_cast<float>(ap.ambient + (1.0 - ap.ambient) * 0.8 * std::sin(ap.sun_elevation_rad));
-  float ground_lut[256][3];
   for (int v = 0; v < 256; ++v)
     for (int k = 0; k < 3; ++k)
-      ground_lut[v][k] =
+      bd.ground_lut[v][k] =
           (ap.ground_a[k] + (ap.ground_b[k] - ap.ground_a[k]) * static_cast<float>(v) / 255.f) *
           ground_light / 128.f;
-  float sky_lut[256][3];
   for (int e = 0; e < 256; ++e) {
     const float t = std::sqrt(static_cast<float>(e) / 255.f);
     for (int k = 0; k < 3; ++k)
-      sky_lut[e][k] = ap.sky_horizon[k] + (ap.sky_zenith[k] - ap.sky_horizon[k]) * t;
+      bd.sky_lut[e][k] = ap.sky_horizon[k] + (ap.sky_zenith[k] - ap.sky_horizon[k]) * t;
   }
-  const float cloud_col[3] = {245.f, 245.f, 245.f};
-  const float canopy_light = static_cast<float>(ap.ambient * 0.9);
-  const float canopy_thr = static_cast<float>(tex.canopy_threshold);
-  // camera position in ground texels (1/16 m), split into integer and fraction
+  bd.canopy_light = static_cast<float>(ap.ambient * 0.9);
+  bd.canopy_thr = static_cast<float>(tex.canopy_threshold);
   const double gxs = fs.cam_x * 16.0, gys = fs.cam_y * 16.0;
   const auto gxi = static_cast<std::int64_t>(std::floor(gxs));
   const auto gyi = static_cast<std::int64_t>(std::floor(gys));
-  const auto gxf = static_cast<float>(gxs - static_cast<double>(gxi));
-  const auto gyf = static_cast<float>(gys - static_cast<double>(gyi));
-  const int gxo = static_cast<int>(gxi & 0xffff), gyo = static_cast<int>(gyi & 0xffff);
+  bd.gxf = static_cast<float>(gxs - static_cast<double>(gxi));
+  bd.gyf = static_cast<float>(gys - static_cast<double>(gyi));
+  bd.gxo = static_cast<int>(gxi & 0xffff);
+  bd.gyo = static_cast<int>(gyi & 0xffff);
+  bd.has_goal = wp.arena && scenario >= 0;
+  bd.goal_dx = bd.has_goal ? static_cast<float>(world.scenario(scenario).goal_x_m - fs.cam_x) : 0.f;
+  bd.goal_dy = bd.has_goal ? static_cast<float>(world.scenario(scenario).goal_y_m - fs.cam_y) : 0.f;
+  return bd;
+}
+
+// Rows [lo, hi) of level column c that the rolled image samples (all rows without roll); false
+// when there are none.
+bool sampled_rows(const FrameSetup& fs, int c, int& lo, int& hi) {
+  const double cr = fs.cos_roll, sr = fs.sin_roll;
+  const double hw = 0.5 * fs.width, hh = 0.5 * fs.height;
+  lo = 0;
+  hi = fs.NR;
+  if (std::abs(sr) > 1e-9) {
+    const double ac = c - fs.A0 + 0.5;
+    double b0 = (-hw - ac * cr) / sr, b1 = (hw - ac * cr) / sr;
+    if (b0 > b1) std::swap(b0, b1);
+    const double b2 = (-hh + ac * sr) / cr, b3 = (hh + ac * sr) / cr;
+    const double blo = std::max(b0, std::min(b2, b3)), bhi = std::min(b1, std::max(b2, b3));
+    if (blo > bhi) return false;
+    lo = std::clamp(static_cast<int>(std::floor(blo)) + fs.R0 - 2, 0, fs.NR);
+    hi = std::clamp(static_cast<int>(std::ceil(bhi)) + fs.R0 + 2, 0, fs.NR);
+  }
+  return lo < hi;
+}
+
+// The nearest span of column c covering each row of [lo, hi), into s.owner (0xFF = none): spans
+// are painted back to front, a span thinner than a row kept one row thick.
+void assign_row_owners(const FrameSetup& fs, int c, int lo, int hi) {
+  const RenderScratch& s = *fs.s;
+  const auto cs = static_cast<std::size_t>(c);
+  const Span* col = &s.spans[cs * RenderScratch::kMaxSpans];
+  std::uint8_t* owner = fs.s->owner.data();
+  const auto R0 = static_cast<float>(fs.R0);
+  std::memset(owner + lo, 0xFF, static_cast<std::size_t>(hi - lo));
+  for (int k = s.count[cs] - 1; k >= 0; --k) {
+    const Span& sp = col[k];
+    int r0 = static_cast<int>(std::ceil(sp.top + R0 - 0.5f));
+    int r1 = static_cast<int>(std::ceil(sp.bot + R0 - 0.5f));
+    if (r1 <= r0) {  // thinner than a row: keep it one row thick
+      r0 = static_cast<int>(std::floor(0.5f * (sp.top + sp.bot) + R0));
+      r1 = r0 + 1;
+    }
+    r0 = std::max(r0, lo);
+    r1 = std::min(r1, hi);
+    if (r1 > r0) std::memset(owner + r0, k, static_cast<std::size_t>(r1 - r0));
+  }
+}
+
+// Stage 3, level image: column c, each row from the nearest span that covers it, else from the sky
+// or canopy above the horizon (rows < R0) and the ground below it; runs of rows with the same
+// owner, each shaded by a tight loop.
+void shade_level_column(const FrameSetup& fs, const Backdrop& bd, int c, bool want_depth,
+                        bool want_ids) {
+  int lo = 0, hi = 0;
+  if (!sampled_rows(fs, c, lo, hi)) return;
+  assign_row_owners(fs, c, lo, hi);
+  RenderScratch& s = *fs.s;
+  const Appearance& ap = *fs.ap;
+  const Renderer::Textures& tex = *fs.tex;
+  const auto NC = static_cast<std::size_t>(fs.NC);
+  const int R0 = fs.R0;
+  const auto range = static_cast<float>(fs.range_m);
   const std::uint8_t* ground_fine = tex.ground_fine.data();
   const std::uint8_t* ground_blur = tex.ground_blur.data();
   const std::uint8_t* patch = tex.ground_patch.data();
@@ -1043,138 +1125,111 @@ void Renderer::render_pinhole(const CameraPose& pose, const PinholeView& pinhole
   const float* row_d = s.row_d.data();
   const float* row_h = s.row_h.data();
   const int* row_e = s.row_e.data();
-  std::uint8_t* owner = s.owner.data();
+  const std::uint8_t* owner = s.owner.data();
   constexpr float kInfDepth = std::numeric_limits<float>::infinity();
-  const double hw = 0.5 * W, hh = 0.5 * H;
-
-  // the arena goal marker (drawn on the floor, not an obstacle)
-  const bool has_goal = wp.arena && scenario >= 0;
   constexpr float kGoalRadius2 = 0.35f * 0.35f;
-  const auto goal_dx =
-      has_goal ? static_cast<float>(world.scenario(scenario).goal_x_m - fs.cam_x) : 0.f;
-  const auto goal_dy =
-      has_goal ? static_cast<float>(world.scenario(scenario).goal_y_m - fs.cam_y) : 0.f;
-
-  // ---- level image, column by column: nearest span per row, else ground or sky ----
-  for (int c = 0; c < fs.NC; ++c) {
-    const auto cs = static_cast<std::size_t>(c);
-    // rows of this column that the rolled image samples
-    int lo = 0, hi = NR;
-    if (std::abs(sr) > 1e-9) {
-      const double ac = c - fs.A0 + 0.5;
-      double b0 = (-hw - ac * cr) / sr, b1 = (hw - ac * cr) / sr;
-      if (b0 > b1) std::swap(b0, b1);
-      const double b2 = (-hh + ac * sr) / cr, b3 = (hh + ac * sr) / cr;
-      const double blo = std::max(b0, std::min(b2, b3)), bhi = std::min(b1, std::max(b2, b3));
-      if (blo > bhi) continue;
-      lo = std::clamp(static_cast<int>(std::floor(blo)) + R0 - 2, 0, NR);
-      hi = std::clamp(static_cast<int>(std::ceil(bhi)) + R0 + 2, 0, NR);
+  const float cloud_col[3] = {245.f, 245.f, 245.f};
+  const bool canopy_on = bd.canopy_on, has_goal = bd.has_goal;
+  const float canopy_light = bd.canopy_light, canopy_thr = bd.canopy_thr;
+  const int gxo = bd.gxo, gyo = bd.gyo;
+  const float gxf = bd.gxf, gyf = bd.gyf, goal_dx = bd.goal_dx, goal_dy = bd.goal_dy;
+  const auto cs = static_cast<std::size_t>(c);
+  const Span* col = &s.spans[cs * RenderScratch::kMaxSpans];
+  const auto dxw = static_cast<float>(s.dir_x[cs]), dyw = static_cast<float>(s.dir_y[cs]);
+  const float dx16 = static_cast<float>(s.dir_x[cs]) * 16.f;
+  const float dy16 = static_cast<float>(s.dir_y[cs]) * 16.f;
+  const int su = s.sky_u[cs];
+  // the level image is row-major: a column's pixels are NC apart, but the ~NR cache lines a
+  // column touches stay in L1 for the next columns, and the rotation below reads rows
+  std::uint8_t* L = s.level_bgr.data() + cs * 3;
+  float* LD = want_depth ? s.level_depth.data() + cs : nullptr;
+  std::int32_t* LI = want_ids ? s.level_id.data() + cs : nullptr;
+  const auto put = [&](int r, float c0v, float c1v, float c2v, float depth, std::int32_t id) {
+    const std::size_t li = static_cast<std::size_t>(r) * NC;
+    L[li * 3 + 0] = static_cast<std::uint8_t>(std::min(c0v, 255.f) + 0.5f);
+    L[li * 3 + 1] = static_cast<std::uint8_t>(std::min(c1v, 255.f) + 0.5f);
+    L[li * 3 + 2] = static_cast<std::uint8_t>(std::min(c2v, 255.f) + 0.5f);
+    if (LD) LD[li] = depth;
+    if (LI) LI[li] = id;
+  };
+  int r = lo;
+  while (r < hi) {
+    const std::uint8_t o = owner[r];
+    int e = r + 1;
+    while (e < hi && owner[e] == o) ++e;
+    if (o != 0xFF) {
+      const Span& sp = col[o];
+      float v = sp.v0 + (static_cast<float>(r - R0) + 0.5f) * sp.dv;
+      for (; r < e; ++r, v += sp.dv) {
+        const float tv = sp.tex[static_cast<int>(v) & (kTexV - 1)];
+        put(r, sp.a[0] * tv + sp.b[0], sp.a[1] * tv + sp.b[1], sp.a[2] * tv + sp.b[2], sp.depth_m,
+            sp.id);
+      }
+      continue;
     }
-    if (lo >= hi) continue;
-    const Span* col = &s.spans[cs * RenderScratch::kMaxSpans];
-    const int n = s.count[cs];
-    std::memset(owner + lo, 0xFF, static_cast<std::size_t>(hi - lo));
-    for (int k = n - 1; k >= 0; --k) {
-      const Span& sp = col[k];
-      int r0 = static_cast<int>(std::ceil(sp.top + static_cast<float>(R0) - 0.5f));
-      int r1 = static_cast<int>(std::ceil(sp.bot + static_cast<float>(R0) - 0.5f));
-      if (r1 <= r0) {  // thinner than a row: keep it one row thick
-        r0 = static_cast<int>(std::floor(0.5f * (sp.top + sp.bot) + static_cast<float>(R0)));
-        r1 = r0 + 1;
-      }
-      r0 = std::max(r0, lo);
-      r1 = std::min(r1, hi);
-      if (r1 > r0) std::memset(owner + r0, k, static_cast<std::size_t>(r1 - r0));
-    }
-    const auto dxw = static_cast<float>(s.dir_x[cs]), dyw = static_cast<float>(s.dir_y[cs]);
-    const float dx16 = static_cast<float>(s.dir_x[cs]) * 16.f;
-    const float dy16 = static_cast<float>(s.dir_y[cs]) * 16.f;
-    const int su = s.sky_u[cs];
-    // the level image is row-major: a column's pixels are NC apart, but the ~NR cache lines a
-    // column touches stay in L1 for the next columns, and the rotation below reads rows
-    std::uint8_t* L = s.level_bgr.data() + cs * 3;
-    float* LD = want_depth ? s.level_depth.data() + cs : nullptr;
-    std::int32_t* LI = want_ids ? s.level_id.data() + cs : nullptr;
-    // runs of rows with the same owner, each shaded by a tight loop
-    const auto put = [&](int r, float c0v, float c1v, float c2v, float depth, std::int32_t id) {
-      const std::size_t li = static_cast<std::size_t>(r) * NC;
-      L[li * 3 + 0] = static_cast<std::uint8_t>(std::min(c0v, 255.f) + 0.5f);
-      L[li * 3 + 1] = static_cast<std::uint8_t>(std::min(c1v, 255.f) + 0.5f);
-      L[li * 3 + 2] = static_cast<std::uint8_t>(std::min(c2v, 255.f) + 0.5f);
-      if (LD) LD[li] = depth;
-      if (LI) LI[li] = id;
-    };
-    int r = lo;
-    while (r < hi) {
-      const std::uint8_t o = owner[r];
-      int e = r + 1;
-      while (e < hi && owner[e] == o) ++e;
-      if (o != 0xFF) {
-        const Span& sp = col[o];
-        float v = sp.v0 + (static_cast<float>(r - R0) + 0.5f) * sp.dv;
-        for (; r < e; ++r, v += sp.dv) {
-          const float tv = sp.tex[static_cast<int>(v) & (kTexV - 1)];
-          put(r, sp.a[0] * tv + sp.b[0], sp.a[1] * tv + sp.b[1], sp.a[2] * tv + sp.b[2], sp.depth_m,
-              sp.id);
-        }
-        continue;
-      }
-      // sky or canopy above the horizon (rows < R0)
-      for (; r < e && r < R0; ++r) {
-        const auto ri = static_cast<std::size_t>(r);
-        const float d = row_d[ri];
-        if (canopy_on && d < range) {
-          const int ix = (gxo + static_cast<int>(gxf + d * dx16 + 65536.f) - 65536) >> 2;
-          const int iy = (gyo + static_cast<int>(gyf + d * dy16 + 65536.f) - 65536) >> 2;
-          const std::uint8_t cv = canopy[(ix & (kCanopy - 1)) + (iy & (kCanopy - 1)) * kCanopy];
-          if (cv < tex.canopy_threshold) {
-            const float h = row_h[ri];
-            const float l =
-                canopy_light * (0.55f + 1.2f * static_cast<float>(cv) / canopy_thr) * (1.f - h);
-            put(r, ap.canopy[0] * l + ap.haze[0] * h, ap.canopy[1] * l + ap.haze[1] * h,
-                ap.canopy[2] * l + ap.haze[2] * h, d, 0);
-            continue;
-          }
-        }
-        const int el = row_e[ri];
-        const float cl = clouds[su + ((el >> 1) & 127) * 512] * (1.f / 255.f);
-        put(r, sky_lut[el][0] + (cloud_col[0] - sky_lut[el][0]) * cl,
-            sky_lut[el][1] + (cloud_col[1] - sky_lut[el][1]) * cl,
-            sky_lut[el][2] + (cloud_col[2] - sky_lut[el][2]) * cl, kInfDepth, 0);
-      }
-      // ground below it
-      for (; r < e; ++r) {
-        const auto ri = static_cast<std::size_t>(r);
-        const float d = row_d[ri];
-        const float h = row_h[ri];
-        if (d >= range) {
-          put(r, ap.haze[0], ap.haze[1], ap.haze[2], d, 0);
+    // sky or canopy above the horizon (rows < R0)
+    for (; r < e && r < R0; ++r) {
+      const auto ri = static_cast<std::size_t>(r);
+      const float d = row_d[ri];
+      if (canopy_on && d < range) {
+        const int ix = (gxo + static_cast<int>(gxf + d * dx16 + 65536.f) - 65536) >> 2;
+        const int iy = (gyo + static_cast<int>(gyf + d * dy16 + 65536.f) - 65536) >> 2;
+        const std::uint8_t cv = canopy[(ix & (kCanopy - 1)) + (iy & (kCanopy - 1)) * kCanopy];
+        if (cv < tex.canopy_threshold) {
+          const float h = row_h[ri];
+          const float l =
+              canopy_light * (0.55f + 1.2f * static_cast<float>(cv) / canopy_thr) * (1.f - h);
+          put(r, ap.canopy[0] * l + ap.haze[0] * h, ap.canopy[1] * l + ap.haze[1] * h,
+              ap.canopy[2] * l + ap.haze[2] * h, d, 0);
           continue;
         }
-        const int ix = gxo + static_cast<int>(gxf + d * dx16 + 65536.f) - 65536;
-        const int iy = gyo + static_cast<int>(gyf + d * dy16 + 65536.f) - 65536;
-        const float tv =
-            (d < 9.f ? ground_fine
-                     : ground_blur)[(ix & (kGround - 1)) + (iy & (kGround - 1)) * kGround];
-        const std::uint8_t pv =
-            patch[((ix >> 3) & (kPatch - 1)) + ((iy >> 3) & (kPatch - 1)) * kPatch];
-        const float g = tv * (1.f - h);
-        if (has_goal) {
-          // the arena goal: a red disc on the floor
-          const float ex = d * dxw - goal_dx, ey = d * dyw - goal_dy;
-          if (ex * ex + ey * ey < kGoalRadius2) {
-            put(r, 40.f * g / 128.f + ap.haze[0] * h, 40.f * g / 128.f + ap.haze[1] * h,
-                210.f * g / 128.f + ap.haze[2] * h, d, 0);
-            continue;
-          }
-        }
-        put(r, ground_lut[pv][0] * g + ap.haze[0] * h, ground_lut[pv][1] * g + ap.haze[1] * h,
-            ground_lut[pv][2] * g + ap.haze[2] * h, d, 0);
       }
+      const int el = row_e[ri];
+      const float cl = clouds[su + ((el >> 1) & 127) * 512] * (1.f / 255.f);
+      put(r, bd.sky_lut[el][0] + (cloud_col[0] - bd.sky_lut[el][0]) * cl,
+          bd.sky_lut[el][1] + (cloud_col[1] - bd.sky_lut[el][1]) * cl,
+          bd.sky_lut[el][2] + (cloud_col[2] - bd.sky_lut[el][2]) * cl, kInfDepth, 0);
+    }
+    // ground below it
+    for (; r < e; ++r) {
+      const auto ri = static_cast<std::size_t>(r);
+      const float d = row_d[ri];
+      const float h = row_h[ri];
+      if (d >= range) {
+        put(r, ap.haze[0], ap.haze[1], ap.haze[2], d, 0);
+        continue;
+      }
+      const int ix = gxo + static_cast<int>(gxf + d * dx16 + 65536.f) - 65536;
+      const int iy = gyo + static_cast<int>(gyf + d * dy16 + 65536.f) - 65536;
+      const float tv =
+          (d < 9.f ? ground_fine
+                   : ground_blur)[(ix & (kGround - 1)) + (iy & (kGround - 1)) * kGround];
+      const std::uint8_t pv =
+          patch[((ix >> 3) & (kPatch - 1)) + ((iy >> 3) & (kPatch - 1)) * kPatch];
+      const float g = tv * (1.f - h);
+      if (has_goal) {
+        // the arena goal: a red disc on the floor
+        const float ex = d * dxw - goal_dx, ey = d * dyw - goal_dy;
+        if (ex * ex + ey * ey < kGoalRadius2) {
+          put(r, 40.f * g / 128.f + ap.haze[0] * h, 40.f * g / 128.f + ap.haze[1] * h,
+              210.f * g / 128.f + ap.haze[2] * h, d, 0);
+          continue;
+        }
+      }
+      put(r, bd.ground_lut[pv][0] * g + ap.haze[0] * h, bd.ground_lut[pv][1] * g + ap.haze[1] * h,
+          bd.ground_lut[pv][2] * g + ap.haze[2] * h, d, 0);
     }
   }
+}
 
-  // ---- rotate into the camera image (nearest level pixel, 16.16 fixed point) ----
+// Stage 4, pixels: each pixel of the rolled camera image takes the nearest level pixel (16.16
+// fixed point); without roll a camera row is a level row, shifted.
+void rotate_into_camera(const FrameSetup& fs, cv::Mat& frame, cv::Mat* depth_out,
+                        cv::Mat* ids_out) {
+  const RenderScratch& s = *fs.s;
+  const int W = fs.width, H = fs.height, NR = fs.NR, R0 = fs.R0;
+  const auto NC = static_cast<std::size_t>(fs.NC);
+  const double cr = fs.cos_roll, sr = fs.sin_roll;
   const std::uint8_t* level = s.level_bgr.data();
   constexpr double kOne = 65536.0;
   const auto step_a = static_cast<std::int64_t>(std::llround(cr * kOne));
@@ -1184,8 +1239,8 @@ void Renderer::render_pinhole(const CameraPose& pose, const PinholeView& pinhole
     auto ax = static_cast<std::int64_t>(std::floor((a0 * cr - b * sr + fs.A0) * kOne));
     auto bx = static_cast<std::int64_t>(std::floor((a0 * sr + b * cr + R0) * kOne));
     std::uint8_t* out = frame.ptr<std::uint8_t>(j);
-    float* dout = want_depth ? depth_out->ptr<float>(j) : nullptr;
-    std::int32_t* iout = want_ids ? ids_out->ptr<std::int32_t>(j) : nullptr;
+    float* dout = depth_out ? depth_out->ptr<float>(j) : nullptr;
+    std::int32_t* iout = ids_out ? ids_out->ptr<std::int32_t>(j) : nullptr;
     if (step_b == 0 && step_a == 65536) {
       // no roll: a row of the level image, shifted
       const auto r = static_cast<std::size_t>(std::clamp(static_cast<int>(bx >> 16), 0, NR - 1));
@@ -1230,6 +1285,50 @@ void Renderer::render_pinhole(const CameraPose& pose, const PinholeView& pinhole
       }
     }
   }
+}
+
+}  // namespace
+
+void Renderer::render(const CameraPose& pose, int scenario, std::uint64_t noise_index,
+                      RenderScratch& s, cv::Mat& frame, const RenderBuffers& buffers) const {
+  const CameraParams& cam = world_->params().camera;
+  const int W = cam.width, H = cam.height;
+  frame.create(H, W, CV_8UC3);
+  if (buffers.depth_m) buffers.depth_m->create(H, W, CV_32FC1);
+  if (buffers.ids) buffers.ids->create(H, W, CV_32SC1);
+  camera_views(cam, s.views);
+  for (const PinholeView& view : s.views) {
+    // each virtual camera's strip of the frame; the body's roll is a rotation about the forward
+    // axis, which a camera turned by yaw_offset sees as roll * cos(yaw_offset) (and a pitch,
+    // which this renderer leaves out: docs/beyond.md)
+    const cv::Rect strip(view.x0, 0, view.width, H);
+    cv::Mat part = frame(strip);
+    cv::Mat depth_part, ids_part;
+    if (buffers.depth_m) depth_part = (*buffers.depth_m)(strip);
+    if (buffers.ids) ids_part = (*buffers.ids)(strip);
+    CameraPose turned = pose;
+    turned.yaw_rad += view.yaw_offset_rad;
+    turned.roll_rad *= std::cos(view.yaw_offset_rad);
+    render_pinhole(turned, view, scenario, s, part, buffers.depth_m ? &depth_part : nullptr,
+                   buffers.ids ? &ids_part : nullptr);
+  }
+  add_sensor_effects(noise_index, frame);
+}
+
+void Renderer::render_pinhole(const CameraPose& pose, const PinholeView& pinhole, int scenario,
+                              RenderScratch& s, cv::Mat& frame, cv::Mat* depth_out,
+                              cv::Mat* ids_out) const {
+  const bool want_depth = depth_out != nullptr, want_ids = ids_out != nullptr;
+  // 1. setup: level columns wide enough for the rolled image, and their rays
+  FrameSetup fs = setup_view(pose, pinhole, frame.rows, world_->params(), *tex_, s);
+  // 2. columns: obstacles front to back, as spans of rows per column
+  splat_scene(fs, *world_, scenario, max_top_m_);
+  // 3. level image, column by column: nearest span per row, else ground or sky
+  prepare_level_rows(fs, want_depth, want_ids);
+  const Backdrop backdrop = make_backdrop(fs, *world_, scenario);
+  for (int c = 0; c < fs.NC; ++c) shade_level_column(fs, backdrop, c, want_depth, want_ids);
+  // 4. pixels: the level image rotated by the roll into the camera image
+  rotate_into_camera(fs, frame, depth_out, ids_out);
 }
 
 void Renderer::add_sensor_effects(std::uint64_t noise_index, cv::Mat& frame) const {
