@@ -496,6 +496,127 @@ World World::from_yaml_file(const std::string& path, std::uint64_t seed) {
   return from_yaml_string(ss.str(), seed, path);
 }
 
+namespace {
+
+// ---- the sections of a world file (World::from_yaml_string reads them in this order) ----
+
+// flight: the forward speed and the altitude.
+void parse_flight(const Ctx& c, const YAML::Node& n, VehicleParams& v) {
+  check_keys(c, n, "flight", {"speed_mps", "altitude_m"});
+  v.forward_speed_mps = get_nonneg(c, n, "flight.", "speed_mps", v.forward_speed_mps);
+  v.altitude_m = get_positive(c, n, "flight.", "altitude_m", v.altitude_m);
+}
+
+// camera: size, field of view, rate, noise, compression, draw distance, views.
+void parse_camera(const Ctx& c, const YAML::Node& n, CameraParams& cam) {
+  check_keys(c, n, "camera",
+             {"width", "height", "hfov_deg", "rate_hz", "noise_stddev", "jpeg_quality",
+              "max_range_m", "views"});
+  cam.width = static_cast<int>(get_positive(c, n, "camera.", "width", cam.width));
+  cam.height = static_cast<int>(get_positive(c, n, "camera.", "height", cam.height));
+  cam.hfov_deg = get_positive(c, n, "camera.", "hfov_deg", cam.hfov_deg);
+  cam.rate_hz = get_positive(c, n, "camera.", "rate_hz", cam.rate_hz);
+  cam.noise_stddev = get_nonneg(c, n, "camera.", "noise_stddev", cam.noise_stddev);
+  cam.jpeg_quality =
+      static_cast<int>(get_nonneg(c, n, "camera.", "jpeg_quality", cam.jpeg_quality));
+  cam.max_range_m = get_nonneg(c, n, "camera.", "max_range_m", cam.max_range_m);
+  cam.views = static_cast<int>(get_positive(c, n, "camera.", "views", cam.views));
+}
+
+// vehicle: the lateral dynamics, the latency, the body, the yaw drift and the IMU's noise.
+void parse_vehicle(const Ctx& c, const YAML::Node& n, VehicleParams& v) {
+  check_keys(c, n, "vehicle",
+             {"max_lateral_speed_mps", "lateral_tau_s", "max_lateral_accel_mps2", "latency_s",
+              "body_radius_m", "physics_dt_s", "yaw_drift_stddev_radps", "yaw_drift_walk_radps",
+              "yaw_drift_fade_s", "yaw_hold_tau_s", "imu_velocity_noise_mps",
+              "imu_velocity_bias_mps", "imu_yaw_noise_rad"});
+  const std::string q = "vehicle.";
+  v.max_lateral_speed_mps = get_positive(c, n, q, "max_lateral_speed_mps", v.max_lateral_speed_mps);
+  v.lateral_tau_s = get_positive(c, n, q, "lateral_tau_s", v.lateral_tau_s);
+  v.max_lateral_accel_mps2 =
+      get_positive(c, n, q, "max_lateral_accel_mps2", v.max_lateral_accel_mps2);
+  v.latency_s = get_nonneg(c, n, q, "latency_s", v.latency_s);
+  v.body_radius_m = get_positive(c, n, q, "body_radius_m", v.body_radius_m);
+  v.physics_dt_s = get_positive(c, n, q, "physics_dt_s", v.physics_dt_s);
+  v.yaw_drift_stddev_radps =
+      get_nonneg(c, n, q, "yaw_drift_stddev_radps", v.yaw_drift_stddev_radps);
+  v.yaw_drift_walk_radps = get_nonneg(c, n, q, "yaw_drift_walk_radps", v.yaw_drift_walk_radps);
+  v.yaw_drift_fade_s = get_positive(c, n, q, "yaw_drift_fade_s", v.yaw_drift_fade_s);
+  v.yaw_hold_tau_s = get_positive(c, n, q, "yaw_hold_tau_s", v.yaw_hold_tau_s);
+  v.imu_velocity_noise_mps =
+      get_nonneg(c, n, q, "imu_velocity_noise_mps", v.imu_velocity_noise_mps);
+  v.imu_velocity_bias_mps = get_nonneg(c, n, q, "imu_velocity_bias_mps", v.imu_velocity_bias_mps);
+  v.imu_yaw_noise_rad = get_nonneg(c, n, q, "imu_yaw_noise_rad", v.imu_yaw_noise_rad);
+}
+
+// One entry of forest.populations (`path` names it): a kind, its density and its size ranges.
+Population parse_population(const Ctx& c, const YAML::Node& e, const std::string& path) {
+  check_keys(c, e, path, {"kind", "density_per_m2", "radius_m", "height_m", "length_m"});
+  if (!e["kind"]) c.error(path + ".kind", "missing");
+  if (!e["density_per_m2"]) c.error(path + ".density_per_m2", "missing");
+  Population pp;
+  pp.kind = parse_obstacle_kind(e["kind"].as<std::string>(""), c.source + ": " + path + ".kind");
+  pp.density_per_m2 = get_nonneg(c, e, path + ".", "density_per_m2", 0.0);
+  get_range(c, e, path + ".", "radius_m", pp.radius_min_m, pp.radius_max_m, true);
+  get_range(c, e, path + ".", "height_m", pp.height_min_m, pp.height_max_m, true);
+  get_range(c, e, path + ".", "length_m", pp.length_min_m, pp.length_max_m, true);
+  return pp;
+}
+
+// forest: the tiles, the clearing around the start, and the populations (replacing the base's).
+void parse_forest(const Ctx& c, const YAML::Node& n, WorldParams& p) {
+  check_keys(c, n, "forest", {"tile_size_m", "clear_radius_m", "populations"});
+  p.tile_size_m = get_positive(c, n, "forest.", "tile_size_m", p.tile_size_m);
+  p.clear_radius_m = get_nonneg(c, n, "forest.", "clear_radius_m", p.clear_radius_m);
+  const auto ps = n["populations"];
+  if (!ps) return;
+  if (!ps.IsSequence()) c.error("forest.populations", "expected a list");
+  p.populations.clear();
+  for (std::size_t i = 0; i < ps.size(); ++i)
+    p.populations.push_back(
+        parse_population(c, ps[i], "forest.populations[" + std::to_string(i) + "]"));
+}
+
+// appearance: a style (drawn anew from the seed) and the values that override it.
+void parse_appearance(const Ctx& c, const YAML::Node& n, std::uint64_t seed, Appearance& a) {
+  check_keys(c, n, "appearance",
+             {"style", "haze_distance_m", "canopy_coverage", "cloud_cover", "ambient"});
+  if (n["style"]) {
+    const auto style = n["style"].as<std::string>("");
+    if (style != "forest" && style != "park" && style != "arena")
+      c.error("appearance.style", "unknown style '" + style + "'; use forest, park or arena");
+    a = make_appearance(style, seed);
+  }
+  a.haze_distance_m = get_positive(c, n, "appearance.", "haze_distance_m", a.haze_distance_m);
+  a.canopy_coverage = get_nonneg(c, n, "appearance.", "canopy_coverage", a.canopy_coverage);
+  a.cloud_cover = get_nonneg(c, n, "appearance.", "cloud_cover", a.cloud_cover);
+  a.ambient = get_nonneg(c, n, "appearance.", "ambient", a.ambient);
+}
+
+// scenarios: each a name, a start, a goal and its own obstacles (replacing the base's).
+std::vector<Scenario> parse_scenarios(const Ctx& c, const YAML::Node& n) {
+  if (!n.IsSequence()) c.error("scenarios", "expected a list");
+  std::vector<Scenario> scenarios;
+  for (std::size_t i = 0; i < n.size(); ++i) {
+    const std::string path = "scenarios[" + std::to_string(i) + "]";
+    const YAML::Node e = n[i];
+    check_keys(c, e, path, {"name", "start", "goal", "obstacles"});
+    Scenario sc;
+    sc.name = e["name"] ? e["name"].as<std::string>() : "scenario-" + std::to_string(i);
+    const auto s = get_vec(c, e, path + ".", "start", 2);
+    const auto g = get_vec(c, e, path + ".", "goal", 2);
+    sc.start_x_m = s[0];
+    sc.start_y_m = s[1];
+    sc.goal_x_m = g[0];
+    sc.goal_y_m = g[1];
+    sc.obstacles = parse_obstacles(c, e["obstacles"], path + ".obstacles");
+    scenarios.push_back(std::move(sc));
+  }
+  return scenarios;
+}
+
+}  // namespace
+
 World World::from_yaml_string(const std::string& text, std::uint64_t seed,
                               const std::string& source) {
   const Ctx c{source};
@@ -510,6 +631,7 @@ World World::from_yaml_string(const std::string& text, std::uint64_t seed,
   check_keys(c, root, "",
              {"name", "base", "flight", "camera", "control", "vehicle", "forest", "appearance",
               "obstacles", "arena", "scenarios"});
+  // the base preset, then each section over it
   const std::string base = root["base"] ? root["base"].as<std::string>() : "park";
   WorldParams p;
   try {
@@ -520,116 +642,18 @@ World World::from_yaml_string(const std::string& text, std::uint64_t seed,
   std::vector<Scenario> scenarios;
   if (base == "arena") scenarios = arena_scenarios();
   p.name = root["name"] ? root["name"].as<std::string>() : source;
-  if (const auto n = root["flight"]) {
-    check_keys(c, n, "flight", {"speed_mps", "altitude_m"});
-    p.vehicle.forward_speed_mps =
-        get_nonneg(c, n, "flight.", "speed_mps", p.vehicle.forward_speed_mps);
-    p.vehicle.altitude_m = get_positive(c, n, "flight.", "altitude_m", p.vehicle.altitude_m);
-  }
-  if (const auto n = root["camera"]) {
-    check_keys(c, n, "camera",
-               {"width", "height", "hfov_deg", "rate_hz", "noise_stddev", "jpeg_quality",
-                "max_range_m", "views"});
-    p.camera.width = static_cast<int>(get_positive(c, n, "camera.", "width", p.camera.width));
-    p.camera.height = static_cast<int>(get_positive(c, n, "camera.", "height", p.camera.height));
-    p.camera.hfov_deg = get_positive(c, n, "camera.", "hfov_deg", p.camera.hfov_deg);
-    p.camera.rate_hz = get_positive(c, n, "camera.", "rate_hz", p.camera.rate_hz);
-    p.camera.noise_stddev = get_nonneg(c, n, "camera.", "noise_stddev", p.camera.noise_stddev);
-    p.camera.jpeg_quality =
-        static_cast<int>(get_nonneg(c, n, "camera.", "jpeg_quality", p.camera.jpeg_quality));
-    p.camera.max_range_m = get_nonneg(c, n, "camera.", "max_range_m", p.camera.max_range_m);
-    p.camera.views = static_cast<int>(get_positive(c, n, "camera.", "views", p.camera.views));
-  }
+  if (const auto n = root["flight"]) parse_flight(c, n, p.vehicle);
+  if (const auto n = root["camera"]) parse_camera(c, n, p.camera);
   if (const auto n = root["control"]) {
     check_keys(c, n, "control", {"rate_hz"});
     p.control_rate_hz = get_positive(c, n, "control.", "rate_hz", p.control_rate_hz);
   }
-  if (const auto n = root["vehicle"]) {
-    check_keys(c, n, "vehicle",
-               {"max_lateral_speed_mps", "lateral_tau_s", "max_lateral_accel_mps2", "latency_s",
-                "body_radius_m", "physics_dt_s", "yaw_drift_stddev_radps", "yaw_drift_walk_radps",
-                "yaw_drift_fade_s", "yaw_hold_tau_s", "imu_velocity_noise_mps",
-                "imu_velocity_bias_mps", "imu_yaw_noise_rad"});
-    VehicleParams& v = p.vehicle;
-    const std::string q = "vehicle.";
-    v.max_lateral_speed_mps =
-        get_positive(c, n, q, "max_lateral_speed_mps", v.max_lateral_speed_mps);
-    v.lateral_tau_s = get_positive(c, n, q, "lateral_tau_s", v.lateral_tau_s);
-    v.max_lateral_accel_mps2 =
-        get_positive(c, n, q, "max_lateral_accel_mps2", v.max_lateral_accel_mps2);
-    v.latency_s = get_nonneg(c, n, q, "latency_s", v.latency_s);
-    v.body_radius_m = get_positive(c, n, q, "body_radius_m", v.body_radius_m);
-    v.physics_dt_s = get_positive(c, n, q, "physics_dt_s", v.physics_dt_s);
-    v.yaw_drift_stddev_radps =
-        get_nonneg(c, n, q, "yaw_drift_stddev_radps", v.yaw_drift_stddev_radps);
-    v.yaw_drift_walk_radps = get_nonneg(c, n, q, "yaw_drift_walk_radps", v.yaw_drift_walk_radps);
-    v.yaw_drift_fade_s = get_positive(c, n, q, "yaw_drift_fade_s", v.yaw_drift_fade_s);
-    v.yaw_hold_tau_s = get_positive(c, n, q, "yaw_hold_tau_s", v.yaw_hold_tau_s);
-    v.imu_velocity_noise_mps =
-        get_nonneg(c, n, q, "imu_velocity_noise_mps", v.imu_velocity_noise_mps);
-    v.imu_velocity_bias_mps = get_nonneg(c, n, q, "imu_velocity_bias_mps", v.imu_velocity_bias_mps);
-    v.imu_yaw_noise_rad = get_nonneg(c, n, q, "imu_yaw_noise_rad", v.imu_yaw_noise_rad);
-  }
-  if (const auto n = root["forest"]) {
-    check_keys(c, n, "forest", {"tile_size_m", "clear_radius_m", "populations"});
-    p.tile_size_m = get_positive(c, n, "forest.", "tile_size_m", p.tile_size_m);
-    p.clear_radius_m = get_nonneg(c, n, "forest.", "clear_radius_m", p.clear_radius_m);
-    if (const auto ps = n["populations"]) {
-      if (!ps.IsSequence()) c.error("forest.populations", "expected a list");
-      p.populations.clear();
-      for (std::size_t i = 0; i < ps.size(); ++i) {
-        const std::string path = "forest.populations[" + std::to_string(i) + "]";
-        const YAML::Node e = ps[i];
-        check_keys(c, e, path, {"kind", "density_per_m2", "radius_m", "height_m", "length_m"});
-        if (!e["kind"]) c.error(path + ".kind", "missing");
-        if (!e["density_per_m2"]) c.error(path + ".density_per_m2", "missing");
-        Population pp;
-        pp.kind =
-            parse_obstacle_kind(e["kind"].as<std::string>(""), source + ": " + path + ".kind");
-        pp.density_per_m2 = get_nonneg(c, e, path + ".", "density_per_m2", 0.0);
-        get_range(c, e, path + ".", "radius_m", pp.radius_min_m, pp.radius_max_m, true);
-        get_range(c, e, path + ".", "height_m", pp.height_min_m, pp.height_max_m, true);
-        get_range(c, e, path + ".", "length_m", pp.length_min_m, pp.length_max_m, true);
-        p.populations.push_back(pp);
-      }
-    }
-  }
-  if (const auto n = root["appearance"]) {
-    check_keys(c, n, "appearance",
-               {"style", "haze_distance_m", "canopy_coverage", "cloud_cover", "ambient"});
-    if (n["style"]) {
-      const auto style = n["style"].as<std::string>("");
-      if (style != "forest" && style != "park" && style != "arena")
-        c.error("appearance.style", "unknown style '" + style + "'; use forest, park or arena");
-      p.appearance = make_appearance(style, seed);
-    }
-    Appearance& a = p.appearance;
-    a.haze_distance_m = get_positive(c, n, "appearance.", "haze_distance_m", a.haze_distance_m);
-    a.canopy_coverage = get_nonneg(c, n, "appearance.", "canopy_coverage", a.canopy_coverage);
-    a.cloud_cover = get_nonneg(c, n, "appearance.", "cloud_cover", a.cloud_cover);
-    a.ambient = get_nonneg(c, n, "appearance.", "ambient", a.ambient);
-  }
+  if (const auto n = root["vehicle"]) parse_vehicle(c, n, p.vehicle);
+  if (const auto n = root["forest"]) parse_forest(c, n, p);
+  if (const auto n = root["appearance"]) parse_appearance(c, n, seed, p.appearance);
   if (root["arena"]) p.arena = root["arena"].as<bool>(false);
   std::vector<Obstacle> obstacles = parse_obstacles(c, root["obstacles"], "obstacles");
-  if (const auto n = root["scenarios"]) {
-    if (!n.IsSequence()) c.error("scenarios", "expected a list");
-    scenarios.clear();
-    for (std::size_t i = 0; i < n.size(); ++i) {
-      const std::string path = "scenarios[" + std::to_string(i) + "]";
-      const YAML::Node e = n[i];
-      check_keys(c, e, path, {"name", "start", "goal", "obstacles"});
-      Scenario sc;
-      sc.name = e["name"] ? e["name"].as<std::string>() : "scenario-" + std::to_string(i);
-      const auto s = get_vec(c, e, path + ".", "start", 2);
-      const auto g = get_vec(c, e, path + ".", "goal", 2);
-      sc.start_x_m = s[0];
-      sc.start_y_m = s[1];
-      sc.goal_x_m = g[0];
-      sc.goal_y_m = g[1];
-      sc.obstacles = parse_obstacles(c, e["obstacles"], path + ".obstacles");
-      scenarios.push_back(std::move(sc));
-    }
-  }
+  if (const auto n = root["scenarios"]) scenarios = parse_scenarios(c, n);
   std::string err;
   if (!p.is_valid(&err)) throw Error(source + ": " + err);
   return World(std::move(p), std::move(obstacles), std::move(scenarios), seed);
