@@ -228,13 +228,10 @@ cv::Mat contribution_by_strength(const Policy& policy, const FeatureAttribution&
   return plots::stacked_shares("Share of |contribution| by predicted command", bins, series);
 }
 
-}  // namespace
+// ---- the report, section by section (write_report runs them in this order) ----
 
-void write_report(const ReproduceResult& result, const std::string& dir,
-                  const std::function<void(std::string_view)>& progress) {
-  const fs::path out(dir);
-  fs::create_directories(out / "figures");
-  std::ostringstream md;
+// The title, how the run was made, and the note on a reduced scale.
+void write_title(std::ostream& md, const ReproduceResult& result) {
   const bool quick = result.options.quick;
   md << "# forestpilot: the paper's experiments in the embedded simulator\n\n";
   md << "Reproduction of Ross et al., *Learning Monocular Reactive UAV Control in Cluttered "
@@ -256,295 +253,346 @@ void write_report(const ReproduceResult& result, const std::string& dir,
        << num(result.scale.dense_training_m, 0) << " m / " << num(result.scale.dense_test_m, 0)
        << " m) so that the job runs in minutes; run `forestpilot reproduce` for the paper's "
           "distances. Few failures over short distances make the per-failure numbers noisy.\n\n";
+}
 
-  std::vector<std::string> figure_list;
-  for (const auto& ex : result.experiments) {
-    const sim::World world = sim::World::load(ex.world, result.options.seed);
-    const bool arena = world.params().arena;
-    md << "## " << ex.name << " (" << ex.world << ", " << num(ex.speed_mps, 2) << " m/s, "
-       << world.params().camera.width << "x" << world.params().camera.height << ")\n\n";
-
-    // DAgger iterations
-    md << "### DAgger iterations\n\n";
-    md << "| iteration | pilot in control | flights | distance (m) | collisions | interventions "
-          "| flights with intervention | frames | imitation loss of pilot | lambda |\n";
-    md << "|---|---|---|---|---|---|---|---|---|---|\n";
-    auto iteration_row = [&](const std::string& label, const IterationSummary& it,
-                             const std::string& lambda) {
-      md << "| " << label << " | " << it.pilot << " | " << it.flights << " | " << num(it.distance_m)
-         << " | " << it.collisions << " | " << it.interventions << " | "
-         << it.flights_with_intervention << "/" << it.flights << " | " << it.frames << " | "
-         << num(it.imitation_mse, 4) << " | " << lambda << " |\n";
-    };
-    for (const auto& it : ex.dagger.iterations)
-      iteration_row(std::to_string(it.iteration), it,
-                    it.training.details.contains("lambda")
-                        ? num(it.training.details["lambda"].get<double>(), 1)
-                        : std::string("-"));
-    // the last policy's own flights: not trained on, so no lambda
-    if (ex.dagger.validation.flights > 0) iteration_row("validation", ex.dagger.validation, "-");
-    md << "\nPolicy selection (imitation loss of each policy on flights it flew itself): ";
-    for (std::size_t i = 0; i < ex.dagger.policy_scores.size(); ++i)
-      md << (i ? ", " : "") << "policy-" << i + 1 << " " << num(ex.dagger.policy_scores[i], 4);
-    md << "; returned: policy-" << ex.dagger.best_policy << ". Behaviour cloning used "
-       << ex.cloning.labelled_frames << " expert frames (DAgger: " << ex.dagger.labelled_frames
-       << ").\n\n";
-    if (arena) {
-      // policy-n flew iteration n + 1; the last policy flew the validation pass
-      md << "Paper: interventions fall each iteration; none after the 3rd. Here, scenarios in "
-            "which the expert took over while the policy trained after iteration n flew: ";
-      for (std::size_t i = 1; i < ex.dagger.iterations.size(); ++i) {
-        const auto& it = ex.dagger.iterations[i];
-        md << (i > 1 ? ", " : "") << "after iteration " << it.iteration - 1 << " (" << it.pilot
-           << ") " << it.flights_with_intervention << "/" << it.flights;
-      }
-      const auto& v = ex.dagger.validation;
-      if (v.flights > 0)
-        md << ", after iteration " << v.iteration << " (" << v.pilot << ", validation flights) "
-           << v.flights_with_intervention << "/" << v.flights;
-      md << ".\n\n";
-    }
-
-    // test lines
-    auto table = [&](const std::vector<EvaluationResult>& rs, const std::string& where) {
-      md << "### Test flights: " << where << "\n\n";
-      md << "| metric | paper (DAgger) | DAgger | cloning | expert | flow balance | straight |\n";
-      md << "|---|---|---|---|---|---|---|\n";
-      auto row = [&](const std::string& name, const std::string& paper, auto value) {
-        md << "| " << name << " | " << paper;
-        for (const char* p : {"dagger", "cloning", "expert", "flow-balance", "straight"}) {
-          const auto* r = find(rs, p);
-          md << " | " << (r ? value(*r) : std::string("-"));
-        }
-        md << " |\n";
-      };
-      const bool park = ex.name == "park", dense = ex.name == "dense";
-      row("distance flown (m)", "",
-          [](const EvaluationResult& r) { return num(r.totals.distance_m); });
-      row("failures", "",
-          [](const EvaluationResult& r) { return std::to_string(r.totals.failure_count()); });
-      row("m per failure (all)",
-          park    ? "~50"
-          : dense ? "~40"
-                  : "",
-          [](const EvaluationResult& r) { return r.totals.per_failure().str(); });
-      row("m per failure (excl. FOV, branches)", park || dense ? "~120" : "",
-          [](const EvaluationResult& r) {
-            return r.totals.per_failure_excluding_fov_and_foliage().str();
-          });
-      row("m per tree passed",
-          park    ? "7.5"
-          : dense ? "5"
-                  : "",
-          [](const EvaluationResult& r) { return num(r.totals.metres_per_tree_passed()); });
-      row("trees actively avoided",
-          park    ? "41% (pilot 54%)"
-          : dense ? "62% (pilot 66%)"
-                  : "",
-          [](const EvaluationResult& r) { return pct(r.totals.active_share()); });
-      row("failures: too narrow FOV", park ? "29.3%" : "", [](const EvaluationResult& r) {
-        return pct(share(r.totals, FailureType::too_narrow_fov));
-      });
-      row("failures: leaves and branches", park ? "31.7%" : "", [](const EvaluationResult& r) {
-        return pct(share(r.totals, FailureType::leaves_and_branches));
-      });
-      row("imitation loss vs expert", "",
-          [](const EvaluationResult& r) { return num(r.imitation_mse, 4); });
-      if (arena)
-        row("scenarios reaching the goal", "all after iteration 3", [](const EvaluationResult& r) {
-          int n = 0;
-          for (const auto& f : r.flights) n += f.goal_reached && f.collisions.empty();
-          return std::to_string(n) + "/" + std::to_string(r.flights.size());
-        });
-      md << "\nm per failure: the value and its 95% interval (failures as a Poisson process over "
-            "the distance flown).";
-      // a ranking only where the intervals say so
-      const auto* dagger = find(rs, "dagger");
-      for (const char* other : {"cloning", "flow-balance", "straight"}) {
-        const auto* o = find(rs, other);
-        if (!dagger || !o) continue;
-        const auto a = dagger->totals.per_failure(), b = o->totals.per_failure();
-        md << " DAgger against " << other << ": "
-           << (a.overlaps(b) ? "the intervals overlap, this test does not rank them"
-                             : std::string(a.value_m > b.value_m ? "DAgger flies farther"
-                                                                 : "DAgger flies less far") +
-                                   ", the intervals do not overlap")
-           << ".";
-      }
-      md << "\n\n";
-    };
-    table(ex.test,
-          ex.world + (arena ? " scenarios, no takeover" : " (new lines of the training forest)"));
-    if (!ex.test_second.empty()) table(ex.test_second, ex.second_world + " (unseen forest)");
-    if (ex.name == "park")
-      md << "Paper: the pilot flew over 220 m with no failure; in the test area the policy flew "
-            "100 m without a crash.\n\n";
-    if (ex.name == "dense") md << "Paper: the pilot flew ~80 m per failure (all types).\n\n";
-
-    // figures
-    const std::string tag = ex.name;
-    if (cv::Mat map = trajectory_map(ex, world); !map.empty()) {
-      save(out / "figures" / ("trajectories_" + tag + ".png"), map);
-      md << "![Test trajectories per DAgger iteration and the expert's, " << ex.name
-         << "](figures/trajectories_" << tag
-         << ".png)\n\n*Top-down map of one test line: "
-            "trajectories of the policy after each iteration and of the expert; crosses are "
-            "collisions.*\n\n";
-    }
-    // distance per failure by iteration
-    {
-      std::vector<std::string> cats;
-      plots::Series all{"all failures", {}, {60, 60, 220}},
-          excl{"excl. FOV and branches", {}, {200, 120, 0}};
-      for (const auto& r : ex.per_iteration) {
-        cats.push_back(r.pilot);
-        all.values.push_back(r.totals.distance_per_failure());
-        excl.values.push_back(r.totals.distance_per_failure_excluding_fov_and_foliage());
-      }
-      for (const char* p : {"cloning", "expert"})
-        if (const auto* r = find(ex.test, p)) {
-          cats.push_back(p);
-          all.values.push_back(r->totals.distance_per_failure());
-          excl.values.push_back(r->totals.distance_per_failure_excluding_fov_and_foliage());
-        }
-      save(out / "figures" / ("distance_per_failure_" + tag + ".png"),
-           plots::bar_chart("Distance per failure, " + ex.name + " test lines", "m", cats,
-                            {all, excl}));
-      md << "![Distance per failure by iteration](figures/distance_per_failure_" << tag
-         << ".png)\n\n";
-    }
-    // failure types
-    {
-      std::vector<std::string> cats;
-      std::vector<plots::Series> parts;
-      for (int t = 0; t < kFailureTypes; ++t)
-        parts.push_back({to_string(static_cast<FailureType>(t)), {}, plots::failure_color(t)});
-      auto add = [&](const EvaluationResult& r) {
-        cats.push_back(r.pilot);
-        for (int t = 0; t < kFailureTypes; ++t) parts[t].values.push_back(r.totals.failures[t]);
-      };
-      if (const auto* r = find(ex.test, "expert")) add(*r);
-      for (const auto& r : ex.per_iteration) add(r);
-      if (const auto* r = find(ex.test, "cloning")) add(*r);
-      save(out / "figures" / ("failure_types_" + tag + ".png"),
-           plots::stacked_shares("Failure types, " + ex.name, cats, parts));
-      md << "![Failure types](figures/failure_types_" << tag << ".png)\n\n";
-    }
-    // frames with command lines and contributions, from a short labelled flight of the policy
-    try {
-      const auto policy = load_policy(ex.dagger.best_model_path);
-      const FeatureLayout& layout = policy->info().layout;
-      const FeatureAttribution* attribution = policy->attribution();
-      EvaluationOptions eo;
-      eo.seeds = {result.options.seed};
-      eo.distance_m = arena ? 10.0 : std::min(60.0, result.scale.park_test_m);
-      auto specs = test_flights(world, eo);
-      // the arena: its last scenario has two obstacles (the first is empty)
-      specs.erase(specs.begin(), specs.end() - 1);
-      specs[0].pilot = policy_pilot_factory(policy, false, "dagger");
-      specs[0].pilot_name = "dagger";
-      FrameGrabber grabber;
-      RolloutOptions ro;
-      ro.safety_takeover = false;
-      ro.features.grid_x = layout.grid_x();
-      ro.features.grid_y = layout.grid_y();
-      run_rollouts(world, specs, ro, 1, {}, [&](std::size_t, const sim::SimVehicle&) {
-        return static_cast<FlightObserver*>(&grabber);
-      });
-      const auto grabs = grabber.pick(4);
-      if (!grabs.empty()) {
-        std::vector<cv::Mat> frames;
-        std::vector<std::string> captions;
-        for (const auto& g : grabs) {
-          frames.push_back(draw_command_lines(g.frame, g.policy, g.expert));
-          captions.push_back("t=" + num(g.time_s) + " s  policy " + num(g.policy, 2) + "  expert " +
-                             num(g.expert, 2));
-        }
-        save(out / "figures" / ("frames_" + tag + ".png"), plots::hstack(frames, captions, 200));
-        md << "![Camera frames](figures/frames_" << tag
-           << ".png)\n\n*Camera frames of a DAgger policy flight: white line = the policy's "
-              "command, red line = the expert's (centre = straight, left edge = full left).*\n\n";
-      }
-      if (!attribution) {
-        md << "*The policy's format (" << policy->info().format
-           << ") offers no per-feature contributions: no contribution figures.*\n\n";
-      } else if (!grabs.empty()) {
-        // contributions of the strongest frame, per group
-        const Grab& g = *std::max_element(
-            grabs.begin(), grabs.end(),
-            [](const Grab& a, const Grab& b) { return std::abs(a.policy) < std::abs(b.policy); });
-        const auto c = window_contributions(*attribution, layout, g.features);
-        double max_c = 1e-9;
-        const int groups = static_cast<int>(layout.groups().size());
-        for (int k = 0; k < layout.window_count(); ++k)
-          for (int gi = 0; gi < groups; ++gi)
-            max_c = std::max(max_c, std::abs(c[static_cast<std::size_t>(k) * groups + gi]));
-        const double px = 0.45 * g.frame.cols / layout.grid_x() / max_c;
-        std::vector<cv::Mat> panels;
-        std::vector<std::string> names;
-        for (int gi = 0; gi < groups; ++gi)
-          if (layout.groups()[gi].per_window) {
-            double total = 0.0;
-            for (int k = 0; k <= layout.window_count(); ++k)
-              total += c[static_cast<std::size_t>(k) * groups + gi];
-            panels.push_back(draw_contributions(g.frame, layout, c, gi, px));
-            names.push_back(layout.groups()[gi].name + " " + num(total, 2));
-          }
-        panels.push_back(draw_contributions(g.frame, layout, c, -1, px / 2));
-        names.push_back("combined, command " + num(g.policy, 2));
-        save(out / "figures" / ("contributions_" + tag + ".png"),
-             plots::hstack(panels, names, 180));
-        md << "![Feature contributions](figures/contributions_" << tag
-           << ".png)\n\n*Contribution of each feature group to the predicted command at every "
-              "window (arrow to the left = towards a left command), and the group's total.*\n\n";
-      }
-      // contribution by command strength over the last iteration's data
-      const fs::path last_db =
-          fs::path(ex.dagger.iterations.back().model_path).parent_path() /
-          ("iteration-" + std::to_string(ex.dagger.iterations.back().iteration) + ".db");
-      bool recorded = true;
-      try {
-        recording_files(last_db.string());
-      } catch (const Error&) {
-        recorded = false;
-      }
-      if (attribution && recorded) {
-        std::string note;
-        save(out / "figures" / ("contribution_by_strength_" + tag + ".png"),
-             contribution_by_strength(*policy, *attribution, last_db.string(), &note));
-        md << "![Contribution by command strength](figures/contribution_by_strength_" << tag
-           << ".png)\n\n*Share of each group in the absolute contribution, by predicted command ("
-           << note
-           << "). The paper: Laws and Radon matter most for small commands, structure "
-              "tensor and flow for strong ones.*\n\n";
-      }
-    } catch (const Error& e) {
-      md << "(figures of camera frames could not be drawn: " << e.what() << ")\n\n";
-    }
-    if (progress) progress("report: " + ex.name + " written");
+// The table of DAgger's iterations, the policy selection, and in the arena the interventions
+// after each iteration.
+void write_dagger_iterations(std::ostream& md, const ExperimentResult& ex, bool arena) {
+  md << "### DAgger iterations\n\n";
+  md << "| iteration | pilot in control | flights | distance (m) | collisions | interventions "
+        "| flights with intervention | frames | imitation loss of pilot | lambda |\n";
+  md << "|---|---|---|---|---|---|---|---|---|---|\n";
+  auto iteration_row = [&](const std::string& label, const IterationSummary& it,
+                           const std::string& lambda) {
+    md << "| " << label << " | " << it.pilot << " | " << it.flights << " | " << num(it.distance_m)
+       << " | " << it.collisions << " | " << it.interventions << " | "
+       << it.flights_with_intervention << "/" << it.flights << " | " << it.frames << " | "
+       << num(it.imitation_mse, 4) << " | " << lambda << " |\n";
+  };
+  for (const auto& it : ex.dagger.iterations)
+    iteration_row(std::to_string(it.iteration), it,
+                  it.training.details.contains("lambda")
+                      ? num(it.training.details["lambda"].get<double>(), 1)
+                      : std::string("-"));
+  // the last policy's own flights: not trained on, so no lambda
+  if (ex.dagger.validation.flights > 0) iteration_row("validation", ex.dagger.validation, "-");
+  md << "\nPolicy selection (imitation loss of each policy on flights it flew itself): ";
+  for (std::size_t i = 0; i < ex.dagger.policy_scores.size(); ++i)
+    md << (i ? ", " : "") << "policy-" << i + 1 << " " << num(ex.dagger.policy_scores[i], 4);
+  md << "; returned: policy-" << ex.dagger.best_policy << ". Behaviour cloning used "
+     << ex.cloning.labelled_frames << " expert frames (DAgger: " << ex.dagger.labelled_frames
+     << ").\n\n";
+  if (!arena) return;
+  // policy-n flew iteration n + 1; the last policy flew the validation pass
+  md << "Paper: interventions fall each iteration; none after the 3rd. Here, scenarios in "
+        "which the expert took over while the policy trained after iteration n flew: ";
+  for (std::size_t i = 1; i < ex.dagger.iterations.size(); ++i) {
+    const auto& it = ex.dagger.iterations[i];
+    md << (i > 1 ? ", " : "") << "after iteration " << it.iteration - 1 << " (" << it.pilot << ") "
+       << it.flights_with_intervention << "/" << it.flights;
   }
+  const auto& v = ex.dagger.validation;
+  if (v.flights > 0)
+    md << ", after iteration " << v.iteration << " (" << v.pilot << ", validation flights) "
+       << v.flights_with_intervention << "/" << v.flights;
+  md << ".\n\n";
+}
 
-  if (!result.ablation.empty()) {
-    md << "## Feature ablation (" << result.ablation_data << ")\n\n";
-    md << "| removed | held-out imitation loss | change | paper |\n|---|---|---|---|\n";
-    for (const auto& r : result.ablation)
-      md << "| " << r.removed << " | " << num(r.heldout_mse, 5) << " | "
-         << (r.removed == "none" ? "-" : (r.change >= 0 ? "+" : "") + num(100 * r.change, 1) + "%")
-         << " | "
-         << (r.removed == "flow"               ? "+6.5%"
-             : r.removed == "structure_tensor" ? "most important"
-             : r.removed == "laws"             ? "second"
-                                               : "")
-         << " |\n";
-    md << "\n";
+// The sentence after a test table: DAgger against each other pilot, ranked only where the 95%
+// intervals of the distance per failure say so.
+void write_ranking(std::ostream& md, const std::vector<EvaluationResult>& rs) {
+  md << "\nm per failure: the value and its 95% interval (failures as a Poisson process over "
+        "the distance flown).";
+  const auto* dagger = find(rs, "dagger");
+  for (const char* other : {"cloning", "flow-balance", "straight"}) {
+    const auto* o = find(rs, other);
+    if (!dagger || !o) continue;
+    const auto a = dagger->totals.per_failure(), b = o->totals.per_failure();
+    md << " DAgger against " << other << ": "
+       << (a.overlaps(b) ? "the intervals overlap, this test does not rank them"
+                         : std::string(a.value_m > b.value_m ? "DAgger flies farther"
+                                                             : "DAgger flies less far") +
+                               ", the intervals do not overlap")
+       << ".";
   }
+  md << "\n\n";
+}
 
-  if (result.beyond) md << beyond_section(*result.beyond, result.beyond_options);
+// One table of test flights `rs` (in `where`): every metric for each pilot, with the paper's.
+void write_test_table(std::ostream& md, const ExperimentResult& ex,
+                      const std::vector<EvaluationResult>& rs, const std::string& where,
+                      bool arena) {
+  md << "### Test flights: " << where << "\n\n";
+  md << "| metric | paper (DAgger) | DAgger | cloning | expert | flow balance | straight |\n";
+  md << "|---|---|---|---|---|---|---|\n";
+  auto row = [&](const std::string& name, const std::string& paper, auto value) {
+    md << "| " << name << " | " << paper;
+    for (const char* p : {"dagger", "cloning", "expert", "flow-balance", "straight"}) {
+      const auto* r = find(rs, p);
+      md << " | " << (r ? value(*r) : std::string("-"));
+    }
+    md << " |\n";
+  };
+  const bool park = ex.name == "park", dense = ex.name == "dense";
+  row("distance flown (m)", "", [](const EvaluationResult& r) { return num(r.totals.distance_m); });
+  row("failures", "",
+      [](const EvaluationResult& r) { return std::to_string(r.totals.failure_count()); });
+  row("m per failure (all)",
+      park    ? "~50"
+      : dense ? "~40"
+              : "",
+      [](const EvaluationResult& r) { return r.totals.per_failure().str(); });
+  row("m per failure (excl. FOV, branches)", park || dense ? "~120" : "",
+      [](const EvaluationResult& r) {
+        return r.totals.per_failure_excluding_fov_and_foliage().str();
+      });
+  row("m per tree passed",
+      park    ? "7.5"
+      : dense ? "5"
+              : "",
+      [](const EvaluationResult& r) { return num(r.totals.metres_per_tree_passed()); });
+  row("trees actively avoided",
+      park    ? "41% (pilot 54%)"
+      : dense ? "62% (pilot 66%)"
+              : "",
+      [](const EvaluationResult& r) { return pct(r.totals.active_share()); });
+  row("failures: too narrow FOV", park ? "29.3%" : "",
+      [](const EvaluationResult& r) { return pct(share(r.totals, FailureType::too_narrow_fov)); });
+  row("failures: leaves and branches", park ? "31.7%" : "", [](const EvaluationResult& r) {
+    return pct(share(r.totals, FailureType::leaves_and_branches));
+  });
+  row("imitation loss vs expert", "",
+      [](const EvaluationResult& r) { return num(r.imitation_mse, 4); });
+  if (arena)
+    row("scenarios reaching the goal", "all after iteration 3", [](const EvaluationResult& r) {
+      int n = 0;
+      for (const auto& f : r.flights) n += f.goal_reached && f.collisions.empty();
+      return std::to_string(n) + "/" + std::to_string(r.flights.size());
+    });
+  write_ranking(md, rs);
+}
 
-  // speed
-  if (!result.experiments.empty())
-    md << "## Speed (per control step, this machine)\n\n| experiment | features (ms) | pilots (ms) "
-          "| simulator (ms) |\n|---|---|---|---|\n";
+// The figures of the metrics: the test trajectories, the distance per failure by iteration, and
+// the failure types.
+void write_metric_figures(std::ostream& md, const fs::path& out, const ExperimentResult& ex,
+                          const sim::World& world) {
+  const std::string tag = ex.name;
+  if (cv::Mat map = trajectory_map(ex, world); !map.empty()) {
+    save(out / "figures" / ("trajectories_" + tag + ".png"), map);
+    md << "![Test trajectories per DAgger iteration and the expert's, " << ex.name
+       << "](figures/trajectories_" << tag
+       << ".png)\n\n*Top-down map of one test line: "
+          "trajectories of the policy after each iteration and of the expert; crosses are "
+          "collisions.*\n\n";
+  }
+  // distance per failure by iteration
+  {
+    std::vector<std::string> cats;
+    plots::Series all{"all failures", {}, {60, 60, 220}},
+        excl{"excl. FOV and branches", {}, {200, 120, 0}};
+    for (const auto& r : ex.per_iteration) {
+      cats.push_back(r.pilot);
+      all.values.push_back(r.totals.distance_per_failure());
+      excl.values.push_back(r.totals.distance_per_failure_excluding_fov_and_foliage());
+    }
+    for (const char* p : {"cloning", "expert"})
+      if (const auto* r = find(ex.test, p)) {
+        cats.push_back(p);
+        all.values.push_back(r->totals.distance_per_failure());
+        excl.values.push_back(r->totals.distance_per_failure_excluding_fov_and_foliage());
+      }
+    save(out / "figures" / ("distance_per_failure_" + tag + ".png"),
+         plots::bar_chart("Distance per failure, " + ex.name + " test lines", "m", cats,
+                          {all, excl}));
+    md << "![Distance per failure by iteration](figures/distance_per_failure_" << tag
+       << ".png)\n\n";
+  }
+  // failure types
+  {
+    std::vector<std::string> cats;
+    std::vector<plots::Series> parts;
+    for (int t = 0; t < kFailureTypes; ++t)
+      parts.push_back({to_string(static_cast<FailureType>(t)), {}, plots::failure_color(t)});
+    auto add = [&](const EvaluationResult& r) {
+      cats.push_back(r.pilot);
+      for (int t = 0; t < kFailureTypes; ++t) parts[t].values.push_back(r.totals.failures[t]);
+    };
+    if (const auto* r = find(ex.test, "expert")) add(*r);
+    for (const auto& r : ex.per_iteration) add(r);
+    if (const auto* r = find(ex.test, "cloning")) add(*r);
+    save(out / "figures" / ("failure_types_" + tag + ".png"),
+         plots::stacked_shares("Failure types, " + ex.name, cats, parts));
+    md << "![Failure types](figures/failure_types_" << tag << ".png)\n\n";
+  }
+}
+
+// Frames of a short test flight of DAgger's best policy, with the expert's labels.
+std::vector<Grab> grab_policy_frames(const ReproduceResult& result, const sim::World& world,
+                                     const std::shared_ptr<const Policy>& policy) {
+  const FeatureLayout& layout = policy->info().layout;
+  EvaluationOptions eo;
+  eo.seeds = {result.options.seed};
+  eo.distance_m = world.params().arena ? 10.0 : std::min(60.0, result.scale.park_test_m);
+  auto specs = test_flights(world, eo);
+  // the arena: its last scenario has two obstacles (the first is empty)
+  specs.erase(specs.begin(), specs.end() - 1);
+  specs[0].pilot = policy_pilot_factory(policy, false, "dagger");
+  specs[0].pilot_name = "dagger";
+  FrameGrabber grabber;
+  RolloutOptions ro;
+  ro.safety_takeover = false;
+  ro.features.grid_x = layout.grid_x();
+  ro.features.grid_y = layout.grid_y();
+  run_rollouts(world, specs, ro, 1, {}, [&](std::size_t, const sim::SimVehicle&) {
+    return static_cast<FlightObserver*>(&grabber);
+  });
+  return grabber.pick(4);
+}
+
+// The grabbed frames side by side, with the policy's and the expert's commands drawn.
+void write_frames_figure(std::ostream& md, const fs::path& out, const std::string& tag,
+                         const std::vector<Grab>& grabs) {
+  std::vector<cv::Mat> frames;
+  std::vector<std::string> captions;
+  for (const auto& g : grabs) {
+    frames.push_back(draw_command_lines(g.frame, g.policy, g.expert));
+    captions.push_back("t=" + num(g.time_s) + " s  policy " + num(g.policy, 2) + "  expert " +
+                       num(g.expert, 2));
+  }
+  save(out / "figures" / ("frames_" + tag + ".png"), plots::hstack(frames, captions, 200));
+  md << "![Camera frames](figures/frames_" << tag
+     << ".png)\n\n*Camera frames of a DAgger policy flight: white line = the policy's "
+        "command, red line = the expert's (centre = straight, left edge = full left).*\n\n";
+}
+
+// The contributions of each feature group at every window, for the grabbed frame with the
+// strongest command.
+void write_contributions_figure(std::ostream& md, const fs::path& out, const std::string& tag,
+                                const FeatureAttribution& attribution, const FeatureLayout& layout,
+                                const std::vector<Grab>& grabs) {
+  const Grab& g = *std::max_element(grabs.begin(), grabs.end(), [](const Grab& a, const Grab& b) {
+    return std::abs(a.policy) < std::abs(b.policy);
+  });
+  const auto c = window_contributions(attribution, layout, g.features);
+  double max_c = 1e-9;
+  const int groups = static_cast<int>(layout.groups().size());
+  for (int k = 0; k < layout.window_count(); ++k)
+    for (int gi = 0; gi < groups; ++gi)
+      max_c = std::max(max_c, std::abs(c[static_cast<std::size_t>(k) * groups + gi]));
+  const double px = 0.45 * g.frame.cols / layout.grid_x() / max_c;
+  std::vector<cv::Mat> panels;
+  std::vector<std::string> names;
+  for (int gi = 0; gi < groups; ++gi)
+    if (layout.groups()[gi].per_window) {
+      double total = 0.0;
+      for (int k = 0; k <= layout.window_count(); ++k)
+        total += c[static_cast<std::size_t>(k) * groups + gi];
+      panels.push_back(draw_contributions(g.frame, layout, c, gi, px));
+      names.push_back(layout.groups()[gi].name + " " + num(total, 2));
+    }
+  panels.push_back(draw_contributions(g.frame, layout, c, -1, px / 2));
+  names.push_back("combined, command " + num(g.policy, 2));
+  save(out / "figures" / ("contributions_" + tag + ".png"), plots::hstack(panels, names, 180));
+  md << "![Feature contributions](figures/contributions_" << tag
+     << ".png)\n\n*Contribution of each feature group to the predicted command at every "
+        "window (arrow to the left = towards a left command), and the group's total.*\n\n";
+}
+
+// The last DAgger iteration's recording, or empty when it was not kept.
+std::string last_recording(const ExperimentResult& ex) {
+  const fs::path last_db =
+      fs::path(ex.dagger.iterations.back().model_path).parent_path() /
+      ("iteration-" + std::to_string(ex.dagger.iterations.back().iteration) + ".db");
+  try {
+    recording_files(last_db.string());
+  } catch (const Error&) {
+    return {};
+  }
+  return last_db.string();
+}
+
+// The share of each feature group in the contributions, by command strength, over recording `db`.
+void write_strength_figure(std::ostream& md, const fs::path& out, const std::string& tag,
+                           const Policy& policy, const FeatureAttribution& attribution,
+                           const std::string& db) {
+  std::string note;
+  save(out / "figures" / ("contribution_by_strength_" + tag + ".png"),
+       contribution_by_strength(policy, attribution, db, &note));
+  md << "![Contribution by command strength](figures/contribution_by_strength_" << tag
+     << ".png)\n\n*Share of each group in the absolute contribution, by predicted command (" << note
+     << "). The paper: Laws and Radon matter most for small commands, structure "
+        "tensor and flow for strong ones.*\n\n";
+}
+
+// The figures of DAgger's best policy in flight: frames with the commands, the contributions of
+// the feature groups (for a policy that offers them), and the contribution by command strength.
+void write_policy_figures(std::ostream& md, const fs::path& out, const ReproduceResult& result,
+                          const ExperimentResult& ex, const sim::World& world) {
+  try {
+    const auto policy = load_policy(ex.dagger.best_model_path);
+    const FeatureLayout& layout = policy->info().layout;
+    const FeatureAttribution* attribution = policy->attribution();
+    const auto grabs = grab_policy_frames(result, world, policy);
+    if (!grabs.empty()) write_frames_figure(md, out, ex.name, grabs);
+    if (!attribution) {
+      md << "*The policy's format (" << policy->info().format
+         << ") offers no per-feature contributions: no contribution figures.*\n\n";
+    } else if (!grabs.empty()) {
+      write_contributions_figure(md, out, ex.name, *attribution, layout, grabs);
+    }
+    // contribution by command strength over the last iteration's data
+    const std::string last_db = last_recording(ex);
+    if (attribution && !last_db.empty())
+      write_strength_figure(md, out, ex.name, *policy, *attribution, last_db);
+  } catch (const Error& e) {
+    md << "(figures of camera frames could not be drawn: " << e.what() << ")\n\n";
+  }
+}
+
+// One experiment's section: DAgger's iterations, the test tables, the figures.
+void write_experiment(std::ostream& md, const fs::path& out, const ReproduceResult& result,
+                      const ExperimentResult& ex) {
+  const sim::World world = sim::World::load(ex.world, result.options.seed);
+  const bool arena = world.params().arena;
+  md << "## " << ex.name << " (" << ex.world << ", " << num(ex.speed_mps, 2) << " m/s, "
+     << world.params().camera.width << "x" << world.params().camera.height << ")\n\n";
+  write_dagger_iterations(md, ex, arena);
+  write_test_table(
+      md, ex, ex.test,
+      ex.world + (arena ? " scenarios, no takeover" : " (new lines of the training forest)"),
+      arena);
+  if (!ex.test_second.empty())
+    write_test_table(md, ex, ex.test_second, ex.second_world + " (unseen forest)", arena);
+  if (ex.name == "park")
+    md << "Paper: the pilot flew over 220 m with no failure; in the test area the policy flew "
+          "100 m without a crash.\n\n";
+  if (ex.name == "dense") md << "Paper: the pilot flew ~80 m per failure (all types).\n\n";
+  write_metric_figures(md, out, ex, world);
+  write_policy_figures(md, out, result, ex, world);
+}
+
+// The feature ablation's table, when it ran.
+void write_ablation(std::ostream& md, const ReproduceResult& result) {
+  if (result.ablation.empty()) return;
+  md << "## Feature ablation (" << result.ablation_data << ")\n\n";
+  md << "| removed | held-out imitation loss | change | paper |\n|---|---|---|---|\n";
+  for (const auto& r : result.ablation)
+    md << "| " << r.removed << " | " << num(r.heldout_mse, 5) << " | "
+       << (r.removed == "none" ? "-" : (r.change >= 0 ? "+" : "") + num(100 * r.change, 1) + "%")
+       << " | "
+       << (r.removed == "flow"               ? "+6.5%"
+           : r.removed == "structure_tensor" ? "most important"
+           : r.removed == "laws"             ? "second"
+                                             : "")
+       << " |\n";
+  md << "\n";
+}
+
+// The time per control step of each stage of the spine, over DAgger's flights.
+void write_speed(std::ostream& md, const ReproduceResult& result) {
+  if (result.experiments.empty()) return;
+  md << "## Speed (per control step, this machine)\n\n| experiment | features (ms) | pilots (ms) "
+        "| simulator (ms) |\n|---|---|---|---|\n";
   for (const auto& ex : result.experiments) {
     StageTimes t;
     std::int64_t steps = 0;
@@ -559,9 +607,24 @@ void write_report(const ReproduceResult& result, const std::string& dir,
       md << "| " << ex.name << " | " << num(1e3 * t.features_s / steps, 2) << " | "
          << num(1e3 * t.pilot_s / steps, 2) << " | " << num(1e3 * t.vehicle_s / steps, 2) << " |\n";
   }
-  if (!result.experiments.empty())
-    md << "\nThe paper computed its features at 15 Hz with a GPU for the optical flow.\n";
+  md << "\nThe paper computed its features at 15 Hz with a GPU for the optical flow.\n";
+}
 
+}  // namespace
+
+void write_report(const ReproduceResult& result, const std::string& dir,
+                  const std::function<void(std::string_view)>& progress) {
+  const fs::path out(dir);
+  fs::create_directories(out / "figures");
+  std::ostringstream md;
+  write_title(md, result);
+  for (const auto& ex : result.experiments) {
+    write_experiment(md, out, result, ex);
+    if (progress) progress("report: " + ex.name + " written");
+  }
+  write_ablation(md, result);
+  if (result.beyond) md << beyond_section(*result.beyond, result.beyond_options);
+  write_speed(md, result);
   std::ofstream f(out / "report.md");
   f << md.str();
   if (!f) throw Error((out / "report.md").string() + ": cannot write the report");
