@@ -171,7 +171,29 @@ struct StudioServer::Impl {
             {"recordings", recs}};
   }
 
+  // The routes, one per line; every request passes the security of guard_requests() first.
   void routes() {
+    guard_requests();
+    serve_assets();
+    http.Get("/api/session", handler(&Impl::get_session));
+    http.Get(R"(/api/recordings/(\d+)/frames)", handler(&Impl::get_frames));
+    http.Get(R"(/api/recordings/(\d+)/images/(\d+))", handler(&Impl::get_image));
+    http.Post(R"(/api/recordings/(\d+)/labels)", handler(&Impl::post_labels));
+    http.Get("/api/live/frame", handler(&Impl::get_live_frame));
+    http.Post("/api/live/input", handler(&Impl::post_live_input));
+    answer_errors();
+  }
+
+  // A route's handler from one of the member functions below.
+  using Route = void (Impl::*)(const httplib::Request&, httplib::Response&);
+  httplib::Server::Handler handler(Route route) {
+    return [this, route](const httplib::Request& req, httplib::Response& res) {
+      (this->*route)(req, res);
+    };
+  }
+
+  // The socket options, and the checks before any route: nosniff, then the Host or the token.
+  void guard_requests() {
     // SO_REUSEADDR only: httplib's default adds SO_REUSEPORT, which lets a second studio bind the
     // same port and take half of the page's requests
     http.set_socket_options([](socket_t sock) {
@@ -183,6 +205,10 @@ struct StudioServer::Impl {
       return authorized(req, res) ? httplib::Server::HandlerResponse::Unhandled
                                   : httplib::Server::HandlerResponse::Handled;
     });
+  }
+
+  // The page's files, compiled in; "/" is index.html.
+  void serve_assets() {
     for (const WebAsset& asset : web_assets()) {
       auto serve = [asset](const httplib::Request&, httplib::Response& res) {
         res.set_header("Cache-Control", "no-cache");
@@ -192,111 +218,124 @@ struct StudioServer::Impl {
       http.Get(std::string(asset.path), serve);
       if (asset.path == "/index.html") http.Get("/", serve);
     }
-    http.Get("/api/session", [this](const httplib::Request&, httplib::Response& res) {
-      send_json(res, session_json());
-    });
-    http.Get(R"(/api/recordings/(\d+)/frames)",
-             [this](const httplib::Request& req, httplib::Response& res) {
-               const auto r = recording_of(req, res);
-               if (!r) return;
-               json frames = json::array();
-               for (const FrameView& v : r->views())
-                 frames.push_back({{"segment", v.key.segment_id},
-                                   {"frame", v.key.frame_index},
-                                   {"t", v.time_s},
-                                   {"command", v.command},
-                                   {"policy", optional_json(v.policy_command)},
-                                   {"label", optional_json(v.label)},
-                                   {"intervention", v.intervention},
-                                   {"image", v.has_image}});
-               send_json(res, json{{"frames", frames}});
-             });
-    http.Get(R"(/api/recordings/(\d+)/images/(\d+))",
-             [this](const httplib::Request& req, httplib::Response& res) {
-               const auto r = recording_of(req, res);
-               if (!r) return;
-               const auto i = std::stoll(req.matches[2]);
-               if (i >= r->frames())
-                 return send_error(res, 404, "no frame " + std::to_string(i) + " in " + r->name());
-               const EncodedImage image = r->image(static_cast<std::size_t>(i));
-               if (image.data.empty())
-                 return send_error(res, 404,
-                                   "frame " + std::to_string(i) + " of " + r->name() +
-                                       " has no image (record with --frames jpeg to relabel)");
-               res.set_header("Cache-Control", "private, max-age=3600");
-               res.set_content(reinterpret_cast<const char*>(image.data.data()), image.data.size(),
-                               image.encoding == "png" ? "image/png" : "image/jpeg");
-             });
-    http.Post(R"(/api/recordings/(\d+)/labels)", [this](const httplib::Request& req,
-                                                        httplib::Response& res) {
-      const auto r = recording_of(req, res);
-      if (!r) return;
-      std::vector<std::pair<std::int64_t, double>> labels;
+  }
+
+  // GET /api/session: the labeller, the label source and the recordings.
+  void get_session(const httplib::Request&, httplib::Response& res) {
+    send_json(res, session_json());
+  }
+
+  // GET /api/recordings/ID/frames: every frame's key, time, commands, label and whether it has
+  // an image.
+  void get_frames(const httplib::Request& req, httplib::Response& res) {
+    const auto r = recording_of(req, res);
+    if (!r) return;
+    json frames = json::array();
+    for (const FrameView& v : r->views())
+      frames.push_back({{"segment", v.key.segment_id},
+                        {"frame", v.key.frame_index},
+                        {"t", v.time_s},
+                        {"command", v.command},
+                        {"policy", optional_json(v.policy_command)},
+                        {"label", optional_json(v.label)},
+                        {"intervention", v.intervention},
+                        {"image", v.has_image}});
+    send_json(res, json{{"frames", frames}});
+  }
+
+  // GET /api/recordings/ID/images/I: frame I's image as recorded (PNG or JPEG).
+  void get_image(const httplib::Request& req, httplib::Response& res) {
+    const auto r = recording_of(req, res);
+    if (!r) return;
+    const auto i = std::stoll(req.matches[2]);
+    if (i >= r->frames())
+      return send_error(res, 404, "no frame " + std::to_string(i) + " in " + r->name());
+    const EncodedImage image = r->image(static_cast<std::size_t>(i));
+    if (image.data.empty())
+      return send_error(res, 404,
+                        "frame " + std::to_string(i) + " of " + r->name() +
+                            " has no image (record with --frames jpeg to relabel)");
+    res.set_header("Cache-Control", "private, max-age=3600");
+    res.set_content(reinterpret_cast<const char*>(image.data.data()), image.data.size(),
+                    image.encoding == "png" ? "image/png" : "image/jpeg");
+  }
+
+  // POST /api/recordings/ID/labels {"labels": [[i, value], ...]}: the person's labels, written.
+  void post_labels(const httplib::Request& req, httplib::Response& res) {
+    const auto r = recording_of(req, res);
+    if (!r) return;
+    std::vector<std::pair<std::int64_t, double>> labels;
+    try {
+      const json body = json::parse(req.body);
+      for (const auto& l : body.at("labels")) {
+        if (!l.is_array() || l.size() != 2 || !l[0].is_number_integer() || !l[1].is_number())
+          throw Error("each label is [frame index, value]");
+        labels.emplace_back(l[0].get<std::int64_t>(), l[1].get<double>());
+      }
+    } catch (const std::exception& e) {
+      return send_error(
+          res, 400, std::string("the body must be {\"labels\": [[i, value], ...]}: ") + e.what());
+    }
+    try {
+      const std::int64_t labelled = r->write(labels);
+      send_json(res, json{{"written", labels.size()}, {"labelled", labelled}});
+    } catch (const Error& e) {
+      send_error(res, 400, e.what());
+    }
+  }
+
+  // The flight shown live, or null.
+  LiveView* live_view() const {
+    std::lock_guard lock(mutex);
+    return live;
+  }
+
+  // GET /api/live/frame?after=N: the next step after N as a JPEG, its state in a header; 204
+  // when none came within a second.
+  void get_live_frame(const httplib::Request& req, httplib::Response& res) {
+    LiveView* view = live_view();
+    if (!view) return send_error(res, 404, "no flight is shown live in this session");
+    std::int64_t after = -1;
+    if (req.has_param("after")) {
       try {
-        const json body = json::parse(req.body);
-        for (const auto& l : body.at("labels")) {
-          if (!l.is_array() || l.size() != 2 || !l[0].is_number_integer() || !l[1].is_number())
-            throw Error("each label is [frame index, value]");
-          labels.emplace_back(l[0].get<std::int64_t>(), l[1].get<double>());
-        }
-      } catch (const std::exception& e) {
-        return send_error(
-            res, 400, std::string("the body must be {\"labels\": [[i, value], ...]}: ") + e.what());
+        after = std::stoll(req.get_param_value("after"));
+      } catch (const std::exception&) {
+        return send_error(res, 400, "after must be a step number");
       }
-      try {
-        const std::int64_t labelled = r->write(labels);
-        send_json(res, json{{"written", labels.size()}, {"labelled", labelled}});
-      } catch (const Error& e) {
-        send_error(res, 400, e.what());
-      }
-    });
-    http.Get("/api/live/frame", [this](const httplib::Request& req, httplib::Response& res) {
-      LiveView* view = nullptr;
-      {
-        std::lock_guard lock(mutex);
-        view = live;
-      }
-      if (!view) return send_error(res, 404, "no flight is shown live in this session");
-      std::int64_t after = -1;
-      if (req.has_param("after")) {
-        try {
-          after = std::stoll(req.get_param_value("after"));
-        } catch (const std::exception&) {
-          return send_error(res, 400, "after must be a step number");
-        }
-      }
-      const auto step = view->wait_newer(after, 1.0);
-      if (!step) {
-        res.status = 204;
-        res.set_header("Cache-Control", "no-store");
-        return;
-      }
-      res.set_header("X-Forestpilot-Step", step->json);
+    }
+    const auto step = view->wait_newer(after, 1.0);
+    if (!step) {
+      res.status = 204;
       res.set_header("Cache-Control", "no-store");
-      res.set_content(reinterpret_cast<const char*>(step->jpeg.data()), step->jpeg.size(),
-                      "image/jpeg");
-    });
-    http.Post("/api/live/input", [this](const httplib::Request& req, httplib::Response& res) {
-      LiveView* view = nullptr;
-      {
-        std::lock_guard lock(mutex);
-        view = live;
-      }
-      if (!view) return send_error(res, 404, "no flight is shown live in this session");
-      try {
-        const json body = json::parse(req.body);
-        const double command = body.value("command", 0.0);
-        if (!std::isfinite(command)) throw Error("command must be a finite number");
-        const bool takeover =
-            view->input(command, body.value("takeover", false), body.value("emergency", false),
-                        body.value("land", false));
-        send_json(res, json{{"takeover", takeover}});
-      } catch (const std::exception& e) {
-        send_error(
-            res, 400,
-            std::string("the body must be {\"command\": x, \"takeover\": bool, ...}: ") + e.what());
-      }
-    });
+      return;
+    }
+    res.set_header("X-Forestpilot-Step", step->json);
+    res.set_header("Cache-Control", "no-store");
+    res.set_content(reinterpret_cast<const char*>(step->jpeg.data()), step->jpeg.size(),
+                    "image/jpeg");
+  }
+
+  // POST /api/live/input {"command": x, "takeover": bool, "emergency": bool, "land": bool}: the
+  // person's input to the live flight.
+  void post_live_input(const httplib::Request& req, httplib::Response& res) {
+    LiveView* view = live_view();
+    if (!view) return send_error(res, 404, "no flight is shown live in this session");
+    try {
+      const json body = json::parse(req.body);
+      const double command = body.value("command", 0.0);
+      if (!std::isfinite(command)) throw Error("command must be a finite number");
+      const bool takeover = view->input(command, body.value("takeover", false),
+                                        body.value("emergency", false), body.value("land", false));
+      send_json(res, json{{"takeover", takeover}});
+    } catch (const std::exception& e) {
+      send_error(
+          res, 400,
+          std::string("the body must be {\"command\": x, \"takeover\": bool, ...}: ") + e.what());
+    }
+  }
+
+  // Unknown pages and exceptions of a route answered as JSON errors.
+  void answer_errors() {
     http.set_error_handler([](const httplib::Request& req, httplib::Response& res) {
       if (res.body.empty())
         send_error(res, res.status, "no such page: " + req.path + " (the studio serves /)");
