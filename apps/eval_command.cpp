@@ -101,6 +101,8 @@ void run_evaluate_drone(const EvaluateArgs& a) {
     std::printf("imitation loss vs the emulator's expert: %.4f\n", r.imitation_mse());
   if (!a.out.empty()) {
     nlohmann::json j = {
+        {"format", "forestpilot-drone-evaluation"},
+        {"version", 1},
         {"pilot", name},
         {"vehicle", a.vehicle.vehicle},
         {"distance_m", r.distance_m},

@@ -29,6 +29,11 @@ for path in sys.argv[1:]:
     try:
         with open(path) as file:
             j = json.load(file)
+        # "format" and "version" since version 1; a file without them is of version 1 too
+        if j.get('format', 'forestpilot-evaluation') != 'forestpilot-evaluation':
+            sys.exit(f'{path}: a {j["format"]} file, not an evaluation of forestpilot evaluate --out')
+        if j.get('version', 1) != 1:
+            sys.exit(f'{path}: evaluation file version {j["version"]}; this script reads version 1')
         d += float(j['distance_m'])
         f += int(j['failure_count'])
     except (OSError, ValueError, KeyError, TypeError) as e:

@@ -25,3 +25,7 @@ set_tests_properties(pool_evaluations_none PROPERTIES LABELS eval
   PASS_REGULAR_EXPRESSION "^400 m, 0 failures: none \\[108\\.4, inf\\] m per failure")
 add_test(NAME pool_evaluations_bad_file COMMAND /usr/bin/python3 ${POOL} ${EVALS}/missing.json)
 set_tests_properties(pool_evaluations_bad_file PROPERTIES LABELS eval WILL_FAIL TRUE)
+add_test(NAME pool_evaluations_newer_version
+         COMMAND /usr/bin/python3 ${POOL} ${EVALS}/part-1.json ${EVALS}/newer-version.json)
+set_tests_properties(pool_evaluations_newer_version PROPERTIES LABELS eval
+  PASS_REGULAR_EXPRESSION "newer-version.json: evaluation file version 2; this script reads version 1")

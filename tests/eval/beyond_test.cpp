@@ -141,6 +141,8 @@ TEST(Beyond, TinyRunTestsEveryArmOnTheSameLinesAndWritesWhatItReturns) {
   std::ifstream in(fs::path(o.out_dir) / "beyond" / "evaluation.json");
   ASSERT_TRUE(in.good());
   const auto j = nlohmann::json::parse(in);
+  EXPECT_EQ(j.at("format"), "forestpilot-beyond-evaluation");
+  EXPECT_EQ(j.at("version"), 1);
   ASSERT_EQ(j.at("arms").size(), r.arms.size());
   for (std::size_t i = 0; i < r.arms.size(); ++i) {
     EXPECT_EQ(j["arms"][i].at("arm"), r.arms[i].arm.name);

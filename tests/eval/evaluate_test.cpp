@@ -7,9 +7,11 @@
 #include <cmath>
 #include <limits>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <set>
 
 #include "../dagger/test_worlds.hpp"
+#include "../support/thread_team.hpp"
 #include "forestpilot/core/error.hpp"
 
 namespace forestpilot {
@@ -91,6 +93,32 @@ TEST(Evaluate, SamePilotOnSameLinesGivesIdenticalMetrics) {
   EXPECT_GT(a["trees_passed"].get<int>(), 0);
 }
 
+// The ranks of a job fly their shares of the lines, and rank 0 gathers them (flights, metrics and
+// failure types, by name) into the result of one process.
+TEST(Evaluate, RanksOfAJobGatherTheResultOfOneProcess) {
+  const auto world = sim::World::from_yaml_string(testing::forest_yaml(0.2), 5);
+  EvaluationOptions o = small_options(15.0, {1, 2, 3});
+  o.threads = 1;
+  const EvaluationResult one = evaluate(world, baseline_pilot_factory("straight"), "straight", o);
+  ASSERT_FALSE(one.failure_types.empty());  // failure types go through the message too
+  std::optional<EvaluationResult> gathered;
+  testing::run_thread_team(2, [&](const Team& team) {
+    EvaluationOptions mine = o;
+    mine.team = &team;
+    auto r = evaluate(world, baseline_pilot_factory("straight"), "straight", mine);
+    if (team.leader()) gathered = std::move(r);
+  });
+  ASSERT_TRUE(gathered.has_value());
+  EXPECT_EQ(gathered->failure_types, one.failure_types);
+  ASSERT_EQ(gathered->per_flight.size(), one.per_flight.size());
+  for (std::size_t i = 0; i < one.per_flight.size(); ++i)
+    EXPECT_EQ(nlohmann::json(gathered->per_flight[i]), nlohmann::json(one.per_flight[i])) << i;
+  auto a = one.to_json(), b = gathered->to_json();
+  a.erase("seconds");
+  b.erase("seconds");
+  EXPECT_EQ(b, a);
+}
+
 // Straight flight through a dense forest fails; the expert who knows the whole map fails less,
 // passes trees, and avoids most of them actively.
 TEST(Evaluate, StraightFlightFailsAndTheFullMapExpertFailsLess) {
@@ -126,11 +154,13 @@ TEST(Evaluate, JsonHasTheDocumentedKeysAndAgreesWithTheTotals) {
       evaluate(world, baseline_pilot_factory("straight"), "straight", small_options(20.0, {3}));
   const auto j = r.to_json();
   for (const char* key :
-       {"pilot", "world", "flights", "distance_m", "failures", "failure_count",
+       {"format", "version", "pilot", "world", "flights", "distance_m", "failures", "failure_count",
         "distance_per_failure_m", "distance_per_failure_excluding_fov_and_foliage_m",
         "trees_passed", "metres_per_tree_passed", "actively_avoided_share", "interventions",
         "intervention_share", "imitation_mse", "seconds", "per_flight"})
     EXPECT_TRUE(j.contains(key)) << key;
+  EXPECT_EQ(j["format"], kEvaluationFormat);
+  EXPECT_EQ(j["version"], kEvaluationVersion);
   EXPECT_EQ(j["pilot"], "straight");
   EXPECT_EQ(j["world"], "test-forest");
   int sum = 0;

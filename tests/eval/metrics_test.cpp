@@ -4,6 +4,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <nlohmann/json.hpp>
+
+#include "forestpilot/core/error.hpp"
 
 namespace forestpilot {
 namespace {
@@ -118,6 +121,72 @@ TEST(Metrics, TotalsAddUpAndInterventionsCountFlights) {
   EXPECT_EQ(t.flights, 2);
   EXPECT_DOUBLE_EQ(t.distance_m, 40.0);
   EXPECT_DOUBLE_EQ(t.intervention_share(), 0.5);
+}
+
+// Totals are written and read by name, and a file without a field says which one is missing.
+TEST(Metrics, TotalsRoundTripThroughJsonWithNamedFields) {
+  MetricsTotals t;
+  t.flights = 3;
+  t.distance_m = 123.456789012345;
+  t.failures = {1, 2, 3, 4, 5};
+  t.trees_passed = 17;
+  t.actively_avoided = 9;
+  t.flights_with_intervention = 2;
+  t.interventions = 31;
+  t.steps = 4000;
+  t.strong_steps = 1200;
+  const nlohmann::json j = t;
+  EXPECT_EQ(j.at("distance_m").get<double>(), t.distance_m);
+  EXPECT_EQ(j.at("failures").at("thin tree").get<int>(), 2);
+  EXPECT_EQ(j.at("failures").at("too narrow FOV").get<int>(), 5);
+  EXPECT_EQ(j.at("strong_steps").get<std::int64_t>(), 1200);
+  const auto back = nlohmann::json::parse(j.dump()).get<MetricsTotals>();
+  EXPECT_EQ(back.flights, t.flights);
+  EXPECT_EQ(back.distance_m, t.distance_m);  // bit for bit
+  EXPECT_EQ(back.failures, t.failures);
+  EXPECT_EQ(back.trees_passed, t.trees_passed);
+  EXPECT_EQ(back.actively_avoided, t.actively_avoided);
+  EXPECT_EQ(back.flights_with_intervention, t.flights_with_intervention);
+  EXPECT_EQ(back.interventions, t.interventions);
+  EXPECT_EQ(back.steps, t.steps);
+  EXPECT_EQ(back.strong_steps, t.strong_steps);
+
+  const auto error_of = [](const nlohmann::json& bad) -> std::string {
+    try {
+      (void)bad.get<MetricsTotals>();
+    } catch (const Error& e) {
+      return e.what();
+    }
+    return "no error";
+  };
+  nlohmann::json missing = j;
+  missing.erase("steps");
+  EXPECT_NE(error_of(missing).find("missing field \"steps\""), std::string::npos)
+      << error_of(missing);
+  nlohmann::json no_type = j;
+  no_type["failures"].erase("large tree");
+  EXPECT_NE(error_of(no_type).find("\"large tree\""), std::string::npos) << error_of(no_type);
+  nlohmann::json text = j;
+  text["flights"] = "three";
+  EXPECT_NE(error_of(text).find("\"flights\" must be a number"), std::string::npos)
+      << error_of(text);
+  // the positional form is refused, not misread
+  EXPECT_NE(error_of(nlohmann::json::array({3, 123.4, {1, 2, 3, 4, 5}})).find("named fields"),
+            std::string::npos);
+}
+
+TEST(Metrics, FailureTypesAreReadBackFromTheirNames) {
+  for (int t = 0; t < kFailureTypes; ++t) {
+    const auto type = static_cast<FailureType>(t);
+    EXPECT_EQ(failure_type_from_string(to_string(type)), type);
+  }
+  try {
+    failure_type_from_string("big tree");
+    FAIL() << "read an unknown failure type";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("\"big tree\""), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("\"large tree\""), std::string::npos) << e.what();
+  }
 }
 
 // The exact Poisson interval, against chi-square quantiles from a statistics table:

@@ -212,14 +212,17 @@ TEST(Reproduce, TinyRunWritesEveryFileWithTheNumbersItReturns) {
 
     // evaluation.json: the returned evaluations, number for number
     const auto eval = read_json(out / ex.name / "evaluation.json");
+    EXPECT_EQ(eval.at("format"), "forestpilot-experiment-evaluation");
+    EXPECT_EQ(eval.at("version"), 1);
     EXPECT_EQ(eval.at("experiment"), ex.name);
     EXPECT_EQ(eval.at("world"), ex.world);
     expect_jsons_are(eval.at("per_iteration"), ex.per_iteration);
     expect_jsons_are(eval.at("test"), ex.test);
     if (ex.name == "park") expect_jsons_are(eval.at("test_" + o.worlds.park_test), ex.test_second);
     for (const auto& [key, value] : eval.items())
-      EXPECT_TRUE(key == "experiment" || key == "world" || key == "per_iteration" ||
-                  key == "test" || (ex.name == "park" && key == "test_" + o.worlds.park_test))
+      EXPECT_TRUE(key == "format" || key == "version" || key == "experiment" || key == "world" ||
+                  key == "per_iteration" || key == "test" ||
+                  (ex.name == "park" && key == "test_" + o.worlds.park_test))
           << "unexpected key " << key;
 
     // state.json: DAgger's run, with its options and each stage

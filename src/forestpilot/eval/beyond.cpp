@@ -208,7 +208,10 @@ BeyondReport run_beyond(const BeyondOptions& options,
 
   const Team& team = options.team ? *options.team : solo_team();
   if (team.leader()) {
-    nlohmann::json j = {{"world", options.world}, {"helped", report.helped}};
+    nlohmann::json j = {{"format", "forestpilot-beyond-evaluation"},
+                        {"version", 1},
+                        {"world", options.world},
+                        {"helped", report.helped}};
     for (const auto& r : report.arms) j["arms"].push_back(to_json(r));
     const fs::path path = fs::path(options.out_dir) / "beyond" / "evaluation.json";
     std::ofstream out(path);

@@ -76,26 +76,46 @@ std::vector<RolloutSpec> test_flights(const sim::World& world, const EvaluationO
 
 namespace {
 
-nlohmann::json metrics_json(const MetricsTotals& m) {
-  return {m.flights,          m.distance_m,
-          m.failures,         m.trees_passed,
-          m.actively_avoided, m.flights_with_intervention,
-          m.interventions,    m.steps,
-          m.strong_steps};
+// What a rank sends rank 0 of its share of an evaluation's flights: each flight's result, metrics
+// and failure types, with named fields.
+constexpr const char* kShareFormat = "forestpilot-evaluation-share";
+constexpr int kShareVersion = 1;
+
+std::string share_message(const std::vector<FlightResult>& flights,
+                          const std::vector<MetricsTotals>& per_flight,
+                          const std::vector<std::vector<FailureType>>& types) {
+  nlohmann::json mine = nlohmann::json::array();
+  for (std::size_t i = 0; i < flights.size(); ++i) {
+    nlohmann::json kinds = nlohmann::json::array();
+    for (FailureType t : types[i]) kinds.push_back(to_string(t));
+    mine.push_back({{"flight", forestpilot::to_json(flights[i])},
+                    {"metrics", per_flight[i]},
+                    {"failure_types", kinds}});
+  }
+  return nlohmann::json{{"format", kShareFormat}, {"version", kShareVersion}, {"flights", mine}}
+      .dump();
 }
 
-MetricsTotals metrics_from_json(const nlohmann::json& j) {
-  MetricsTotals m;
-  m.flights = j.at(0);
-  m.distance_m = j.at(1);
-  m.failures = j.at(2);
-  m.trees_passed = j.at(3);
-  m.actively_avoided = j.at(4);
-  m.flights_with_intervention = j.at(5);
-  m.interventions = j.at(6);
-  m.steps = j.at(7);
-  m.strong_steps = j.at(8);
-  return m;
+// Appends the flights of one rank's share message (in flight order).
+void read_share_message(const std::string& text, std::vector<FlightResult>& flights,
+                        std::vector<MetricsTotals>& per_flight,
+                        std::vector<std::vector<FailureType>>& types) {
+  const nlohmann::json j = nlohmann::json::parse(text);
+  if (!j.is_object() || j.value("format", "") != kShareFormat)
+    throw Error("evaluation: a rank's flights are not a message of this forestpilot (format \"" +
+                std::string(kShareFormat) + "\" expected); run every rank with the same build");
+  const int version = j.value("version", 0);
+  if (version != kShareVersion)
+    throw Error("evaluation: a rank's flights are in version " + std::to_string(version) +
+                " of their message, this forestpilot reads version " +
+                std::to_string(kShareVersion) + "; run every rank with the same build");
+  for (const auto& f : j.at("flights")) {
+    flights.push_back(flight_result_from_json(f.at("flight")));
+    per_flight.push_back(f.at("metrics").get<MetricsTotals>());
+    types.emplace_back();
+    for (const auto& t : f.at("failure_types"))
+      types.back().push_back(failure_type_from_string(t.get<std::string>()));
+  }
 }
 
 }  // namespace
@@ -146,26 +166,13 @@ EvaluationResult evaluate(const sim::World& world, const PilotFactory& pilot,
       });
   if (team.size() > 1) {
     // every rank's flights, in flight order, on rank 0
-    nlohmann::json mine = nlohmann::json::array();
-    for (std::size_t i = 0; i < specs.size(); ++i) {
-      nlohmann::json kinds = nlohmann::json::array();
-      for (FailureType t : types[i]) kinds.push_back(static_cast<int>(t));
-      mine.push_back({{"flight", forestpilot::to_json(result.flights[i])},
-                      {"metrics", metrics_json(per_flight[i])},
-                      {"failure_types", kinds}});
-    }
-    const std::vector<std::string> parts = team.gather(mine.dump());
+    const std::vector<std::string> parts =
+        team.gather(share_message(result.flights, per_flight, types));
     if (!team.leader()) return result;
     result.flights.clear();
     per_flight.clear();
     types.clear();
-    for (const auto& part : parts)
-      for (const auto& f : nlohmann::json::parse(part)) {
-        result.flights.push_back(flight_result_from_json(f.at("flight")));
-        per_flight.push_back(metrics_from_json(f.at("metrics")));
-        types.emplace_back();
-        for (int t : f.at("failure_types")) types.back().push_back(static_cast<FailureType>(t));
-      }
+    for (const auto& part : parts) read_share_message(part, result.flights, per_flight, types);
   }
   double sse = 0.0;
   std::int64_t labelled = 0;
@@ -197,7 +204,9 @@ nlohmann::json EvaluationResult::to_json() const {
                             {"interventions", f.interventions},
                             {"goal_reached", flights[i].goal_reached}});
   }
-  return {{"pilot", pilot},
+  return {{"format", kEvaluationFormat},
+          {"version", kEvaluationVersion},
+          {"pilot", pilot},
           {"world", world},
           {"flights", t.flights},
           {"distance_m", t.distance_m},

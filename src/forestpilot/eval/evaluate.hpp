@@ -41,8 +41,12 @@ struct EvaluationResult {
   double imitation_mse = 0.0;              // NaN for the expert
   std::vector<FlightResult> flights;       // trajectories, collisions
   double seconds = 0.0;
+  // The file `evaluate --out` writes (spec/evaluation.md): "format": kEvaluationFormat, "version":
+  // kEvaluationVersion, the totals with named fields and one row per flight.
   nlohmann::json to_json() const;
 };
+inline constexpr const char* kEvaluationFormat = "forestpilot-evaluation";
+inline constexpr int kEvaluationVersion = 1;
 
 // The test lines of `world` for `options` (flight ids 500001...).
 std::vector<RolloutSpec> test_flights(const sim::World& world, const EvaluationOptions& options);

@@ -5,6 +5,9 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <nlohmann/json.hpp>
+
+#include "forestpilot/core/error.hpp"
 
 namespace forestpilot {
 
@@ -22,6 +25,16 @@ std::string to_string(FailureType t) {
       return "too narrow FOV";
   }
   return "?";
+}
+
+FailureType failure_type_from_string(const std::string& name) {
+  std::string known;
+  for (int t = 0; t < kFailureTypes; ++t) {
+    const auto type = static_cast<FailureType>(t);
+    if (to_string(type) == name) return type;
+    known += (t ? ", \"" : "\"") + to_string(type) + "\"";
+  }
+  throw Error("unknown failure type \"" + name + "\"; expected one of " + known);
 }
 
 int MetricsTotals::failure_count() const {
@@ -97,6 +110,55 @@ MetricsTotals& MetricsTotals::operator+=(const MetricsTotals& o) {
   steps += o.steps;
   strong_steps += o.strong_steps;
   return *this;
+}
+
+void to_json(nlohmann::json& j, const MetricsTotals& m) {
+  nlohmann::json failures = nlohmann::json::object();
+  for (int t = 0; t < kFailureTypes; ++t)
+    failures[to_string(static_cast<FailureType>(t))] = m.failures[t];
+  j = {{"flights", m.flights},
+       {"distance_m", m.distance_m},
+       {"failures", failures},
+       {"trees_passed", m.trees_passed},
+       {"actively_avoided", m.actively_avoided},
+       {"flights_with_intervention", m.flights_with_intervention},
+       {"interventions", m.interventions},
+       {"steps", m.steps},
+       {"strong_steps", m.strong_steps}};
+}
+
+namespace {
+
+// Field `key` of the metrics object `j` (`where`: the object's name in the message), or an error
+// naming it.
+template <typename T>
+T metrics_field(const nlohmann::json& j, const std::string& key, const char* where = "metrics") {
+  const auto it = j.find(key);
+  if (it == j.end()) throw Error(std::string(where) + ": missing field \"" + key + "\"");
+  if (!it->is_number())
+    throw Error(std::string(where) + ": \"" + key + "\" must be a number, got " + it->dump());
+  return it->get<T>();
+}
+
+}  // namespace
+
+void from_json(const nlohmann::json& j, MetricsTotals& m) {
+  if (!j.is_object())
+    throw Error(std::string("metrics: expected an object of named fields, got ") + j.type_name());
+  m.flights = metrics_field<int>(j, "flights");
+  m.distance_m = metrics_field<double>(j, "distance_m");
+  const auto failures = j.find("failures");
+  if (failures == j.end() || !failures->is_object())
+    throw Error("metrics: \"failures\" must be an object with a count per failure type");
+  for (int t = 0; t < kFailureTypes; ++t)
+    m.failures[t] =
+        metrics_field<int>(*failures, to_string(static_cast<FailureType>(t)), "metrics: failures");
+  m.trees_passed = metrics_field<int>(j, "trees_passed");
+  m.actively_avoided = metrics_field<int>(j, "actively_avoided");
+  m.flights_with_intervention = metrics_field<int>(j, "flights_with_intervention");
+  m.interventions = metrics_field<std::int64_t>(j, "interventions");
+  m.steps = metrics_field<std::int64_t>(j, "steps");
+  m.strong_steps = metrics_field<std::int64_t>(j, "strong_steps");
 }
 
 void FlightMetrics::close_track(std::int32_t, Track& t) {

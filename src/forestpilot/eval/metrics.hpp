@@ -18,6 +18,7 @@
 
 #include <array>
 #include <cstdint>
+#include <nlohmann/json_fwd.hpp>
 #include <string>
 #include <unordered_map>
 #include <vector>
@@ -30,6 +31,8 @@ namespace forestpilot {
 enum class FailureType { large_tree, thin_tree, leaves_and_branches, other, too_narrow_fov };
 inline constexpr int kFailureTypes = 5;
 std::string to_string(FailureType t);  // "large tree", "thin tree", ...
+// The failure type that to_string names `name`; throws forestpilot::Error for any other name.
+FailureType failure_type_from_string(const std::string& name);
 
 inline constexpr int kVisiblePixels = 20;        // fewer pixels: not visible
 inline constexpr double kFovLookback_s = 1.0;    // visibility window before an impact (s)
@@ -107,6 +110,12 @@ struct MetricsTotals {
   double intervention_share() const;      // of flights
   MetricsTotals& operator+=(const MetricsTotals& o);
 };
+// MetricsTotals as JSON with named fields: {"flights", "distance_m", "failures": {"large tree": n,
+// ... one per failure type}, "trees_passed", "actively_avoided", "flights_with_intervention",
+// "interventions", "steps", "strong_steps"} (nlohmann's to_json / from_json: `json j = totals;`,
+// `j.get<MetricsTotals>()`). from_json throws forestpilot::Error naming a missing or wrong field.
+void to_json(nlohmann::json& j, const MetricsTotals& m);
+void from_json(const nlohmann::json& j, MetricsTotals& m);
 
 class FlightMetrics {
  public:

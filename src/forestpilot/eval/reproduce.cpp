@@ -161,7 +161,10 @@ ExperimentResult run_experiment(const std::string& name, const std::string& worl
   if (!second_world.empty())
     ex.test_second = pilots_on(sim::World::load(second_world, options.seed), false);
 
-  nlohmann::json j = {{"experiment", name}, {"world", world_name}};
+  nlohmann::json j = {{"format", "forestpilot-experiment-evaluation"},
+                      {"version", 1},
+                      {"experiment", name},
+                      {"world", world_name}};
   for (const auto& r : ex.per_iteration) j["per_iteration"].push_back(r.to_json());
   for (const auto& r : ex.test) j["test"].push_back(r.to_json());
   for (const auto& r : ex.test_second) j["test_" + second_world].push_back(r.to_json());
