@@ -132,9 +132,13 @@ struct Renderer::Textures {
   cv::Mat noise_pos, noise_neg;  // 8-bit planes of (H + 64) x 3 (W + 64): |noise| split by sign
 };
 
-Renderer::Renderer(const World& world) : world_(&world) {
-  auto t = std::make_shared<Textures>();
-  Rng rng(world.seed(), "render/textures");
+namespace {
+
+// ---- the textures, built once per world (Renderer::Renderer draws them in this order) ----
+
+// The column textures of the obstacles, each with its blurred copy for distant surfaces.
+void make_column_textures(Renderer::Textures& t, Rng& rng) {
+  using Textures = Renderer::Textures;
   // bark: vertical fissures (ridged noise stretched along z) over fine grain
   {
     auto fiss = fbm(kTexV, kTexU, 24, 10, 3, 0.5, rng);
@@ -142,15 +146,15 @@ Renderer::Renderer(const World& world) : world_(&world) {
     std::vector<float> v(fiss.size());
     for (std::size_t i = 0; i < v.size(); ++i)
       v[i] = 0.65f * (1.f - std::abs(2.f * fiss[i] - 1.f)) + 0.35f * grain[i];
-    t->column[Textures::bark][0] = to_u8(v, 45, 200);
+    t.column[Textures::bark][0] = to_u8(v, 45, 200);
   }
   {
     auto a = fbm(kTexV, kTexU, 48, 8, 4, 0.6, rng);
-    t->column[Textures::leaves][0] = to_u8(a, 40, 215);
+    t.column[Textures::leaves][0] = to_u8(a, 40, 215);
   }
   {
     auto a = fbm(kTexV, kTexU, 16, 4, 2, 0.5, rng);
-    t->column[Textures::metal][0] = to_u8(a, 110, 145);
+    t.column[Textures::metal][0] = to_u8(a, 110, 145);
   }
   {
     auto a = fbm(kTexV, kTexU, 64, 8, 2, 0.5, rng);
@@ -159,80 +163,104 @@ Renderer::Renderer(const World& world) : world_(&world) {
     for (int u = 0; u < kTexU; ++u)
       for (int v = 0; v < kTexV; ++v)
         if ((v % 12) < 3 && u > 8 && u < 56) b[static_cast<std::size_t>(u) * kTexV + v] = 60;
-    t->column[Textures::board][0] = b;
+    t.column[Textures::board][0] = b;
   }
   {
     auto a = fbm(kTexV, kTexU, 64, 16, 4, 0.65, rng);
-    t->column[Textures::rock][0] = to_u8(a, 60, 190);
+    t.column[Textures::rock][0] = to_u8(a, 60, 190);
   }
   {
     auto a = fbm(kTexV, kTexU, 24, 6, 3, 0.5, rng);
     std::vector<float> q(a.size());
     for (std::size_t i = 0; i < a.size(); ++i)
       q[i] = a[i] < 0.4f ? 0.f : (a[i] < 0.5f ? 0.45f : (a[i] < 0.6f ? 0.75f : 1.f));
-    t->column[Textures::camo][0] = unit_to_u8(q, 55, 190);
+    t.column[Textures::camo][0] = unit_to_u8(q, 55, 190);
   }
-  for (int k = 0; k < Textures::kColumns; ++k) t->column[k][1] = blur_v(t->column[k][0], 6);
-  // ground: leaf litter / soil grain, and large patches of grass or moss
-  {
-    std::vector<float> partial;
-    auto g = fbm(kGround, kGround, 16, 16, 5, 0.6, rng, &partial, 2);
-    t->ground_fine = to_u8(g, 50, 200);
-    t->ground_blur = to_u8(partial, 95, 160);
-    auto p = fbm(kPatch, kPatch, 8, 8, 3, 0.5, rng);
-    std::vector<float> q(p.size());
-    for (std::size_t i = 0; i < p.size(); ++i) q[i] = smoothstep(0.4f, 0.6f, p[i]);
-    t->ground_patch = unit_to_u8(q, 0, 255);
-  }
-  // canopy: leaf clumps with sky holes; threshold so that `canopy_coverage` of it is leaves
+  for (int k = 0; k < Textures::kColumns; ++k) t.column[k][1] = blur_v(t.column[k][0], 6);
+}
+
+// The ground: leaf litter / soil grain (and its blurred level), and large patches of grass or moss.
+void make_ground_textures(Renderer::Textures& t, Rng& rng) {
+  std::vector<float> partial;
+  auto g = fbm(kGround, kGround, 16, 16, 5, 0.6, rng, &partial, 2);
+  t.ground_fine = to_u8(g, 50, 200);
+  t.ground_blur = to_u8(partial, 95, 160);
+  auto p = fbm(kPatch, kPatch, 8, 8, 3, 0.5, rng);
+  std::vector<float> q(p.size());
+  for (std::size_t i = 0; i < p.size(); ++i) q[i] = smoothstep(0.4f, 0.6f, p[i]);
+  t.ground_patch = unit_to_u8(q, 0, 255);
+}
+
+// Above: the canopy, leaf clumps with sky holes, thresholded so that `canopy_coverage` of it is
+// leaves; and the clouds, `cloud_cover` of the sky.
+void make_sky_textures(Renderer::Textures& t, Rng& rng, const Appearance& ap) {
   {
     auto c = fbm(kCanopy, kCanopy, 16, 16, 4, 0.55, rng);
-    t->canopy = to_u8(c, 0, 255);
-    std::vector<std::uint8_t> sorted = t->canopy;
+    t.canopy = to_u8(c, 0, 255);
+    std::vector<std::uint8_t> sorted = t.canopy;
     std::sort(sorted.begin(), sorted.end());
-    const double cov = world.params().appearance.canopy_coverage;
+    const double cov = ap.canopy_coverage;
     const auto k = static_cast<std::size_t>(std::clamp(cov, 0.0, 1.0) * (sorted.size() - 1));
-    t->canopy_threshold = cov <= 0.0 ? 0 : (cov >= 1.0 ? 256 : static_cast<int>(sorted[k]));
+    t.canopy_threshold = cov <= 0.0 ? 0 : (cov >= 1.0 ? 256 : static_cast<int>(sorted[k]));
   }
   {
     auto c = fbm(512, 128, 16, 4, 4, 0.55, rng);
-    const float cover = static_cast<float>(world.params().appearance.cloud_cover);
+    const float cover = static_cast<float>(ap.cloud_cover);
     std::vector<float> q(c.size());
     for (std::size_t i = 0; i < c.size(); ++i)
       q[i] = smoothstep(1.f - cover, 1.15f - 0.6f * cover, c[i]);
-    t->clouds = unit_to_u8(q, 0, 255);
+    t.clouds = unit_to_u8(q, 0, 255);
   }
-  const double sd = world.params().camera.noise_stddev;
-  if (sd > 0.0) {
-    const int nh = world.params().camera.height + 64, nw = 3 * (world.params().camera.width + 64);
-    t->noise_pos = cv::Mat::zeros(nh, nw, CV_8UC1);
-    t->noise_neg = cv::Mat::zeros(nh, nw, CV_8UC1);
-    // a table of normal draws spread over the planes by a hash of the position
-    std::vector<int> table(4096);
-    for (auto& v : table)
-      v = static_cast<int>(std::clamp(std::lround(rng.normal() * sd), -100L, 100L));
-    const std::uint64_t salt = rng.next();
-    for (int r = 0; r < nh; ++r) {
-      auto* pp = t->noise_pos.ptr<std::uint8_t>(r);
-      auto* pn = t->noise_neg.ptr<std::uint8_t>(r);
-      for (int c = 0; c < nw; ++c) {
-        std::uint64_t k =
-            (static_cast<std::uint64_t>(r) << 32 | static_cast<std::uint64_t>(c)) ^ salt;
-        k ^= k >> 33;
-        k *= 0xff51afd7ed558ccdULL;
-        k ^= k >> 33;
-        const int v = table[k & 4095];
-        (v >= 0 ? pp : pn)[c] = static_cast<std::uint8_t>(std::abs(v));
-      }
+}
+
+// The sensor noise planes, when the camera has noise: a table of normal draws spread over the
+// planes by a hash of the position, split by sign.
+void make_sensor_noise(Renderer::Textures& t, Rng& rng, const CameraParams& cam) {
+  const double sd = cam.noise_stddev;
+  if (!(sd > 0.0)) return;
+  const int nh = cam.height + 64, nw = 3 * (cam.width + 64);
+  t.noise_pos = cv::Mat::zeros(nh, nw, CV_8UC1);
+  t.noise_neg = cv::Mat::zeros(nh, nw, CV_8UC1);
+  std::vector<int> table(4096);
+  for (auto& v : table)
+    v = static_cast<int>(std::clamp(std::lround(rng.normal() * sd), -100L, 100L));
+  const std::uint64_t salt = rng.next();
+  for (int r = 0; r < nh; ++r) {
+    auto* pp = t.noise_pos.ptr<std::uint8_t>(r);
+    auto* pn = t.noise_neg.ptr<std::uint8_t>(r);
+    for (int c = 0; c < nw; ++c) {
+      std::uint64_t k =
+          (static_cast<std::uint64_t>(r) << 32 | static_cast<std::uint64_t>(c)) ^ salt;
+      k ^= k >> 33;
+      k *= 0xff51afd7ed558ccdULL;
+      k ^= k >> 33;
+      const int v = table[k & 4095];
+      (v >= 0 ? pp : pn)[c] = static_cast<std::uint8_t>(std::abs(v));
     }
   }
+}
+
+// The tallest thing a procedural tile can hold (trees with their crowns), m.
+double tallest_procedural_top_m(const WorldParams& wp) {
+  double top = 0.0;
+  for (const auto& p : wp.populations)
+    top = std::max(top, p.kind == ObstacleKind::tree
+                            ? p.height_max_m + 0.5 * (9.0 * p.radius_max_m + 1.5) + 1.0
+                            : p.height_max_m + p.length_max_m + 1.0);
+  return top;
+}
+
+}  // namespace
+
+Renderer::Renderer(const World& world) : world_(&world) {
+  auto t = std::make_shared<Textures>();
+  Rng rng(world.seed(), "render/textures");
+  make_column_textures(*t, rng);
+  make_ground_textures(*t, rng);
+  make_sky_textures(*t, rng, world.params().appearance);
+  make_sensor_noise(*t, rng, world.params().camera);
   tex_ = std::move(t);
-  // tallest thing a procedural tile can hold (trees with their crowns)
-  for (const auto& p : world.params().populations)
-    max_top_m_ =
-        std::max(max_top_m_, p.kind == ObstacleKind::tree
-                                 ? p.height_max_m + 0.5 * (9.0 * p.radius_max_m + 1.5) + 1.0
-                                 : p.height_max_m + p.length_max_m + 1.0);
+  max_top_m_ = tallest_procedural_top_m(world.params());
 }
 
 std::vector<PinholeView> camera_views(const CameraParams& camera) {
