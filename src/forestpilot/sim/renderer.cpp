@@ -1131,11 +1131,12 @@ void assign_row_owners(const FrameSetup& fs, int c, int lo, int hi) {
   }
 }
 
-// Stage 3, level image: column c, each row from the nearest span that covers it, else from the sky
-// or canopy above the horizon (rows < R0) and the ground below it; runs of rows with the same
-// owner, each shaded by a tight loop.
-void shade_level_column(const FrameSetup& fs, const Backdrop& bd, int c, bool want_depth,
-                        bool want_ids) {
+// Level column c, each row from the nearest span that covers it, else from the sky or canopy above
+// the horizon (rows < R0) and the ground below it; runs of rows with the same owner, each shaded by
+// a tight loop. Inlined into shade_level_image's loop over the columns, so that what the columns
+// share stays in registers (a call per column costs about 1% of a frame).
+[[gnu::always_inline]] inline void shade_level_column(const FrameSetup& fs, const Backdrop& bd,
+                                                      int c, bool want_depth, bool want_ids) {
   int lo = 0, hi = 0;
   if (!sampled_rows(fs, c, lo, hi)) return;
   assign_row_owners(fs, c, lo, hi);
@@ -1250,6 +1251,13 @@ void shade_level_column(const FrameSetup& fs, const Backdrop& bd, int c, bool wa
   }
 }
 
+// Stage 3, level image: every column, with the ground, sky and canopy of this view.
+void shade_level_image(const FrameSetup& fs, const World& world, int scenario, bool want_depth,
+                       bool want_ids) {
+  const Backdrop backdrop = make_backdrop(fs, world, scenario);
+  for (int c = 0; c < fs.NC; ++c) shade_level_column(fs, backdrop, c, want_depth, want_ids);
+}
+
 // Stage 4, pixels: each pixel of the rolled camera image takes the nearest level pixel (16.16
 // fixed point); without roll a camera row is a level row, shifted.
 void rotate_into_camera(const FrameSetup& fs, cv::Mat& frame, cv::Mat* depth_out,
@@ -1353,8 +1361,7 @@ void Renderer::render_pinhole(const CameraPose& pose, const PinholeView& pinhole
   splat_scene(fs, *world_, scenario, max_top_m_);
   // 3. level image, column by column: nearest span per row, else ground or sky
   prepare_level_rows(fs, want_depth, want_ids);
-  const Backdrop backdrop = make_backdrop(fs, *world_, scenario);
-  for (int c = 0; c < fs.NC; ++c) shade_level_column(fs, backdrop, c, want_depth, want_ids);
+  shade_level_image(fs, *world_, scenario, want_depth, want_ids);
   // 4. pixels: the level image rotated by the roll into the camera image
   rotate_into_camera(fs, frame, depth_out, ids_out);
 }
