@@ -29,3 +29,8 @@ set_tests_properties(pool_evaluations_none PROPERTIES LABELS eval TIMEOUT 30 RES
 add_test(NAME pool_evaluations_bad_file COMMAND /usr/bin/python3 ${POOL} ${EVALS}/missing.json)
 set_tests_properties(pool_evaluations_bad_file PROPERTIES LABELS eval WILL_FAIL TRUE TIMEOUT 30
                      RESOURCE_GROUPS "cores:1")
+add_test(NAME pool_evaluations_newer_version
+         COMMAND /usr/bin/python3 ${POOL} ${EVALS}/part-1.json ${EVALS}/newer-version.json)
+set_tests_properties(pool_evaluations_newer_version PROPERTIES LABELS eval TIMEOUT 30
+  RESOURCE_GROUPS "cores:1"
+  PASS_REGULAR_EXPRESSION "newer-version.json: evaluation file version 2; this script reads version 1")
