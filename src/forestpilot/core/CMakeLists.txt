@@ -3,6 +3,7 @@ forestpilot_layer(core
     camera.cpp
     rng.cpp
     team.cpp
+    validity.cpp
   PUBLIC_DEPS
     opencv_core
     nlohmann_json::nlohmann_json
