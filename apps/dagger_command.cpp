@@ -13,6 +13,7 @@
 #include <optional>
 
 #include "apps/commands.hpp"
+#include "apps/option_error.hpp"
 #include "apps/run_options.hpp"
 #include "apps/studio_args.hpp"
 #include "apps/vehicle_args.hpp"
@@ -292,8 +293,16 @@ DaggerOptions dagger_options(const DaggerArgs& a, drivers::PersonAtKeys* person)
     o.camera = drone_camera(drone);
     o.threads = 1;
   }
-  std::string error;
-  if (!o.is_valid(&error)) throw Error("dagger: " + error);
+  static constexpr OptionOfField kOptions[] = {
+      {"iterations", "--iterations"},
+      {"distance_per_iteration_m", "--distance-per-iteration"},
+      {"flights_per_iteration", "--flights"},
+      {"beta", "--beta"},
+      {"label_source", "--label-source"},
+      {"label_fraction", "--label-fraction"},
+      {"threads", "--threads"},
+      {"out_dir", "--out"}};
+  if (const Validity v = o.is_valid(); !v) throw option_error(v.invalid(), kOptions, "dagger");
   return o;
 }
 

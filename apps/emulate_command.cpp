@@ -10,6 +10,7 @@
 #include <thread>
 
 #include "apps/commands.hpp"
+#include "apps/option_error.hpp"
 #include "apps/run_options.hpp"
 #include "apps/vehicle_args.hpp"
 #include "forestpilot/core/error.hpp"
@@ -71,6 +72,16 @@ void run_emulate(const EmulateArgs& a) {
   o.tello_lateral_percent = a.tello_lateral_percent;
   o.ardrone2_lateral_tilt = a.ardrone2_lateral_tilt;
 
+  static constexpr OptionOfField kOptions[] = {
+      {"port", "--port"},
+      {"state_port", "--state-port"},
+      {"video_port", "--video-port"},
+      {"truth_port", "--truth-port"},
+      {"battery_percent", "--battery"},
+      {"battery_drain_per_s", "--battery-drain"},
+      {"tello_lateral_percent", "--tello-lateral-percent"},
+      {"ardrone2_lateral_tilt", "--ardrone2-lateral-tilt"}};
+  if (const Validity v = o.is_valid(); !v) throw option_error(v.invalid(), kOptions, "emulate");
   emulators::Emulator emulator(world, kind, o);
   StopSignals signals;
   std::printf("emulating %s in %s (test line %llu) at %s\n", a.drone.c_str(),

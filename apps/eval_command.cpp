@@ -9,6 +9,7 @@
 #include <opencv2/core/utility.hpp>
 
 #include "apps/commands.hpp"
+#include "apps/option_error.hpp"
 #include "apps/run_options.hpp"
 #include "apps/vehicle_args.hpp"
 #include "forestpilot/cluster/mpi_team.hpp"
@@ -133,8 +134,9 @@ void run_evaluate(const EvaluateArgs& a) {
   eo.rollout.features = a.features.options();
   eo.rollout.expert = a.expert.options();
   eo.team = &process_team();  // under mpirun the ranks share the test lines
-  std::string error;
-  if (!eo.is_valid(&error)) throw Error("evaluate: " + error);
+  static constexpr OptionOfField kOptions[] = {
+      {"distance_m", "--distance"}, {"seeds", "--seeds"}, {"threads", "--threads"}};
+  if (const Validity v = eo.is_valid(); !v) throw option_error(v.invalid(), kOptions, "evaluate");
   const sim::World world = sim::load_world(a.world, a.world_seed, a.view.view());
   std::string name;
   const PilotFactory pilot =
@@ -171,10 +173,9 @@ void run_reproduce(const ReproduceArgs& a) {
   o.threads = a.threads;
   o.team = &process_team();
   if (!a.experiments.empty()) o.experiments = a.experiments;
-  std::string error;
-  if (!o.is_valid(&error))  // name the option of what the options refuse
-    throw Error((error.rfind("unknown experiment", 0) == 0 ? "--experiments: " : "reproduce: ") +
-                error);
+  static constexpr OptionOfField kOptions[] = {
+      {"experiments", "--experiments"}, {"threads", "--threads"}, {"out_dir", "--out"}};
+  if (const Validity v = o.is_valid(); !v) throw option_error(v.invalid(), kOptions, "reproduce");
   progress_line(std::string("reproducing the paper's experiments") + (a.quick ? " (quick)" : "") +
                 " into " + a.out);
   const ReproduceResult r = reproduce(o, progress_line);

@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <filesystem>
 
+#include "apps/option_error.hpp"
 #include "forestpilot/cluster/mpi_team.hpp"
 #include "forestpilot/core/error.hpp"
 #include "forestpilot/pilots/policy_pilot.hpp"
@@ -56,16 +57,13 @@ FeatureOptions FeatureArgs::options() const {
   }
   o.memory_s = memory_s;
   o.lookahead_s = latency_compensation_s;
-  std::string error;
-  if (!o.is_valid(&error)) {
-    const std::string detail = error.substr(error.find(": ") + 2);
-    if (error.rfind("memory_s", 0) == 0)
-      throw Error("--memory: " + detail +
-                  "; give increasing time constants in (0, 60] s, at most 8, e.g. 0.5,2");
-    if (error.rfind("lookahead_s", 0) == 0)
-      throw Error("--latency-compensation: " + detail + "; e.g. 0.1 (the vehicle's latency)");
-    throw Error("features: " + error);
-  }
+  static constexpr OptionOfField kOptions[] = {
+      {"grid_x", "--grid"},
+      {"grid_y", "--grid"},
+      {"memory_s", "--memory",
+       "give increasing time constants in (0, 60] s, at most 8, e.g. 0.5,2"},
+      {"lookahead_s", "--latency-compensation", "e.g. 0.1 (the vehicle's latency)"}};
+  if (const Validity v = o.is_valid(); !v) throw option_error(v.invalid(), kOptions, "features");
   return o;
 }
 
@@ -128,21 +126,15 @@ ExpertOptions ExpertArgs::options() const {
   if (!(o.horizon_s >= shortest))
     throw Error("--expert-horizon must be at least " + std::to_string(shortest).substr(0, 4) +
                 " s (the expert's switch time and takeover lookahead)");
-  std::string error;
-  if (!o.is_valid(&error)) {
-    // name the option, not the field: "memory_s must be >= 0" -> "--expert-memory must be >= 0"
-    static const std::pair<const char*, const char*> kOptionOf[] = {
-        {"memory_s", "--expert-memory"},
-        {"safety_margin_m", "--expert-margin"},
-        {"horizon_s", "--expert-horizon"},
-        {"blend_temperature", "--expert-blend"},
-        {"reaction_delay_s", "--expert-delay"},
-        {"noise_stddev", "--expert-noise"},
-        {"overcorrection_gain", "--expert-overcorrection"}};
-    for (const auto& [field, option] : kOptionOf)
-      if (error.rfind(field, 0) == 0) error = option + error.substr(std::string(field).size());
-    throw Error(error);
-  }
+  // name the option, not the field: "--expert-memory must be >= 0"
+  static constexpr OptionOfField kOptions[] = {{"memory_s", "--expert-memory"},
+                                               {"safety_margin_m", "--expert-margin"},
+                                               {"horizon_s", "--expert-horizon"},
+                                               {"blend_temperature", "--expert-blend"},
+                                               {"reaction_delay_s", "--expert-delay"},
+                                               {"noise_stddev", "--expert-noise"},
+                                               {"overcorrection_gain", "--expert-overcorrection"}};
+  if (const Validity v = o.is_valid(); !v) throw option_error(v.invalid(), kOptions, "expert");
   return o;
 }
 
@@ -247,8 +239,9 @@ RecorderOptions FrameArgs::options() const {
     throw Error(std::string("--frames: ") + e.what());
   }
   o.jpeg_quality = jpeg_quality;
-  std::string error;
-  if (!o.is_valid(&error)) throw Error("--jpeg-quality: " + error);
+  static constexpr OptionOfField kOptions[] = {{"frames", "--frames"},
+                                               {"jpeg_quality", "--jpeg-quality"}};
+  if (const Validity v = o.is_valid(); !v) throw option_error(v.invalid(), kOptions, "recording");
   return o;
 }
 

@@ -3,6 +3,7 @@
 #include <cstdio>
 #include <cstdlib>
 
+#include "apps/option_error.hpp"
 #include "forestpilot/core/error.hpp"
 
 namespace forestpilot::app {
@@ -31,8 +32,10 @@ studio::StudioOptions StudioArgs::options() const {
     o.labeller = user && *user ? user : "person";
   }
   o.slowdown = slowdown;
-  std::string error;
-  if (!o.is_valid(&error)) throw Error("studio options: " + error);
+  static constexpr OptionOfField kOptions[] = {{"labeller", "--labeller"},
+                                               {"slowdown", "--slowdown"}};
+  if (const Validity v = o.is_valid(); !v)
+    throw option_error(v.invalid(), kOptions, "studio options");
   return o;
 }
 

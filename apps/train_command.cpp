@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "apps/commands.hpp"
+#include "apps/option_error.hpp"
 #include "apps/run_options.hpp"
 #include "forestpilot/cluster/mpi_team.hpp"
 #include "forestpilot/core/error.hpp"
@@ -57,8 +58,9 @@ void run_train(const TrainArgs& a) {
     options.statistics.precision = BatchPrecision::kFloat64;
   else if (a.precision != "float32")
     throw Error("--precision '" + a.precision + "': expected float32 or float64");
-  std::string why;
-  if (!options.is_valid(&why)) throw Error("train: " + why);
+  static constexpr OptionOfField kOptions[] = {{"lambda", "--lambda"},
+                                               {"heldout_fraction", "--heldout-fraction"}};
+  if (const Validity v = options.is_valid(); !v) throw option_error(v.invalid(), kOptions, "train");
 
   // progress on stderr, the summary on stdout
   const auto log = std::make_shared<spdlog::logger>(

@@ -4,6 +4,7 @@
 
 #include <csignal>
 
+#include "apps/option_error.hpp"
 #include "forestpilot/core/error.hpp"
 
 namespace forestpilot::app {
@@ -83,8 +84,11 @@ DroneFlightOptions VehicleArgs::options(int width, int height,
   o.ardrone2.lateral_tilt = ardrone2_lateral_tilt;
   if (!(max_time_s > 0)) throw Error("--max-time must be positive (s)");
   o.max_time_s = max_time_s;
-  std::string error;
-  if (!o.drone.is_valid(&error)) throw Error("--vehicle " + vehicle + ": " + error);
+  static constexpr OptionOfField kOptions[] = {
+      {"link_timeout_s", "--connect-timeout"},
+      {"failsafe.battery_land_percent", "--battery-land", "e.g. 20 (0: off)"}};
+  if (const Validity v = o.drone.is_valid(); !v)
+    throw option_error(v.invalid(), kOptions, "--vehicle " + vehicle);
   if (!(tello_lateral_percent > 0 && tello_lateral_percent <= 100))
     throw Error("--tello-lateral-percent must be in (0, 100]");
   if (!(ardrone2_lateral_tilt > 0 && ardrone2_lateral_tilt <= 1))

@@ -103,8 +103,7 @@ FeatureOptions feature_options(std::pair<int, int> grid, const std::string& flow
   o.grid_x = grid.first;
   o.grid_y = grid.second;
   o.flow_method = parse_flow_method(flow, "flow");
-  std::string why;
-  if (!o.is_valid(&why)) throw Error("grid: " + why);
+  if (const Validity v = o.is_valid(); !v) throw Error("grid: " + v.message());
   return o;
 }
 
@@ -496,8 +495,7 @@ py::dict train(const std::vector<std::string>& recordings, const std::string& ou
                const std::vector<int>& iterations) {
   TrainerOptions options;
   options.lambda = lambda;
-  std::string why;
-  if (!options.is_valid(&why)) throw Error("train: " + why);
+  if (const Validity v = options.is_valid(); !v) throw Error("train: " + v.message());
   SampleFilter filter;
   filter.iterations = iterations;
   filter.label_source = label_source;
@@ -528,8 +526,7 @@ py::dict fit(const py::array& features, const py::array& labels, const py::array
                           " values, one per row of features");
   TrainerOptions options;
   options.lambda = lambda;
-  std::string why;
-  if (!options.is_valid(&why)) throw Error("fit: " + why);
+  if (const Validity v = options.is_valid(); !v) throw Error("fit: " + v.message());
   std::vector<int> flight_of(static_cast<std::size_t>(n));
   std::vector<FlightInfo> infos;
   std::map<std::int64_t, int> index;

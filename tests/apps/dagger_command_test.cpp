@@ -236,10 +236,10 @@ TEST_F(DaggerCommand, BadBeyondOptionsNameTheOptionAndTheFix) {
     EXPECT_NE(r.output.find(words), std::string::npos) << args << "\n" << r.output;
     EXPECT_FALSE(std::filesystem::exists(path("run"))) << args;
   };
-  expect_error("dagger", "--memory 2,0.5", "--memory: the time constants must be increasing");
-  expect_error("dagger", "--memory 0", "--memory: time constant");
+  expect_error("dagger", "--memory 2,0.5", "--memory must be increasing");
+  expect_error("dagger", "--memory 0", "--memory must be in (0, 60] s");
   expect_error("fly", "--pilot expert --memory 90", "in (0, 60] s");
-  expect_error("dagger", "--latency-compensation 3", "--latency-compensation: ");
+  expect_error("dagger", "--latency-compensation 3", "--latency-compensation must be in [0, 1] s");
   expect_error("dagger", "--wide-view 200", "--wide-view 200");
   expect_error("dagger", "--wide-view 150 --wide-view-cameras 7", "--wide-view-cameras 7");
   expect_error("fly", "--pilot expert --wide-view 150 --vehicle tello://127.0.0.1:1",

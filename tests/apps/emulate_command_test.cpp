@@ -122,6 +122,18 @@ TEST_F(EmulateCommand, BadDroneOptionsAreNamed) {
   r = run_forestpilot("emulate tello --fault video@x --seconds 1");
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.output.find("--fault video@x"), std::string::npos) << r.output;
+  // a value the options refuse is said of the option that sets it, also for a field of a struct
+  // within them (the drone's failsafe.battery_land_percent)
+  r = run_forestpilot(
+      "fly --vehicle tello://127.0.0.1:1 --pilot expert --keys off --battery-land " +
+      std::string("150 --out ") + dir_.path("z.db"));
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("--battery-land must be in [0, 100)"), std::string::npos) << r.output;
+  EXPECT_EQ(r.output.find("battery_land_percent"), std::string::npos) << r.output;
+  EXPECT_FALSE(std::filesystem::exists(dir_.path("z.db")));
+  r = run_forestpilot("emulate tello" + world() + " --battery 150 --seconds 1");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("--battery must be in (0, 100] %"), std::string::npos) << r.output;
   // an unreachable drone: nothing takes off, the error says what did not answer
   r = run_forestpilot("fly --vehicle 'tello://127.0.0.1:" + std::to_string(free_port()) +
                       "?state=" + std::to_string(free_port()) + "&video=" +

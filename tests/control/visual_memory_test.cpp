@@ -91,19 +91,17 @@ TEST(VisualMemory, WithoutMemoryGroupsItWritesNothing) {
 
 TEST(FeatureOptions, BeyondThePaperOptionsAreChecked) {
   FeatureOptions o;
-  std::string error;
-  EXPECT_TRUE(o.is_valid(&error));
+  EXPECT_TRUE(o.is_valid());
   o.memory_s = {2.0, 0.5};
-  EXPECT_FALSE(o.is_valid(&error));
-  EXPECT_NE(error.find("increasing"), std::string::npos);
+  EXPECT_EQ(o.is_valid().message(),
+            "memory_s must be increasing (the shortest time constant first)");
   o.memory_s = {-1.0};
-  EXPECT_FALSE(o.is_valid(&error));
+  EXPECT_EQ(o.is_valid().message(), "memory_s must be in (0, 60] s (got -1.000000 s)");
   o.memory_s = {0.5};
   o.lookahead_s = 2.0;
-  EXPECT_FALSE(o.is_valid(&error));
-  EXPECT_NE(error.find("lookahead_s"), std::string::npos);
+  EXPECT_EQ(o.is_valid().message(), "lookahead_s must be in [0, 1] s (got 2.000000 s)");
   o.lookahead_s = 0.1;
-  EXPECT_TRUE(o.is_valid(&error));
+  EXPECT_TRUE(o.is_valid());
   // the names carry the exact seconds
   EXPECT_EQ(seconds_group_name(kMemoryPrefix, 0.25), "memory_0.25s");
   EXPECT_EQ(seconds_of_group("memory_0.25s", kMemoryPrefix), 0.25);

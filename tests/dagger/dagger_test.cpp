@@ -539,19 +539,21 @@ TEST(Dagger, TrainingLinesNeverReachTheTestArea) {
 TEST(Dagger, InvalidOptionsNameTheField) {
   DaggerOptions o;
   o.out_dir = "x";
-  std::string why;
-  EXPECT_TRUE(o.is_valid(&why)) << why;
+  EXPECT_TRUE(o.is_valid()) << o.is_valid().message();
   o.iterations = 0;
-  EXPECT_FALSE(o.is_valid(&why));
-  EXPECT_NE(why.find("iterations"), std::string::npos);
+  EXPECT_EQ(o.is_valid().message(), "iterations must be at least 1");
   o = DaggerOptions{};
   o.out_dir = "x";
   o.beta = {0.5, 1.5};
-  EXPECT_FALSE(o.is_valid(&why));
-  EXPECT_NE(why.find("beta"), std::string::npos);
+  EXPECT_EQ(o.is_valid().message(), "beta must be in [0, 1] (every iteration's)");
+  // a nested struct's field comes with its path
+  o.beta = {};
+  o.rollout.features.memory_s = {2.0, 0.5};
+  const Validity nested = o.is_valid();
+  ASSERT_FALSE(nested);
+  EXPECT_EQ(nested.invalid().field, "rollout.features.memory_s");
   o = DaggerOptions{};
-  EXPECT_FALSE(o.is_valid(&why));
-  EXPECT_NE(why.find("out_dir"), std::string::npos);
+  EXPECT_EQ(o.is_valid().message(), "out_dir must be given");
   EXPECT_THROW(run_dagger(o), Error);
 }
 

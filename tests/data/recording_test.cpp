@@ -295,12 +295,11 @@ TEST(Recording, FrameEncodingAndOptionsNameTheirChoices) {
     EXPECT_NE(m.find("'gif'"), std::string::npos) << m;
     EXPECT_NE(m.find("none, png or jpeg"), std::string::npos) << m;
   }
-  std::string why;
-  EXPECT_TRUE(RecorderOptions{}.is_valid(&why));
-  EXPECT_FALSE((RecorderOptions{.jpeg_quality = 101}.is_valid(&why)));
-  EXPECT_NE(why.find("jpeg_quality"), std::string::npos) << why;
-  EXPECT_FALSE((RecorderOptions{.png_compression = -1}.is_valid(&why)));
-  EXPECT_NE(why.find("png_compression"), std::string::npos) << why;
+  EXPECT_TRUE(RecorderOptions{}.is_valid());
+  EXPECT_EQ((RecorderOptions{.jpeg_quality = 101}.is_valid().message()),
+            "jpeg_quality must be in 0..100 (got 101)");
+  EXPECT_EQ((RecorderOptions{.png_compression = -1}.is_valid().message()),
+            "png_compression must be in 0..9 (got -1)");
   EXPECT_THROW(Recorder(fresh_path("bad-options"), tiny_layout(), {}, {.jpeg_quality = 101}),
                Error);
 }

@@ -57,10 +57,8 @@ TEST(Beyond, EachArmChangesOneThingAgainstThePaper) {
   EXPECT_EQ(arm_named(arms, "boosted").learner, "boosted");
   EXPECT_EQ(arm_named(arms, "boosted").features.layout(), paper.features.layout());
   EXPECT_TRUE(arm_named(arms, "latency").features.layout().has_group("ahead_drift_0.1s"));
-  for (const auto& a : arms) {
-    std::string why;
-    EXPECT_TRUE(a.features.is_valid(&why)) << a.name << ": " << why;
-  }
+  for (const auto& a : arms)
+    EXPECT_TRUE(a.features.is_valid()) << a.name << ": " << a.features.is_valid().message();
 }
 
 TEST(Beyond, TheCombinationTakesWhatHelpedOrEverything) {
@@ -85,13 +83,11 @@ TEST(Beyond, TheCombinationTakesWhatHelpedOrEverything) {
 
 TEST(Beyond, OptionsAreChecked) {
   BeyondOptions o;
-  std::string why;
-  EXPECT_FALSE(o.is_valid(&why));  // no out_dir
+  EXPECT_EQ(o.is_valid().message(), "out_dir must be given");
   o.out_dir = "x";
-  EXPECT_TRUE(o.is_valid(&why)) << why;
+  EXPECT_TRUE(o.is_valid()) << o.is_valid().message();
   o.test_lines = 0;
-  EXPECT_FALSE(o.is_valid(&why));
-  EXPECT_NE(why.find("test_lines"), std::string::npos);
+  EXPECT_EQ(o.is_valid().message(), "test_lines must be at least 1");
   EXPECT_THROW(run_beyond(o), Error);
 }
 

@@ -39,13 +39,10 @@ TEST(Evaluate, TestLinesAreFarFromTrainingAndDistinctPerSeed) {
   }
   EXPECT_EQ(lines.size(), 6u);
   o.seeds = {};
-  std::string why;
-  EXPECT_FALSE(o.is_valid(&why));
-  EXPECT_NE(why.find("seeds"), std::string::npos) << why;
+  EXPECT_EQ(o.is_valid().message(), "seeds must not be empty");
   o = small_options(40.0, {1});
   o.rollout.render_ids = false;
-  EXPECT_FALSE(o.is_valid(&why));
-  EXPECT_NE(why.find("render_ids"), std::string::npos) << why;
+  EXPECT_EQ(o.is_valid().message(), "rollout.render_ids must be on (visibility metrics)");
   EXPECT_THROW(evaluate(world, baseline_pilot_factory("straight"), "straight", o), Error);
 }
 

@@ -127,31 +127,27 @@ TEST(Reproduce, OptionsNameTheOffendingField) {
   TempDir dir("reproduce_options");
   ReproduceOptions o;
   o.out_dir = dir.path("run");
-  std::string why;
-  EXPECT_TRUE(o.is_valid(&why)) << why;
+  EXPECT_TRUE(o.is_valid()) << o.is_valid().message();
   o.scale = tiny_scale();
-  EXPECT_TRUE(o.is_valid(&why)) << why;
+  EXPECT_TRUE(o.is_valid()) << o.is_valid().message();
+  const auto field_of = [](const Validity& v) { return v ? std::string() : v.invalid().field; };
   o.scale->arena_test_rounds = 0;
-  EXPECT_FALSE(o.is_valid(&why));
-  EXPECT_NE(why.find("scale.arena_test_rounds"), std::string::npos) << why;
+  EXPECT_EQ(field_of(o.is_valid()), "scale.arena_test_rounds");
   EXPECT_THROW(reproduce(o), Error);
   EXPECT_FALSE(fs::exists(o.out_dir));  // refused before anything is written
   o.scale = tiny_scale();
   o.scale->park_test_m = 0.0;
-  EXPECT_FALSE(o.is_valid(&why));
-  EXPECT_NE(why.find("scale.park_test_m"), std::string::npos) << why;
+  EXPECT_EQ(field_of(o.is_valid()), "scale.park_test_m");
   o.scale = tiny_scale();
   o.scale->grid_y = 0;
-  EXPECT_FALSE(o.is_valid(&why));
-  EXPECT_NE(why.find("grid"), std::string::npos) << why;
+  EXPECT_EQ(field_of(o.is_valid()), "scale.grid_y");
   o.scale = tiny_scale();
   o.worlds.park_test = "";
-  EXPECT_FALSE(o.is_valid(&why));
-  EXPECT_NE(why.find("worlds"), std::string::npos) << why;
+  EXPECT_EQ(o.is_valid().message(), "worlds.park_test must be named (a preset or a .yaml file)");
   o.worlds = {};
   o.experiments = {"arena", "bogus"};
-  EXPECT_FALSE(o.is_valid(&why));
-  EXPECT_NE(why.find("bogus"), std::string::npos) << why;
+  EXPECT_EQ(field_of(o.is_valid()), "experiments");
+  EXPECT_NE(o.is_valid().message().find("'bogus'"), std::string::npos) << o.is_valid().message();
 
   // the arena experiment needs an arena world
   const std::string park = dir.path("park.yaml");

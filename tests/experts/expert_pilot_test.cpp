@@ -82,24 +82,19 @@ FlightResult fly(sim::SimVehicle& v, ExpertPilot& expert, int steps, double at_x
 }
 
 TEST(ExpertOptions, ValidationNamesTheField) {
-  std::string err;
-  EXPECT_TRUE(ExpertOptions{}.is_valid(&err));
+  EXPECT_TRUE(ExpertOptions{}.is_valid());
   ExpertOptions o;
   o.command_levels = 10;
-  EXPECT_FALSE(o.is_valid(&err));
-  EXPECT_NE(err.find("command_levels"), std::string::npos);
+  EXPECT_EQ(o.is_valid().message(), "command_levels must be odd and in [3, 41]");
   o = {};
   o.blend_temperature = -0.1;
-  EXPECT_FALSE(o.is_valid(&err));
-  EXPECT_NE(err.find("blend_temperature"), std::string::npos);
+  EXPECT_EQ(o.is_valid().message(), "blend_temperature must be in [0, 100]");
   o = {};
   o.switch_s = 3.0;  // beyond the horizon
-  EXPECT_FALSE(o.is_valid(&err));
-  EXPECT_NE(err.find("switch_s"), std::string::npos);
+  EXPECT_EQ(o.is_valid().message(), "switch_s must be in (0, horizon_s]");
   o = {};
   o.overcorrection_gain = 0.0;
-  EXPECT_FALSE(o.is_valid(&err));
-  EXPECT_NE(err.find("overcorrection_gain"), std::string::npos);
+  EXPECT_EQ(o.is_valid().message(), "overcorrection_gain must be in (0, 10]");
   const sim::World world = test_world({});
   sim::SimVehicle v(world, fast());
   EXPECT_THROW(ExpertPilot(v, o), Error);

@@ -98,9 +98,8 @@ TEST(SufficientStatistics, PairSharesOneMatrixWithoutMixingTheTwoSets) {
 }
 
 TEST(SufficientStatistics, RejectsBadOptions) {
-  std::string why;
-  EXPECT_FALSE(StatisticsOptions{.batch_size = 0}.is_valid(&why));
-  EXPECT_NE(why.find("batch_size"), std::string::npos);
+  EXPECT_EQ(StatisticsOptions{.batch_size = 0}.is_valid().message(),
+            "batch_size must be at least 1 (got 0)");
 }
 
 }  // namespace

@@ -177,9 +177,10 @@ TEST(RidgeTrainer, BadInputIsAClearError) {
   EXPECT_THROW(trainer.add(0, std::vector<float>(14, 0.0f), 0.0), Error);
   TrainerOptions bad;
   bad.heldout_fraction = 0.0;
-  std::string why;
-  EXPECT_FALSE(bad.is_valid(&why));
-  EXPECT_NE(why.find("heldout_fraction"), std::string::npos);
+  EXPECT_EQ(bad.is_valid().message(), "heldout_fraction must be in (0, 0.5] (got 0)");
+  bad = {};
+  bad.statistics.batch_size = 0;  // the nested struct's field, with its path
+  EXPECT_EQ(bad.is_valid().message(), "statistics.batch_size must be at least 1 (got 0)");
 }
 
 }  // namespace

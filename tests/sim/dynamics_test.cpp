@@ -20,11 +20,9 @@ VehicleParams fast_params() {
 
 TEST(Dynamics, ParamsValidationNamesTheField) {
   VehicleParams p;
-  std::string err;
-  EXPECT_TRUE(p.is_valid(&err));
+  EXPECT_TRUE(p.is_valid());
   p.lateral_tau_s = -1.0;
-  EXPECT_FALSE(p.is_valid(&err));
-  EXPECT_NE(err.find("lateral_tau_s"), std::string::npos);
+  EXPECT_EQ(p.is_valid().message(), "lateral_tau_s must be > 0");
 }
 
 TEST(Dynamics, LateralVelocityIsAFirstOrderLag) {

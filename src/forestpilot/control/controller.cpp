@@ -7,15 +7,11 @@
 
 namespace forestpilot {
 
-bool FlightOptions::is_valid(std::string* error) const {
-  auto fail = [&](const std::string& m) {
-    if (error) *error = m;
-    return false;
-  };
-  if (!(max_time_s > 0)) return fail("max_time_s must be positive");
-  if (!(beta >= 0 && beta <= 1)) return fail("beta must be in [0, 1]");
-  if (!(stall_timeout_s > 0)) return fail("stall_timeout_s must be positive");
-  return true;
+Validity FlightOptions::is_valid() const {
+  if (!(max_time_s > 0)) return Invalid{"max_time_s", "must be positive"};
+  if (!(beta >= 0 && beta <= 1)) return Invalid{"beta", "must be in [0, 1]"};
+  if (!(stall_timeout_s > 0)) return Invalid{"stall_timeout_s", "must be positive"};
+  return {};
 }
 
 SpineFeatures::SpineFeatures(FeatureExtractor& extractor)
@@ -129,8 +125,7 @@ FlightSummary run_loop(Vehicle& vehicle, FeatureExtractor& extractor, Pilot& pil
 
 FlightSummary fly(Vehicle& vehicle, FeatureExtractor& extractor, Pilot& pilot, Pilot* labeller,
                   SafetyMonitor* monitor, FlightObserver* observer, const FlightOptions& options) {
-  std::string error;
-  if (!options.is_valid(&error)) throw Error("flight options: " + error);
+  if (const Validity v = options.is_valid(); !v) throw Error("flight options: " + v.message());
   FlightSummary summary;
   try {
     summary = run_loop(vehicle, extractor, pilot, labeller, monitor, observer, options);

@@ -31,6 +31,7 @@
 #include "forestpilot/control/vehicle.hpp"
 #include "forestpilot/control/visual_memory.hpp"
 #include "forestpilot/core/rng.hpp"
+#include "forestpilot/core/validity.hpp"
 #include "forestpilot/vision/feature_extractor.hpp"
 
 namespace forestpilot {
@@ -81,7 +82,7 @@ struct FlightOptions {
   // A command ready later than this after its observation (on the vehicle's clock) is stale: the
   // vehicle hovers instead. Never happens in the simulator, whose clock waits for the loop.
   double stall_timeout_s = 0.25;
-  bool is_valid(std::string* error) const;
+  Validity is_valid() const;
 };
 
 struct StageTimes {

@@ -242,31 +242,27 @@ void check_shared_directory(const DaggerOptions& options) {
 
 }  // namespace
 
-bool DaggerOptions::is_valid(std::string* error) const {
-  auto fail = [&](const std::string& m) {
-    if (error) *error = m;
-    return false;
-  };
-  if (iterations < 1) return fail("iterations must be at least 1");
-  if (!(distance_per_iteration_m > 0)) return fail("distance_per_iteration_m must be positive");
-  if (flights_per_iteration < 1) return fail("flights_per_iteration must be at least 1");
-  if (validation_distance_m < 0) return fail("validation_distance_m must be >= 0");
+Validity DaggerOptions::is_valid() const {
+  if (iterations < 1) return Invalid{"iterations", "must be at least 1"};
+  if (!(distance_per_iteration_m > 0))
+    return Invalid{"distance_per_iteration_m", "must be positive"};
+  if (flights_per_iteration < 1) return Invalid{"flights_per_iteration", "must be at least 1"};
+  if (validation_distance_m < 0) return Invalid{"validation_distance_m", "must be >= 0"};
   for (double b : beta)
-    if (!(b >= 0 && b <= 1)) return fail("every beta must be in [0, 1]");
-  if (threads < 1) return fail("threads must be at least 1");
-  if (out_dir.empty()) return fail("out_dir must be given");
-  if (label_source.empty()) return fail("label_source must not be empty");
-  if (!(label_fraction > 0 && label_fraction <= 1)) return fail("label_fraction must be in (0, 1]");
-  std::string why;
-  if (!rollout.is_valid(&why)) return fail("rollout: " + why);
-  if (!recording.is_valid(&why)) return fail("recording: " + why);
+    if (!(b >= 0 && b <= 1)) return Invalid{"beta", "must be in [0, 1] (every iteration's)"};
+  if (threads < 1) return Invalid{"threads", "must be at least 1"};
+  if (out_dir.empty()) return Invalid{"out_dir", "must be given"};
+  if (label_source.empty()) return Invalid{"label_source", "must not be empty"};
+  if (!(label_fraction > 0 && label_fraction <= 1))
+    return Invalid{"label_fraction", "must be in (0, 1]"};
+  if (const Validity v = rollout.is_valid(); !v) return v.within("rollout");
+  if (const Validity v = recording.is_valid(); !v) return v.within("recording");
   if (team && team->size() > 1 && runner)
-    return fail("a drone flies in one process: start the run without mpirun");
+    return Invalid{"team", "must be one process when a drone flies: start the run without mpirun"};
   if (team && team->size() > 1 && label_source != "expert")
-    return fail("labels of '" + label_source +
-                "' are written in one process (a person relabels in the studio): start the run "
-                "without mpirun");
-  return true;
+    return Invalid{"team", "must be one process for labels of '" + label_source +
+                               "' (a person relabels in the studio): start the run without mpirun"};
+  return {};
 }
 
 RecorderOptions DaggerOptions::default_recording() {
@@ -376,8 +372,7 @@ std::string pending_stage(const nlohmann::json& state, int it) {
 }  // namespace
 
 DaggerSummary run_dagger(const DaggerOptions& given, const ProgressFn& progress) {
-  std::string error;
-  if (!given.is_valid(&error)) throw Error("dagger options: " + error);
+  if (const Validity v = given.is_valid(); !v) throw Error("dagger options: " + v.message());
   DaggerOptions options = given;
   if (!options.learner) options.learner = std::make_shared<RidgeLearner>();
   Stopwatch total;
@@ -554,8 +549,8 @@ DaggerSummary run_dagger(const DaggerOptions& given, const ProgressFn& progress)
 
 DaggerSummary run_behaviour_cloning(const DaggerOptions& given, std::int64_t frames,
                                     const ProgressFn& progress) {
-  std::string error;
-  if (!given.is_valid(&error)) throw Error("behaviour cloning options: " + error);
+  if (const Validity v = given.is_valid(); !v)
+    throw Error("behaviour cloning options: " + v.message());
   if (frames < 1) throw Error("behaviour cloning needs a positive number of frames");
   DaggerOptions options = given;
   if (!options.learner) options.learner = std::make_shared<RidgeLearner>();

@@ -37,6 +37,7 @@
 
 #include "forestpilot/core/progress.hpp"
 #include "forestpilot/core/team.hpp"
+#include "forestpilot/core/validity.hpp"
 #include "forestpilot/dagger/rollout.hpp"
 #include "forestpilot/data/recording.hpp"
 #include "forestpilot/learning/learner.hpp"
@@ -70,7 +71,7 @@ struct DaggerOptions {
   // The processes of the run (core/team.hpp): null = this one alone. Every rank calls run_dagger
   // with the same options; the summary is complete on rank 0.
   const Team* team = nullptr;
-  bool is_valid(std::string* error) const;
+  Validity is_valid() const;
   // JPEG frames (quality 90) at the camera size: what a person needs to relabel a flight.
   static RecorderOptions default_recording();
 };

@@ -10,21 +10,17 @@
 
 namespace forestpilot {
 
-bool RolloutOptions::is_valid(std::string* error) const {
-  auto fail = [&](const std::string& m) {
-    if (error) *error = m;
-    return false;
-  };
-  std::string why;
-  if (!features.is_valid(&why)) return fail("features: " + why);
-  if (!expert.is_valid(&why)) return fail("expert: " + why);
-  if (!(beta >= 0 && beta <= 1)) return fail("beta must be in [0, 1]");
-  if (safety_takeover && !label) return fail("safety_takeover needs label (the expert's command)");
-  if (label_source.empty()) return fail("label_source must not be empty");
-  if (!(pace >= 0 && std::isfinite(pace))) return fail("pace must be >= 0 (1 = real time)");
+Validity RolloutOptions::is_valid() const {
+  if (const Validity v = features.is_valid(); !v) return v.within("features");
+  if (const Validity v = expert.is_valid(); !v) return v.within("expert");
+  if (!(beta >= 0 && beta <= 1)) return Invalid{"beta", "must be in [0, 1]"};
+  if (safety_takeover && !label)
+    return Invalid{"safety_takeover", "needs label (the expert's command)"};
+  if (label_source.empty()) return Invalid{"label_source", "must not be empty"};
+  if (!(pace >= 0 && std::isfinite(pace))) return Invalid{"pace", "must be >= 0 (1 = real time)"};
   if (person && safety_takeover)
-    return fail("a person watching is the safety monitor; turn safety_takeover off");
-  return true;
+    return Invalid{"safety_takeover", "must be off: a person watching is the safety monitor"};
+  return {};
 }
 
 double FlightResult::imitation_mse() const {
@@ -121,8 +117,7 @@ FlightResult run_rollout(const sim::World& world, std::shared_ptr<const sim::Ren
                          const RolloutSpec& spec, const RolloutOptions& options,
                          SharedRecorder recorder, FlightObserver* extra,
                          const ObserverFactory& make_extra, std::size_t index) {
-  std::string error;
-  if (!options.is_valid(&error)) throw Error("rollout options: " + error);
+  if (const Validity v = options.is_valid(); !v) throw Error("rollout options: " + v.message());
 
   // the vehicle, the features, the pilots
   sim::SimVehicle vehicle(world, rollout_vehicle_options(spec, options), std::move(renderer));

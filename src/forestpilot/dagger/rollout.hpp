@@ -20,6 +20,7 @@
 #include <vector>
 
 #include "forestpilot/control/controller.hpp"
+#include "forestpilot/core/validity.hpp"
 #include "forestpilot/data/recording_observer.hpp"
 #include "forestpilot/experts/expert_pilot.hpp"
 #include "forestpilot/pilots/pilot_factory.hpp"
@@ -61,7 +62,7 @@ struct RolloutOptions {
   FlightObserver* watcher = nullptr;
   bool pilot_labels = false;
   double pace = 0.0;
-  bool is_valid(std::string* error) const;
+  Validity is_valid() const;
 };
 
 struct TrajectoryPoint {

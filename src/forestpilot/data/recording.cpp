@@ -291,25 +291,21 @@ FrameEncoding parse_frame_encoding(const std::string& name, const std::string& f
   throw Error(field + ": unknown frame encoding '" + name + "'; use none, png or jpeg");
 }
 
-bool RecorderOptions::is_valid(std::string* error) const {
-  auto invalid = [&](const std::string& m) {
-    if (error) *error = m;
-    return false;
-  };
+Validity RecorderOptions::is_valid() const {
   if (frames != FrameEncoding::none && frames != FrameEncoding::png &&
       frames != FrameEncoding::jpeg)
-    return invalid("frames must be none, png or jpeg");
+    return Invalid{"frames", "must be none, png or jpeg"};
   if (jpeg_quality < 0 || jpeg_quality > 100)
-    return invalid("jpeg_quality must be in 0..100 (got " + std::to_string(jpeg_quality) + ")");
+    return Invalid{"jpeg_quality", "must be in 0..100 (got " + std::to_string(jpeg_quality) + ")"};
   if (png_compression < 0 || png_compression > 9)
-    return invalid("png_compression must be in 0..9 (got " + std::to_string(png_compression) + ")");
-  return true;
+    return Invalid{"png_compression",
+                   "must be in 0..9 (got " + std::to_string(png_compression) + ")"};
+  return {};
 }
 
 void encode_frame(const cv::Mat& bgr, const RecorderOptions& options,
                   std::vector<unsigned char>& out) {
-  std::string why;
-  if (!options.is_valid(&why)) throw Error("recorder options: " + why);
+  if (const Validity v = options.is_valid(); !v) throw Error("recorder options: " + v.message());
   out.clear();
   if (options.frames == FrameEncoding::none || bgr.empty()) return;
   if (bgr.depth() != CV_8U || (bgr.channels() != 3 && bgr.channels() != 1))
@@ -340,8 +336,7 @@ struct Recorder::Statements {
 Recorder::Recorder(const std::string& path, const FeatureLayout& layout, const RunInfo& run,
                    const RecorderOptions& options)
     : path_(path), layout_(layout), options_(options) {
-  std::string why;
-  if (!options_.is_valid(&why)) throw Error("recorder options: " + why);
+  if (const Validity v = options_.is_valid(); !v) throw Error("recorder options: " + v.message());
   if (run.camera && !run.camera->is_valid())
     throw Error(path_ + ": the run's camera " + run.camera->str() +
                 " is invalid; pass a camera with a positive size, rate and field of view, or "

@@ -39,6 +39,7 @@
 
 #include "forestpilot/control/ground_truth.hpp"
 #include "forestpilot/core/camera.hpp"
+#include "forestpilot/core/validity.hpp"
 #include "forestpilot/vision/layout.hpp"
 
 struct sqlite3;
@@ -107,7 +108,7 @@ struct RecorderOptions {
   FrameEncoding frames = FrameEncoding::none;  // encoding of FrameRecord::image; none = no images
   int jpeg_quality = 90;                       // 0..100 (cv::IMWRITE_JPEG_QUALITY)
   int png_compression = 3;                     // 0..9 (cv::IMWRITE_PNG_COMPRESSION)
-  bool is_valid(std::string* error) const;
+  Validity is_valid() const;
 };
 
 // Encodes an 8-bit BGR (or grey) camera frame into `out` as `options.frames` says (cv::imencode):

@@ -35,25 +35,25 @@ std::string_view intern_kind(const std::string& kind) {
 
 }  // namespace
 
-bool DroneOptions::is_valid(std::string* error) const {
-  auto fail = [&](const char* m) {
-    if (error) *error = m;
-    return false;
-  };
+Validity DroneOptions::is_valid() const {
   if (!(control_rate_hz > 0 && control_rate_hz <= 100))
-    return fail("control rate must be in (0, 100] Hz");
-  if (!(forward >= 0 && forward <= 1)) return fail("forward must be in [0, 1]");
-  if (width < 0 || height < 0 || (width > 0) != (height > 0))
-    return fail("frame size must be both > 0 or both 0 (the stream's)");
-  if (!(link_timeout_s > 0) || !(takeoff_timeout_s > 0)) return fail("timeouts must be positive");
-  if (person == nullptr && key_fd >= 0) return fail("key_fd needs a person to receive the keys");
-  return failsafe.is_valid(error);
+    return Invalid{"control_rate_hz", "must be in (0, 100] Hz"};
+  if (!(forward >= 0 && forward <= 1)) return Invalid{"forward", "must be in [0, 1]"};
+  if (width < 0) return Invalid{"width", "must be >= 0 (0: the stream's)"};
+  if (height < 0) return Invalid{"height", "must be >= 0 (0: the stream's)"};
+  if ((width > 0) != (height > 0))
+    return Invalid{width > 0 ? "height" : "width",
+                   "must be > 0 with the other side, or both 0 (the stream's size)"};
+  if (!(link_timeout_s > 0)) return Invalid{"link_timeout_s", "must be positive"};
+  if (!(takeoff_timeout_s > 0)) return Invalid{"takeoff_timeout_s", "must be positive"};
+  if (person == nullptr && key_fd >= 0)
+    return Invalid{"key_fd", "needs a person to receive the keys"};
+  return failsafe.is_valid().within("failsafe");
 }
 
 DroneVehicle::DroneVehicle(std::unique_ptr<DroneLink> link, const DroneOptions& options)
     : link_(std::move(link)), options_(options), failsafe_(options.failsafe) {
-  std::string error;
-  if (!options_.is_valid(&error)) throw Error("drone options: " + error);
+  if (const Validity v = options_.is_valid(); !v) throw Error("drone options: " + v.message());
   name_ = link_->name();
   camera_ = link_->stream_camera();
   if (options_.width > 0) {

@@ -33,6 +33,7 @@
 
 #include "forestpilot/control/pilot.hpp"
 #include "forestpilot/control/vehicle.hpp"
+#include "forestpilot/core/validity.hpp"
 #include "forestpilot/drivers/drone_link.hpp"
 #include "forestpilot/drivers/failsafe.hpp"
 #include "forestpilot/drivers/net.hpp"
@@ -56,7 +57,7 @@ struct DroneOptions {
   int key_fd = -1;                          // terminal keys (-1: none); see person_keys.hpp
   PersonAtKeys* person = nullptr;           // receives the keys (takeover, land, emergency)
   const std::atomic<bool>* stop = nullptr;  // set by a signal handler: land
-  bool is_valid(std::string* error) const;
+  Validity is_valid() const;
 };
 
 // Counters of what the command thread did, for the summary and the tests.

@@ -22,24 +22,20 @@ const char* to_string(FailsafeAction a) {
   return "?";
 }
 
-bool FailsafeOptions::is_valid(std::string* error) const {
-  auto fail = [&](const char* m) {
-    if (error) *error = m;
-    return false;
-  };
-  if (!(command_stall_s > 0)) return fail("command_stall_s must be positive");
+Validity FailsafeOptions::is_valid() const {
+  if (!(command_stall_s > 0)) return Invalid{"command_stall_s", "must be positive"};
   if (!(command_land_s > command_stall_s))
-    return fail("command_land_s must be longer than command_stall_s");
-  if (!(link_hover_s > 0)) return fail("link_hover_s must be positive");
-  if (!(link_land_s > link_hover_s)) return fail("link_land_s must be longer than link_hover_s");
+    return Invalid{"command_land_s", "must be longer than command_stall_s"};
+  if (!(link_hover_s > 0)) return Invalid{"link_hover_s", "must be positive"};
+  if (!(link_land_s > link_hover_s))
+    return Invalid{"link_land_s", "must be longer than link_hover_s"};
   if (!(battery_land_percent >= 0 && battery_land_percent < 100))
-    return fail("battery_land_percent must be in [0, 100)");
-  return true;
+    return Invalid{"battery_land_percent", "must be in [0, 100)"};
+  return {};
 }
 
 Failsafe::Failsafe(const FailsafeOptions& options) : options_(options) {
-  std::string error;
-  if (!options_.is_valid(&error)) throw Error("failsafe options: " + error);
+  if (const Validity v = options_.is_valid(); !v) throw Error("failsafe options: " + v.message());
 }
 
 void Failsafe::arm(double now) {

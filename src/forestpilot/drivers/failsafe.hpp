@@ -22,6 +22,8 @@
 #include <optional>
 #include <string>
 
+#include "forestpilot/core/validity.hpp"
+
 namespace forestpilot::drivers {
 
 enum class FailsafeAction { fly, hover, land, emergency };
@@ -33,7 +35,7 @@ struct FailsafeOptions {
   double link_hover_s = 0.5;          // no video or telemetry this long: hover (s)
   double link_land_s = 2.0;           // no video or telemetry this long: land (s)
   double battery_land_percent = 0.0;  // land below this battery level (%); 0 = off
-  bool is_valid(std::string* error) const;
+  Validity is_valid() const;
 };
 
 // What the failsafe is told at each update (times on the same clock as `now`; negative = never).

@@ -58,24 +58,22 @@ using SwsPtr = std::unique_ptr<SwsContext, SwsFree>;
 
 // ---- H264EncoderOptions ----
 
-bool H264EncoderOptions::is_valid(std::string* error) const {
-  auto fail = [&](const std::string& m) {
-    if (error) *error = m;
-    return false;
-  };
-  if (width < 16 || width > 4096 || height < 16 || height > 4096)
-    return fail("size " + std::to_string(width) + "x" + std::to_string(height) +
-                " is outside 16x16-4096x4096; use e.g. 640x360 or 960x720");
+Validity H264EncoderOptions::is_valid() const {
+  const std::string size = std::to_string(width) + "x" + std::to_string(height);
+  const auto outside = [](int side) { return side < 16 || side > 4096; };
+  if (outside(width) || outside(height))
+    return Invalid{outside(width) ? "width" : "height",
+                   "of " + size + " is outside 16x16-4096x4096; use e.g. 640x360 or 960x720"};
   if (width % 2 != 0 || height % 2 != 0)
-    return fail("size " + std::to_string(width) + "x" + std::to_string(height) +
-                " is odd; H.264 4:2:0 needs even sizes, e.g. 640x360 or 960x720");
+    return Invalid{width % 2 != 0 ? "width" : "height",
+                   "of " + size + " is odd; H.264 4:2:0 needs even sizes, e.g. 640x360 or 960x720"};
   if (!(rate_hz >= 1.0 && rate_hz <= 240.0))
-    return fail("rate " + std::to_string(rate_hz) + " Hz is outside 1-240; the Tello sends 30");
+    return Invalid{"rate_hz", std::to_string(rate_hz) + " Hz is outside 1-240; the Tello sends 30"};
   if (gop < 1 || gop > 1000)
-    return fail("gop " + std::to_string(gop) + " is outside 1-1000 frames; use e.g. 30");
+    return Invalid{"gop", std::to_string(gop) + " is outside 1-1000 frames; use e.g. 30"};
   if (crf < 0 || crf > 51)
-    return fail("crf " + std::to_string(crf) + " is outside 0-51; x264's default is 23");
-  return true;
+    return Invalid{"crf", std::to_string(crf) + " is outside 0-51; x264's default is 23"};
+  return {};
 }
 
 // ---- H264Encoder ----
@@ -92,8 +90,7 @@ struct H264Encoder::Impl {
 
 H264Encoder::H264Encoder(const H264EncoderOptions& options) : impl_(std::make_unique<Impl>()) {
   quiet_libav();
-  std::string why;
-  if (!options.is_valid(&why)) throw Error("H.264 encoder: " + why);
+  if (const Validity v = options.is_valid(); !v) throw Error("H.264 encoder: " + v.message());
   impl_->options = options;
   const AVCodec* codec = avcodec_find_encoder_by_name("libx264");
   if (!codec)

@@ -31,6 +31,8 @@
 #include <span>
 #include <string>
 
+#include "forestpilot/core/validity.hpp"
+
 namespace forestpilot::drivers {
 
 struct H264EncoderOptions {
@@ -39,8 +41,8 @@ struct H264EncoderOptions {
   double rate_hz = 30;  // frames per second (rate control and stream timing), 1-240
   int gop = 30;         // an IDR every `gop` frames (1: every frame), 1-1000
   int crf = 23;         // x264 constant rate factor: 0 lossless ... 51 worst; 23 is x264's default
-  // False, with the offending field named in *error, when the options cannot work.
-  bool is_valid(std::string* error) const;
+  // The offending field and why, when the options cannot work.
+  Validity is_valid() const;
 };
 
 class H264Encoder {

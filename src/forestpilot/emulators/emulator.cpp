@@ -68,21 +68,21 @@ EmulatorFault parse_fault(const std::string& text) {
   return f;
 }
 
-bool EmulatorOptions::is_valid(std::string* error) const {
-  auto fail = [&](const char* m) {
-    if (error) *error = m;
-    return false;
-  };
-  for (int p : {port, state_port, video_port, truth_port})
-    if (p < 0 || p > 65535) return fail("ports must be in 0-65535");
-  if (!(tello_lateral_percent > 0) || !(ardrone2_lateral_tilt > 0))
-    return fail("the lateral gains must be positive");
+Validity EmulatorOptions::is_valid() const {
+  const std::pair<const char*, int> ports[] = {{"port", port},
+                                               {"state_port", state_port},
+                                               {"video_port", video_port},
+                                               {"truth_port", truth_port}};
+  for (const auto& [field, p] : ports)
+    if (p < 0 || p > 65535) return Invalid{field, "must be in 0-65535"};
+  if (!(tello_lateral_percent > 0)) return Invalid{"tello_lateral_percent", "must be positive"};
+  if (!(ardrone2_lateral_tilt > 0)) return Invalid{"ardrone2_lateral_tilt", "must be positive"};
   if (!(battery_percent > 0 && battery_percent <= 100))
-    return fail("battery must be in (0, 100] %");
-  if (!(battery_drain_per_s >= 0)) return fail("battery drain must be >= 0 %/s");
-  if (!(delay_s >= 0 && delay_s < 5)) return fail("delay must be in [0, 5) s");
-  if (crf < 0 || crf > 51) return fail("crf must be in 0-51");
-  return true;
+    return Invalid{"battery_percent", "must be in (0, 100] %"};
+  if (!(battery_drain_per_s >= 0)) return Invalid{"battery_drain_per_s", "must be >= 0 %/s"};
+  if (!(delay_s >= 0 && delay_s < 5)) return Invalid{"delay_s", "must be in [0, 5) s"};
+  if (crf < 0 || crf > 51) return Invalid{"crf", "must be in 0-51"};
+  return {};
 }
 
 struct Emulator::Impl {
@@ -118,8 +118,7 @@ struct Emulator::Impl {
 
 Emulator::Emulator(const sim::World& world, drivers::DroneKind kind,
                    const EmulatorOptions& options) {
-  std::string error;
-  if (!options.is_valid(&error)) throw Error("emulator options: " + error);
+  if (const Validity v = options.is_valid(); !v) throw Error("emulator options: " + v.message());
   impl_ = std::make_unique<Impl>(world, kind, options);
 }
 

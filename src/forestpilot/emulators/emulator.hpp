@@ -26,6 +26,7 @@
 #include <string>
 #include <vector>
 
+#include "forestpilot/core/validity.hpp"
 #include "forestpilot/drivers/vehicle_url.hpp"
 #include "forestpilot/sim/world.hpp"
 
@@ -62,7 +63,7 @@ struct EmulatorOptions {
   std::vector<EmulatorFault> faults;
   int crf = 23;  // H.264 quality (libx264 CRF)
   std::uint64_t garbage_seed = 1;
-  bool is_valid(std::string* error) const;
+  Validity is_valid() const;
 };
 
 struct EmulatorEvent {

@@ -105,20 +105,17 @@ BeyondArm combined_arm(const std::vector<std::string>& helped, int grid_x, int g
   return arm;
 }
 
-bool BeyondOptions::is_valid(std::string* error) const {
-  auto fail = [&](const std::string& m) {
-    if (error) *error = m;
-    return false;
-  };
-  if (world.empty()) return fail("world must be named");
-  if (!(training_m > 0)) return fail("training_m must be positive");
-  if (!(test_m > 0)) return fail("test_m must be positive");
-  if (test_lines < 1) return fail("test_lines must be at least 1");
-  if (flights_per_iteration < 1) return fail("flights_per_iteration must be at least 1");
-  if (grid_x < 1 || grid_y < 1) return fail("grid_x and grid_y must be at least 1");
-  if (threads < 1) return fail("threads must be at least 1");
-  if (out_dir.empty()) return fail("out_dir must be given");
-  return true;
+Validity BeyondOptions::is_valid() const {
+  if (world.empty()) return Invalid{"world", "must be named"};
+  if (!(training_m > 0)) return Invalid{"training_m", "must be positive"};
+  if (!(test_m > 0)) return Invalid{"test_m", "must be positive"};
+  if (test_lines < 1) return Invalid{"test_lines", "must be at least 1"};
+  if (flights_per_iteration < 1) return Invalid{"flights_per_iteration", "must be at least 1"};
+  if (grid_x < 1) return Invalid{"grid_x", "must be at least 1"};
+  if (grid_y < 1) return Invalid{"grid_y", "must be at least 1"};
+  if (threads < 1) return Invalid{"threads", "must be at least 1"};
+  if (out_dir.empty()) return Invalid{"out_dir", "must be given"};
+  return {};
 }
 
 namespace {
@@ -194,8 +191,7 @@ nlohmann::json to_json(const BeyondResult& r) {
 
 BeyondReport run_beyond(const BeyondOptions& options,
                         const std::function<void(std::string_view)>& progress) {
-  std::string error;
-  if (!options.is_valid(&error)) throw Error("beyond options: " + error);
+  if (const Validity v = options.is_valid(); !v) throw Error("beyond options: " + v.message());
   BeyondReport report;
   for (const BeyondArm& arm : beyond_arms(options.grid_x, options.grid_y))
     report.arms.push_back(run_arm(arm, options, progress));

@@ -21,6 +21,7 @@
 #include <string_view>
 #include <vector>
 
+#include "forestpilot/core/validity.hpp"
 #include "forestpilot/dagger/dagger.hpp"
 #include "forestpilot/eval/evaluate.hpp"
 
@@ -61,7 +62,7 @@ struct BeyondOptions {
   int threads = 2;
   std::string out_dir;
   const Team* team = nullptr;
-  bool is_valid(std::string* error) const;
+  Validity is_valid() const;
 };
 
 struct BeyondReport {

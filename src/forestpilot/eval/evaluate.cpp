@@ -27,19 +27,14 @@ EvaluationOptions::EvaluationOptions() {
   rollout.render_ids = true;
 }
 
-bool EvaluationOptions::is_valid(std::string* error) const {
-  auto fail = [&](const std::string& m) {
-    if (error) *error = m;
-    return false;
-  };
-  if (!(distance_m > 0)) return fail("distance_m must be positive");
-  if (seeds.empty()) return fail("seeds must not be empty");
-  if (flights_per_seed < 1) return fail("flights_per_seed must be at least 1");
-  if (threads < 1) return fail("threads must be at least 1");
-  if (!rollout.render_ids) return fail("rollout.render_ids must be on (visibility metrics)");
-  std::string why;
-  if (!rollout.is_valid(&why)) return fail("rollout: " + why);
-  return true;
+Validity EvaluationOptions::is_valid() const {
+  if (!(distance_m > 0)) return Invalid{"distance_m", "must be positive"};
+  if (seeds.empty()) return Invalid{"seeds", "must not be empty"};
+  if (flights_per_seed < 1) return Invalid{"flights_per_seed", "must be at least 1"};
+  if (threads < 1) return Invalid{"threads", "must be at least 1"};
+  if (!rollout.render_ids) return Invalid{"rollout.render_ids", "must be on (visibility metrics)"};
+  if (const Validity v = rollout.is_valid(); !v) return v.within("rollout");
+  return {};
 }
 
 std::vector<RolloutSpec> test_flights(const sim::World& world, const EvaluationOptions& options) {
@@ -103,8 +98,7 @@ MetricsTotals metrics_from_json(const nlohmann::json& j) {
 EvaluationResult evaluate(const sim::World& world, const PilotFactory& pilot,
                           const std::string& name, const EvaluationOptions& options,
                           const ProgressFn& progress) {
-  std::string error;
-  if (!options.is_valid(&error)) throw Error("evaluation options: " + error);
+  if (const Validity v = options.is_valid(); !v) throw Error("evaluation options: " + v.message());
   Stopwatch watch;
   const Team& team = options.team ? *options.team : solo_team();
   const std::vector<RolloutSpec> all_specs = test_flights(world, options);

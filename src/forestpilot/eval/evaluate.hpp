@@ -14,6 +14,7 @@
 
 #include "forestpilot/core/progress.hpp"
 #include "forestpilot/core/team.hpp"
+#include "forestpilot/core/validity.hpp"
 #include "forestpilot/dagger/rollout.hpp"
 #include "forestpilot/eval/metrics.hpp"
 
@@ -29,7 +30,7 @@ struct EvaluationOptions {
   // share of the test lines; the result is complete on rank 0 (the same as one process gives).
   const Team* team = nullptr;
   EvaluationOptions();
-  bool is_valid(std::string* error) const;
+  Validity is_valid() const;
 };
 
 struct EvaluationResult {

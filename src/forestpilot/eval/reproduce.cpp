@@ -36,38 +36,37 @@ ExperimentScale ExperimentScale::quick() {
   return s;
 }
 
-bool ExperimentScale::is_valid(std::string* error) const {
-  auto fail = [&](const std::string& m) {
-    if (error) *error = m;
-    return false;
-  };
-  if (arena_test_rounds < 1) return fail("arena_test_rounds must be at least 1");
-  if (!(park_training_m > 0)) return fail("park_training_m must be positive");
-  if (!(park_test_m > 0)) return fail("park_test_m must be positive");
-  if (!(dense_training_m > 0)) return fail("dense_training_m must be positive");
-  if (!(dense_test_m > 0)) return fail("dense_test_m must be positive");
-  if (!(beyond_test_m > 0)) return fail("beyond_test_m must be positive");
-  if (beyond_test_lines < 1) return fail("beyond_test_lines must be at least 1");
-  if (flights_per_iteration < 1) return fail("flights_per_iteration must be at least 1");
-  if (grid_x < 1 || grid_y < 1) return fail("grid_x and grid_y must be at least 1");
-  return true;
+Validity ExperimentScale::is_valid() const {
+  if (arena_test_rounds < 1) return Invalid{"arena_test_rounds", "must be at least 1"};
+  if (!(park_training_m > 0)) return Invalid{"park_training_m", "must be positive"};
+  if (!(park_test_m > 0)) return Invalid{"park_test_m", "must be positive"};
+  if (!(dense_training_m > 0)) return Invalid{"dense_training_m", "must be positive"};
+  if (!(dense_test_m > 0)) return Invalid{"dense_test_m", "must be positive"};
+  if (!(beyond_test_m > 0)) return Invalid{"beyond_test_m", "must be positive"};
+  if (beyond_test_lines < 1) return Invalid{"beyond_test_lines", "must be at least 1"};
+  if (flights_per_iteration < 1) return Invalid{"flights_per_iteration", "must be at least 1"};
+  if (grid_x < 1) return Invalid{"grid_x", "must be at least 1"};
+  if (grid_y < 1) return Invalid{"grid_y", "must be at least 1"};
+  return {};
 }
 
-bool ReproduceOptions::is_valid(std::string* error) const {
-  auto fail = [&](const std::string& m) {
-    if (error) *error = m;
-    return false;
-  };
-  if (out_dir.empty()) return fail("out_dir must be given");
-  std::string why;
-  if (scale && !scale->is_valid(&why)) return fail("scale." + why);
-  for (const auto* w : {&worlds.arena, &worlds.park, &worlds.park_test, &worlds.dense})
-    if (w->empty()) return fail("worlds: every world must be named (a preset or a .yaml file)");
-  if (threads < 1) return fail("threads must be at least 1");
+Validity ReproduceOptions::is_valid() const {
+  if (out_dir.empty()) return Invalid{"out_dir", "must be given"};
+  if (scale)
+    if (const Validity v = scale->is_valid(); !v) return v.within("scale");
+  const std::pair<const char*, const std::string*> named[] = {
+      {"worlds.arena", &worlds.arena},
+      {"worlds.park", &worlds.park},
+      {"worlds.park_test", &worlds.park_test},
+      {"worlds.dense", &worlds.dense}};
+  for (const auto& [field, w] : named)
+    if (w->empty()) return Invalid{field, "must be named (a preset or a .yaml file)"};
+  if (threads < 1) return Invalid{"threads", "must be at least 1"};
   for (const auto& e : experiments)
     if (e != "arena" && e != "park" && e != "dense" && e != "features" && e != "beyond")
-      return fail("unknown experiment '" + e + "'; use arena, park, dense, features or beyond");
-  return true;
+      return Invalid{"experiments", "has an unknown experiment '" + e +
+                                        "'; use arena, park, dense, features or beyond"};
+  return {};
 }
 
 namespace {
@@ -238,8 +237,7 @@ std::vector<AblationRow> feature_ablation(const std::vector<std::string>& record
 
 ReproduceResult reproduce(const ReproduceOptions& options,
                           const std::function<void(std::string_view)>& progress) {
-  std::string error;
-  if (!options.is_valid(&error)) throw Error("reproduce options: " + error);
+  if (const Validity v = options.is_valid(); !v) throw Error("reproduce options: " + v.message());
   Stopwatch watch;
   ReproduceResult result;
   result.options = options;

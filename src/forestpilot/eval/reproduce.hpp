@@ -21,6 +21,7 @@
 #include <string_view>
 #include <vector>
 
+#include "forestpilot/core/validity.hpp"
 #include "forestpilot/dagger/dagger.hpp"
 #include "forestpilot/eval/beyond.hpp"
 #include "forestpilot/eval/evaluate.hpp"
@@ -39,7 +40,7 @@ struct ExperimentScale {
   int grid_x = 15, grid_y = 7;  // window grid of the features (quick: coarser, faster solves)
   static ExperimentScale paper();
   static ExperimentScale quick();
-  bool is_valid(std::string* error) const;
+  Validity is_valid() const;
 };
 
 // The worlds the experiments fly: the paper's presets, or world files of the same kind (an arena
@@ -62,7 +63,7 @@ struct ReproduceOptions {
   // The processes of the run (core/team.hpp): null = this one. Every rank calls reproduce();
   // rank 0 writes the report.
   const Team* team = nullptr;
-  bool is_valid(std::string* error) const;
+  Validity is_valid() const;
 };
 
 // One outdoor (or arena) experiment.

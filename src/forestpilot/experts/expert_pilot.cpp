@@ -14,11 +14,6 @@ namespace {
 constexpr double kPi = 3.14159265358979323846;
 constexpr double kFar = 1e9;
 
-bool fail(std::string* error, const char* msg) {
-  if (error) *error = msg;
-  return false;
-}
-
 int steps_of(double t_s, double step_s) {
   return std::max(1, static_cast<int>(std::lround(t_s / step_s)));
 }
@@ -35,43 +30,42 @@ ExpertKnowledge parse_expert_knowledge(const std::string& name, const std::strin
   throw Error(field + ": unknown expert knowledge '" + name + "'; use visible or full_map");
 }
 
-bool ExpertOptions::is_valid(std::string* error) const {
-  if (!(step_s >= 0.01 && step_s <= 0.5)) return fail(error, "step_s must be in [0.01, 0.5]");
+Validity ExpertOptions::is_valid() const {
+  if (!(step_s >= 0.01 && step_s <= 0.5)) return Invalid{"step_s", "must be in [0.01, 0.5]"};
   if (!(horizon_s >= step_s && horizon_s <= 10.0))
-    return fail(error, "horizon_s must be in [step_s, 10]");
+    return Invalid{"horizon_s", "must be in [step_s, 10]"};
   if (!(switch_s > 0.0 && switch_s <= horizon_s))
-    return fail(error, "switch_s must be in (0, horizon_s]");
+    return Invalid{"switch_s", "must be in (0, horizon_s]"};
   if (command_levels < 3 || command_levels > 41 || command_levels % 2 == 0)
-    return fail(error, "command_levels must be odd and in [3, 41]");
-  if (!(memory_s >= 0.0)) return fail(error, "memory_s must be >= 0");
-  if (!(view_range_m > 0.0)) return fail(error, "view_range_m must be > 0");
-  if (!(safety_margin_m > 0.0)) return fail(error, "safety_margin_m must be > 0");
-  if (!(w_clearance >= 0.0)) return fail(error, "w_clearance must be >= 0");
+    return Invalid{"command_levels", "must be odd and in [3, 41]"};
+  if (!(memory_s >= 0.0)) return Invalid{"memory_s", "must be >= 0"};
+  if (!(view_range_m > 0.0)) return Invalid{"view_range_m", "must be > 0"};
+  if (!(safety_margin_m > 0.0)) return Invalid{"safety_margin_m", "must be > 0"};
+  if (!(w_clearance >= 0.0)) return Invalid{"w_clearance", "must be >= 0"};
   if (!(room_distance_m > 0.0 && room_distance_m <= 5.0))
-    return fail(error, "room_distance_m must be in (0, 5]");
-  if (!(w_room >= 0.0)) return fail(error, "w_room must be >= 0");
-  if (!(w_deviation >= 0.0)) return fail(error, "w_deviation must be >= 0");
-  if (!(w_effort >= 0.0)) return fail(error, "w_effort must be >= 0");
-  if (!(w_smoothness >= 0.0)) return fail(error, "w_smoothness must be >= 0");
+    return Invalid{"room_distance_m", "must be in (0, 5]"};
+  if (!(w_room >= 0.0)) return Invalid{"w_room", "must be >= 0"};
+  if (!(w_deviation >= 0.0)) return Invalid{"w_deviation", "must be >= 0"};
+  if (!(w_effort >= 0.0)) return Invalid{"w_effort", "must be >= 0"};
+  if (!(w_smoothness >= 0.0)) return Invalid{"w_smoothness", "must be >= 0"};
   if (!(blend_temperature >= 0.0 && blend_temperature <= 100.0))
-    return fail(error, "blend_temperature must be in [0, 100]");
+    return Invalid{"blend_temperature", "must be in [0, 100]"};
   if (!(takeover_lookahead_s >= step_s && takeover_lookahead_s <= horizon_s))
-    return fail(error, "takeover_lookahead_s must be in [step_s, horizon_s]");
+    return Invalid{"takeover_lookahead_s", "must be in [step_s, horizon_s]"};
   if (!(takeover_margin_m >= 0.0 && takeover_margin_m < 5.0))
-    return fail(error, "takeover_margin_m must be in [0, 5)");
+    return Invalid{"takeover_margin_m", "must be in [0, 5)"};
   if (!(reaction_delay_s >= 0.0 && reaction_delay_s <= 5.0))
-    return fail(error, "reaction_delay_s must be in [0, 5]");
+    return Invalid{"reaction_delay_s", "must be in [0, 5]"};
   if (!(noise_stddev >= 0.0 && noise_stddev <= 10.0))
-    return fail(error, "noise_stddev must be in [0, 10]");
+    return Invalid{"noise_stddev", "must be in [0, 10]"};
   if (!(overcorrection_gain > 0.0 && overcorrection_gain <= 10.0))
-    return fail(error, "overcorrection_gain must be in (0, 10]");
-  return true;
+    return Invalid{"overcorrection_gain", "must be in (0, 10]"};
+  return {};
 }
 
 ExpertPilot::ExpertPilot(sim::SimVehicle& vehicle, const ExpertOptions& options)
     : vehicle_(&vehicle), options_(options), noise_rng_(options.seed, "expert/noise") {
-  std::string err;
-  if (!options.is_valid(&err)) throw Error("expert options: " + err);
+  if (const Validity v = options.is_valid(); !v) throw Error("expert options: " + v.message());
   predict_ = vehicle.vehicle_params();
   predict_.physics_dt_s = options.step_s;
   altitude_m_ = predict_.altitude_m;

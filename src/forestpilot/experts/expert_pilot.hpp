@@ -61,6 +61,7 @@
 
 #include "forestpilot/control/pilot.hpp"
 #include "forestpilot/core/rng.hpp"
+#include "forestpilot/core/validity.hpp"
 #include "forestpilot/experts/cross_section.hpp"
 #include "forestpilot/sim/sim_vehicle.hpp"
 
@@ -106,8 +107,8 @@ struct ExpertOptions {
   double overcorrection_gain = 1.0;  // > 1 exaggerates the command (then clipped), > 0
   std::uint64_t seed = 0;            // seeds the noise
 
-  // True when every field is in range; otherwise names the first offending field in *error.
-  bool is_valid(std::string* error) const;
+  // Valid when every field is in range; otherwise the first offending field and why.
+  Validity is_valid() const;
 };
 
 // What the last decision saw and chose (for tests, logs and the benchmark).

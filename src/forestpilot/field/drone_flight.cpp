@@ -111,8 +111,7 @@ CameraSpec drone_camera(const DroneFlightOptions& options) {
 FlightResult fly_drone(const DroneFlightOptions& options, const RolloutSpec& spec,
                        const RolloutOptions& rollout, SharedRecorder recorder,
                        const ProgressFn& progress) {
-  std::string error;
-  if (!rollout.is_valid(&error)) throw Error("rollout options: " + error);
+  if (const Validity v = rollout.is_valid(); !v) throw Error("rollout options: " + v.message());
   if (!(spec.distance_m > 0)) throw Error("the flight's distance must be positive (m)");
   const drivers::VehicleUrl url = drivers::parse_vehicle_url(options.url);
   const bool emulated = url.truth_port > 0;

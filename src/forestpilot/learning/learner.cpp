@@ -10,8 +10,7 @@
 namespace forestpilot {
 
 RidgeLearner::RidgeLearner(TrainerOptions options) : options_(std::move(options)) {
-  std::string error;
-  if (!options_.is_valid(&error)) throw Error("ridge learner: " + error);
+  if (const Validity v = options_.is_valid(); !v) throw Error("ridge learner: " + v.message());
 }
 
 nlohmann::json RidgeLearner::fingerprint() const {

@@ -19,12 +19,10 @@ struct SufficientStatistics::Shared {
   std::vector<double> scratch_d;  // d x batch shifted samples in double (kFloat64)
 };
 
-bool StatisticsOptions::is_valid(std::string* error) const {
-  if (batch_size < 1) {
-    if (error) *error = "batch_size must be at least 1 (got " + std::to_string(batch_size) + ")";
-    return false;
-  }
-  return true;
+Validity StatisticsOptions::is_valid() const {
+  if (batch_size < 1)
+    return Invalid{"batch_size", "must be at least 1 (got " + std::to_string(batch_size) + ")"};
+  return {};
 }
 
 SufficientStatistics::SufficientStatistics(int dim, const StatisticsOptions& options)
@@ -33,8 +31,7 @@ SufficientStatistics::SufficientStatistics(int dim, const StatisticsOptions& opt
 SufficientStatistics::SufficientStatistics(int dim, const StatisticsOptions& options,
                                            std::shared_ptr<Shared> shared, bool upper)
     : dim_(dim), options_(options), shared_(std::move(shared)), upper_(upper) {
-  std::string why;
-  if (!options_.is_valid(&why)) throw Error("statistics options: " + why);
+  if (const Validity v = options_.is_valid(); !v) throw Error("statistics options: " + v.message());
   if (dim_ < 1) throw Error("statistics: the feature dimension must be at least 1");
   if (!shared_) {
     shared_ = std::make_shared<Shared>();

@@ -25,6 +25,8 @@
 #include <utility>
 #include <vector>
 
+#include "forestpilot/core/validity.hpp"
+
 namespace forestpilot {
 
 enum class BatchPrecision { kFloat32, kFloat64 };
@@ -32,7 +34,7 @@ enum class BatchPrecision { kFloat32, kFloat64 };
 struct StatisticsOptions {
   int batch_size = 1024;  // samples per rank-k update (memory: d * batch_size floats)
   BatchPrecision precision = BatchPrecision::kFloat32;
-  bool is_valid(std::string* error) const;
+  Validity is_valid() const;
 };
 
 class SufficientStatistics {

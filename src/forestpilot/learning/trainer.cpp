@@ -29,26 +29,21 @@ std::string format_double(double v, const char* fmt = "%.4g") {
 }  // namespace
 
 TrainerOptions validated(TrainerOptions options) {
-  std::string why;
-  if (!options.is_valid(&why)) throw Error("training options: " + why);
+  if (const Validity v = options.is_valid(); !v) throw Error("training options: " + v.message());
   return options;
 }
 
-bool TrainerOptions::is_valid(std::string* error) const {
-  auto fail = [&](const std::string& why) {
-    if (error) *error = why;
-    return false;
-  };
-  if (!statistics.is_valid(error)) return false;
+Validity TrainerOptions::is_valid() const {
+  if (const Validity v = statistics.is_valid(); !v) return v.within("statistics");
   if (lambda && !(*lambda >= 0 && std::isfinite(*lambda)))
-    return fail("lambda must be a finite number >= 0 (got " + format_double(*lambda) + ")");
+    return Invalid{"lambda", "must be a finite number >= 0 (got " + format_double(*lambda) + ")"};
   if (!(heldout_fraction > 0 && heldout_fraction <= 0.5))
-    return fail("heldout_fraction must be in (0, 0.5] (got " + format_double(heldout_fraction) +
-                ")");
+    return Invalid{"heldout_fraction",
+                   "must be in (0, 0.5] (got " + format_double(heldout_fraction) + ")"};
   if (single_flight_blocks < 2)
-    return fail("single_flight_blocks must be at least 2 (got " +
-                std::to_string(single_flight_blocks) + ")");
-  return true;
+    return Invalid{"single_flight_blocks",
+                   "must be at least 2 (got " + std::to_string(single_flight_blocks) + ")"};
+  return {};
 }
 
 std::string TrainingSummary::brief() const {

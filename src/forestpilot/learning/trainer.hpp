@@ -40,6 +40,7 @@
 #include <vector>
 
 #include "forestpilot/core/team.hpp"
+#include "forestpilot/core/validity.hpp"
 #include "forestpilot/learning/flight_tree.hpp"
 #include "forestpilot/learning/linear_model.hpp"
 #include "forestpilot/learning/statistics.hpp"
@@ -77,7 +78,7 @@ struct TrainerOptions {
   std::optional<double> lambda;  // fixed lambda; empty = choose on held-out flights
   double heldout_fraction = 0.2;
   int single_flight_blocks = 10;
-  bool is_valid(std::string* error) const;
+  Validity is_valid() const;
 };
 
 // `options` when valid; throws forestpilot::Error("training options: ...") otherwise.

@@ -9,11 +9,6 @@ namespace forestpilot::sim {
 
 namespace {
 
-bool fail(std::string* error, const char* msg) {
-  if (error) *error = msg;
-  return false;
-}
-
 // Integrates velocity, acceleration and position over h seconds with a constant target.
 void integrate(const VehicleParams& p, VehicleState& s, double h) {
   const double target = s.applied_command * p.max_lateral_speed_mps;
@@ -53,25 +48,25 @@ void integrate(const VehicleParams& p, VehicleState& s, double h) {
 
 }  // namespace
 
-bool VehicleParams::is_valid(std::string* error) const {
-  if (!(forward_speed_mps >= 0.0)) return fail(error, "forward_speed_mps must be >= 0");
-  if (!(altitude_m > 0.0)) return fail(error, "altitude_m must be > 0");
-  if (!(max_lateral_speed_mps > 0.0)) return fail(error, "max_lateral_speed_mps must be > 0");
-  if (!(lateral_tau_s > 0.0)) return fail(error, "lateral_tau_s must be > 0");
-  if (!(max_lateral_accel_mps2 > 0.0)) return fail(error, "max_lateral_accel_mps2 must be > 0");
-  if (!(latency_s >= 0.0 && latency_s <= 2.0)) return fail(error, "latency_s must be in [0, 2]");
-  if (!(body_radius_m > 0.0)) return fail(error, "body_radius_m must be > 0");
-  if (!(gravity_mps2 > 0.0)) return fail(error, "gravity_mps2 must be > 0");
+Validity VehicleParams::is_valid() const {
+  if (!(forward_speed_mps >= 0.0)) return Invalid{"forward_speed_mps", "must be >= 0"};
+  if (!(altitude_m > 0.0)) return Invalid{"altitude_m", "must be > 0"};
+  if (!(max_lateral_speed_mps > 0.0)) return Invalid{"max_lateral_speed_mps", "must be > 0"};
+  if (!(lateral_tau_s > 0.0)) return Invalid{"lateral_tau_s", "must be > 0"};
+  if (!(max_lateral_accel_mps2 > 0.0)) return Invalid{"max_lateral_accel_mps2", "must be > 0"};
+  if (!(latency_s >= 0.0 && latency_s <= 2.0)) return Invalid{"latency_s", "must be in [0, 2]"};
+  if (!(body_radius_m > 0.0)) return Invalid{"body_radius_m", "must be > 0"};
+  if (!(gravity_mps2 > 0.0)) return Invalid{"gravity_mps2", "must be > 0"};
   if (!(physics_dt_s > 0.0 && physics_dt_s <= 0.05))
-    return fail(error, "physics_dt_s must be in (0, 0.05]");
-  if (!(yaw_drift_stddev_radps >= 0.0)) return fail(error, "yaw_drift_stddev_radps must be >= 0");
-  if (!(yaw_drift_walk_radps >= 0.0)) return fail(error, "yaw_drift_walk_radps must be >= 0");
-  if (!(yaw_drift_fade_s > 0.0)) return fail(error, "yaw_drift_fade_s must be > 0");
-  if (!(yaw_hold_tau_s > 0.0)) return fail(error, "yaw_hold_tau_s must be > 0");
-  if (!(imu_velocity_noise_mps >= 0.0)) return fail(error, "imu_velocity_noise_mps must be >= 0");
-  if (!(imu_velocity_bias_mps >= 0.0)) return fail(error, "imu_velocity_bias_mps must be >= 0");
-  if (!(imu_yaw_noise_rad >= 0.0)) return fail(error, "imu_yaw_noise_rad must be >= 0");
-  return true;
+    return Invalid{"physics_dt_s", "must be in (0, 0.05]"};
+  if (!(yaw_drift_stddev_radps >= 0.0)) return Invalid{"yaw_drift_stddev_radps", "must be >= 0"};
+  if (!(yaw_drift_walk_radps >= 0.0)) return Invalid{"yaw_drift_walk_radps", "must be >= 0"};
+  if (!(yaw_drift_fade_s > 0.0)) return Invalid{"yaw_drift_fade_s", "must be > 0"};
+  if (!(yaw_hold_tau_s > 0.0)) return Invalid{"yaw_hold_tau_s", "must be > 0"};
+  if (!(imu_velocity_noise_mps >= 0.0)) return Invalid{"imu_velocity_noise_mps", "must be >= 0"};
+  if (!(imu_velocity_bias_mps >= 0.0)) return Invalid{"imu_velocity_bias_mps", "must be >= 0"};
+  if (!(imu_yaw_noise_rad >= 0.0)) return Invalid{"imu_yaw_noise_rad", "must be >= 0"};
+  return {};
 }
 
 void push_command(const VehicleParams& p, VehicleState& s, double u) {

@@ -14,6 +14,8 @@
 #include <array>
 #include <string>
 
+#include "forestpilot/core/validity.hpp"
+
 namespace forestpilot::sim {
 
 struct VehicleParams {
@@ -34,8 +36,8 @@ struct VehicleParams {
   double imu_velocity_bias_mps = 0.03;   // std of the per-flight navdata velocity bias (m/s)
   double imu_yaw_noise_rad = 0.01;       // navdata yaw noise std (rad)
 
-  // True when every field is in range; otherwise names the first offending field in *error.
-  bool is_valid(std::string* error) const;
+  // Valid when every field is in range; otherwise the first offending field and why.
+  Validity is_valid() const;
 };
 
 // Pending commands: a fixed-capacity queue so that copying a state allocates nothing.

@@ -8,17 +8,14 @@
 
 namespace forestpilot::sim {
 
-bool SimOptions::is_valid(std::string* error) const {
-  const auto fail = [&](const char* m) {
-    if (error) *error = m;
-    return false;
-  };
-  if (!std::isfinite(start_x_m) || !std::isfinite(start_y_m) || !std::isfinite(start_yaw_rad))
-    return fail("start pose must be finite");
-  if (!(respawn_ahead_m >= 0.0)) return fail("respawn_ahead_m must be >= 0");
-  if (!(respawn_clearance_m >= 0.0)) return fail("respawn_clearance_m must be >= 0");
-  if (scenario < -1) return fail("scenario must be -1 (none) or a scenario index");
-  return true;
+Validity SimOptions::is_valid() const {
+  if (!std::isfinite(start_x_m)) return Invalid{"start_x_m", "must be finite"};
+  if (!std::isfinite(start_y_m)) return Invalid{"start_y_m", "must be finite"};
+  if (!std::isfinite(start_yaw_rad)) return Invalid{"start_yaw_rad", "must be finite"};
+  if (!(respawn_ahead_m >= 0.0)) return Invalid{"respawn_ahead_m", "must be >= 0"};
+  if (!(respawn_clearance_m >= 0.0)) return Invalid{"respawn_clearance_m", "must be >= 0"};
+  if (scenario < -1) return Invalid{"scenario", "must be -1 (none) or a scenario index"};
+  return {};
 }
 
 SimVehicle::SimVehicle(const World& world, const SimOptions& options,
@@ -30,8 +27,7 @@ SimVehicle::SimVehicle(const World& world, const SimOptions& options,
       camera_period_s_(1.0 / world.params().camera.rate_hz),
       drift_rng_(options.seed, "sim/yaw-drift"),
       imu_rng_(options.seed, "sim/imu") {
-  std::string err;
-  if (!options.is_valid(&err)) throw Error("sim options: " + err);
+  if (const Validity v = options.is_valid(); !v) throw Error("sim options: " + v.message());
   const VehicleParams& p = world.params().vehicle;
   if (options.scenario >= 0) {
     const Scenario& sc = world.scenario(options.scenario);  // throws when out of range

@@ -25,6 +25,7 @@
 
 #include "forestpilot/control/vehicle.hpp"
 #include "forestpilot/core/rng.hpp"
+#include "forestpilot/core/validity.hpp"
 #include "forestpilot/sim/dynamics.hpp"
 #include "forestpilot/sim/renderer.hpp"
 #include "forestpilot/sim/world.hpp"
@@ -43,7 +44,7 @@ struct SimOptions {
   bool free_start = false;           // outdoors: move the start ahead to a free spot (as a respawn)
   double respawn_ahead_m = 2.0;      // respawn at least this far ahead of the collision (m)
   double respawn_clearance_m = 1.5;  // free radius around a respawn spot (m)
-  bool is_valid(std::string* error) const;
+  Validity is_valid() const;
 };
 
 struct CollisionEvent {

@@ -365,57 +365,54 @@ double CameraParams::focal_px() const {
   return 0.5 * width / std::tan(0.5 * hfov_deg * kPi / 180.0);
 }
 
-bool CameraParams::is_valid(std::string* error) const {
-  if (width < 8 || width > 8192) return fail(error, "camera.width must be in [8, 8192]");
-  if (height < 8 || height > 8192) return fail(error, "camera.height must be in [8, 8192]");
-  if (views < 1 || views > 4) return fail(error, "camera.views must be in [1, 4]");
+Validity CameraParams::is_valid() const {
+  if (width < 8 || width > 8192) return Invalid{"width", "must be in [8, 8192]"};
+  if (height < 8 || height > 8192) return Invalid{"height", "must be in [8, 8192]"};
+  if (views < 1 || views > 4) return Invalid{"views", "must be in [1, 4]"};
   if (views == 1 && !(hfov_deg > 1.0 && hfov_deg < 170.0))
-    return fail(error, "camera.hfov_deg must be in (1, 170)");
+    return Invalid{"hfov_deg", "must be in (1, 170)"};
   if (views > 1 && !(hfov_deg > 1.0 && hfov_deg <= 180.0))
-    return fail(error, "camera.hfov_deg of a camera of several views must be in (1, 180]");
-  if (!(rate_hz > 0.0 && rate_hz <= 1000.0))
-    return fail(error, "camera.rate_hz must be in (0, 1000]");
-  if (!(noise_stddev >= 0.0)) return fail(error, "camera.noise_stddev must be >= 0");
-  if (jpeg_quality < 0 || jpeg_quality > 100)
-    return fail(error, "camera.jpeg_quality must be in [0, 100]");
-  if (!(max_range_m >= 0.0)) return fail(error, "camera.max_range_m must be >= 0");
-  return true;
+    return Invalid{"hfov_deg", "must be in (1, 180] for a camera of several views"};
+  if (!(rate_hz > 0.0 && rate_hz <= 1000.0)) return Invalid{"rate_hz", "must be in (0, 1000]"};
+  if (!(noise_stddev >= 0.0)) return Invalid{"noise_stddev", "must be >= 0"};
+  if (jpeg_quality < 0 || jpeg_quality > 100) return Invalid{"jpeg_quality", "must be in [0, 100]"};
+  if (!(max_range_m >= 0.0)) return Invalid{"max_range_m", "must be >= 0"};
+  return {};
 }
 
-bool Population::is_valid(std::string* error) const {
-  if (!(density_per_m2 >= 0.0)) return fail(error, "density_per_m2 must be >= 0");
+Validity Population::is_valid() const {
+  if (!(density_per_m2 >= 0.0)) return Invalid{"density_per_m2", "must be >= 0"};
   if (!(radius_min_m > 0.0 && radius_max_m >= radius_min_m))
-    return fail(error, "radius_m must be > 0 with max >= min");
+    return Invalid{"radius_m", "must be > 0 with max >= min"};
   if (!(height_min_m > 0.0 && height_max_m >= height_min_m))
-    return fail(error, "height_m must be > 0 with max >= min");
+    return Invalid{"height_m", "must be > 0 with max >= min"};
   if (!(length_min_m > 0.0 && length_max_m >= length_min_m))
-    return fail(error, "length_m must be > 0 with max >= min");
-  return true;
+    return Invalid{"length_m", "must be > 0 with max >= min"};
+  return {};
 }
 
-bool WorldParams::is_valid(std::string* error) const {
-  std::string e;
-  if (!vehicle.is_valid(&e)) return fail(error, "vehicle." + e);
-  if (!camera.is_valid(&e)) return fail(error, e);
+Validity WorldParams::is_valid() const {
+  if (const Validity v = vehicle.is_valid(); !v) return v.within("vehicle");
+  if (const Validity v = camera.is_valid(); !v) return v.within("camera");
   if (!(control_rate_hz > 0.0 && control_rate_hz <= camera.rate_hz * 10.0))
-    return fail(error, "control.rate_hz must be > 0");
+    return Invalid{"control.rate_hz", "must be > 0"};
   if (!(tile_size_m >= 5.0 && tile_size_m <= 1000.0))
-    return fail(error, "forest.tile_size_m must be in [5, 1000]");
+    return Invalid{"forest.tile_size_m", "must be in [5, 1000]"};
   double per_tile = 0.0;
   for (std::size_t i = 0; i < populations.size(); ++i) {
-    if (!populations[i].is_valid(&e))
-      return fail(error, "forest.populations[" + std::to_string(i) + "]." + e);
+    if (const Validity v = populations[i].is_valid(); !v)
+      return v.within("forest.populations[" + std::to_string(i) + "]");
     per_tile += populations[i].density_per_m2 * tile_size_m * tile_size_m;
   }
   if (per_tile > 300.0)
-    return fail(error, "forest.tile_size_m: " + std::to_string(per_tile) +
-                           " obstacles per tile expected, at most 300; use smaller tiles");
-  if (!(clear_radius_m >= 0.0)) return fail(error, "forest.clear_radius_m must be >= 0");
+    return Invalid{"forest.tile_size_m", "must be smaller: " + std::to_string(per_tile) +
+                                             " obstacles per tile expected, at most 300"};
+  if (!(clear_radius_m >= 0.0)) return Invalid{"forest.clear_radius_m", "must be >= 0"};
   if (!(appearance.haze_distance_m > 0.0))
-    return fail(error, "appearance.haze_distance_m must be > 0");
+    return Invalid{"appearance.haze_distance_m", "must be > 0"};
   if (!(appearance.canopy_coverage >= 0.0 && appearance.canopy_coverage <= 1.0))
-    return fail(error, "appearance.canopy_coverage must be in [0, 1]");
-  return true;
+    return Invalid{"appearance.canopy_coverage", "must be in [0, 1]"};
+  return {};
 }
 
 Appearance make_appearance(const std::string& style, std::uint64_t seed) {
@@ -630,16 +627,16 @@ World World::from_yaml_string(const std::string& text, std::uint64_t seed,
       scenarios.push_back(std::move(sc));
     }
   }
-  std::string err;
-  if (!p.is_valid(&err)) throw Error(source + ": " + err);
+  if (const Validity v = p.is_valid(); !v) throw Error(source + ": " + v.message());
   return World(std::move(p), std::move(obstacles), std::move(scenarios), seed);
 }
 
 World::World(WorldParams params, std::vector<Obstacle> obstacles, std::vector<Scenario> scenarios,
              std::uint64_t seed)
     : seed_(seed) {
+  if (const Validity v = params.is_valid(); !v)
+    throw Error("world '" + params.name + "': " + v.message());
   std::string err;
-  if (!params.is_valid(&err)) throw Error("world '" + params.name + "': " + err);
   if (obstacles.size() >= static_cast<std::size_t>(kScenarioIdBase - 1))
     throw Error("world '" + params.name + "': too many explicit obstacles");
   for (std::size_t i = 0; i < obstacles.size(); ++i) {
@@ -678,8 +675,8 @@ World::World(WorldParams params, std::vector<Obstacle> obstacles, std::vector<Sc
 }
 
 World World::with_camera(const CameraParams& camera) const {
-  std::string err;
-  if (!camera.is_valid(&err)) throw Error("world '" + params_->name + "': " + err);
+  if (const Validity v = camera.is_valid().within("camera"); !v)
+    throw Error("world '" + params_->name + "': " + v.message());
   World copy = *this;
   auto params = std::make_shared<WorldParams>(*params_);
   params->camera = camera;

@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "forestpilot/core/camera.hpp"
+#include "forestpilot/core/validity.hpp"
 #include "forestpilot/sim/dynamics.hpp"
 #include "forestpilot/sim/obstacle.hpp"
 
@@ -38,7 +39,7 @@ struct CameraParams {
   double focal_px() const;
   // What a policy records of this camera.
   CameraSpec spec() const { return {width, height, rate_hz, hfov_deg, views}; }
-  bool is_valid(std::string* error) const;
+  Validity is_valid() const;
 };
 
 // One population of the procedural forest: a Poisson number of obstacles per tile.
@@ -54,7 +55,7 @@ struct Population {
   double radius_min_m = 0.1, radius_max_m = 0.3;
   double height_min_m = 8.0, height_max_m = 16.0;
   double length_min_m = 1.0, length_max_m = 2.0;
-  bool is_valid(std::string* error) const;
+  Validity is_valid() const;
 };
 
 // Per-world appearance (drawn from the seed within the preset's style; see make_appearance()).
@@ -90,7 +91,7 @@ struct WorldParams {
   double clear_radius_m = 3.0;  // no procedural obstacle within this distance of the origin
   bool arena = false;           // flights end at the goal
   Appearance appearance;
-  bool is_valid(std::string* error) const;
+  Validity is_valid() const;
 };
 
 // An arena scenario: start, goal and obstacles (ids unique within the world).

@@ -18,18 +18,15 @@ namespace forestpilot::studio {
 
 using nlohmann::json;
 
-bool StudioOptions::is_valid(std::string* error) const {
-  auto fail = [&](const std::string& m) {
-    if (error) *error = m;
-    return false;
-  };
-  if (host.empty()) return fail("the host must not be empty (127.0.0.1 serves this machine only)");
-  if (port < 0 || port > 65535) return fail("the port must be in 0..65535 (0: any free port)");
-  if (labeller.empty()) return fail("the labeller's name must not be empty (--labeller NAME)");
-  if (source.empty()) return fail("the label source must not be empty");
+Validity StudioOptions::is_valid() const {
+  if (host.empty())
+    return Invalid{"host", "must not be empty (127.0.0.1 serves this machine only)"};
+  if (port < 0 || port > 65535) return Invalid{"port", "must be in 0..65535 (0: any free port)"};
+  if (labeller.empty()) return Invalid{"labeller", "must not be empty (--labeller NAME)"};
+  if (source.empty()) return Invalid{"source", "must not be empty (the label source written)"};
   if (slowdown < 1 || slowdown > 5)
-    return fail("the slowdown must be 1 to 5 (3: a third of real time)");
-  return true;
+    return Invalid{"slowdown", "must be 1 to 5 (3: a third of real time)"};
+  return {};
 }
 
 bool is_loopback(const std::string& host) {
@@ -316,8 +313,7 @@ struct StudioServer::Impl {
 };
 
 StudioServer::StudioServer(StudioOptions options) : impl_(std::make_unique<Impl>()) {
-  std::string error;
-  if (!options.is_valid(&error)) throw Error("studio: " + error);
+  if (const Validity v = options.is_valid(); !v) throw Error("studio: " + v.message());
   if (options.token.empty() && !is_loopback(options.host)) options.token = random_token();
   impl_->options = std::move(options);
   impl_->routes();

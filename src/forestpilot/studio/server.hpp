@@ -14,6 +14,7 @@
 #include <memory>
 #include <string>
 
+#include "forestpilot/core/validity.hpp"
 #include "forestpilot/studio/live_view.hpp"
 #include "forestpilot/studio/relabel.hpp"
 
@@ -26,7 +27,7 @@ struct StudioOptions {
   std::string source = "human";     // label source written
   int slowdown = 3;                 // the replay's default slowdown, 1 to 5
   std::string token;                // empty: none on loopback, a random one elsewhere
-  bool is_valid(std::string* error) const;
+  Validity is_valid() const;
 };
 
 // True for 127.0.0.1, ::1 and localhost.

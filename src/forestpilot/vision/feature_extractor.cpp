@@ -32,24 +32,23 @@ std::string to_string(FlowMethod method) {
   return "?";
 }
 
-bool FeatureOptions::is_valid(std::string* error) const {
-  auto fail = [&](const std::string& message) {
-    if (error) *error = message;
-    return false;
-  };
-  if (grid_x < 1) return fail("grid_x must be at least 1 (got " + std::to_string(grid_x) + ")");
-  if (grid_y < 1) return fail("grid_y must be at least 1 (got " + std::to_string(grid_y) + ")");
-  if (memory_s.size() > 8) return fail("memory_s: at most 8 time constants");
+Validity FeatureOptions::is_valid() const {
+  if (grid_x < 1)
+    return Invalid{"grid_x", "must be at least 1 (got " + std::to_string(grid_x) + ")"};
+  if (grid_y < 1)
+    return Invalid{"grid_y", "must be at least 1 (got " + std::to_string(grid_y) + ")"};
+  if (memory_s.size() > 8) return Invalid{"memory_s", "must hold at most 8 time constants"};
   for (std::size_t i = 0; i < memory_s.size(); ++i) {
     if (!(memory_s[i] > 0.0 && memory_s[i] <= 60.0))
-      return fail("memory_s: time constant " + std::to_string(memory_s[i]) +
-                  " s is not in (0, 60] s");
+      return Invalid{"memory_s",
+                     "must be in (0, 60] s (got " + std::to_string(memory_s[i]) + " s)"};
     if (i > 0 && !(memory_s[i] > memory_s[i - 1]))
-      return fail("memory_s: the time constants must be increasing");
+      return Invalid{"memory_s", "must be increasing (the shortest time constant first)"};
   }
   if (!(lookahead_s >= 0.0 && lookahead_s <= 1.0))
-    return fail("lookahead_s: " + std::to_string(lookahead_s) + " s is not in [0, 1] s");
-  return true;
+    return Invalid{"lookahead_s",
+                   "must be in [0, 1] s (got " + std::to_string(lookahead_s) + " s)"};
+  return {};
 }
 
 FeatureLayout FeatureOptions::layout() const {
@@ -107,8 +106,7 @@ struct FeatureExtractor::Impl {
 };
 
 FeatureExtractor::FeatureExtractor(const FeatureOptions& options) {
-  std::string error;
-  if (!options.is_valid(&error)) throw Error("feature options: " + error);
+  if (const Validity v = options.is_valid(); !v) throw Error("feature options: " + v.message());
   simd::active_isa();  // a bad FORESTPILOT_SIMD is an error here, not at the first frame
   impl_ = std::make_unique<Impl>(options);
 }

@@ -17,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "forestpilot/core/validity.hpp"
 #include "forestpilot/vision/layout.hpp"
 
 namespace forestpilot {
@@ -43,8 +44,8 @@ struct FeatureOptions {
 
   // The layout these options produce (visual, flight, then the groups beyond the paper).
   FeatureLayout layout() const;
-  // False, with the offending field named in *error, when the options cannot work.
-  bool is_valid(std::string* error) const;
+  // The offending field and why, when the options cannot work.
+  Validity is_valid() const;
 };
 
 // Seconds spent per stage in the last compute() call.
