@@ -93,8 +93,7 @@ TEST(FeatureOptions, BeyondThePaperOptionsAreChecked) {
   FeatureOptions o;
   EXPECT_TRUE(o.is_valid());
   o.memory_s = {2.0, 0.5};
-  EXPECT_EQ(o.is_valid().message(),
-            "memory_s must be increasing (the shortest time constant first)");
+  EXPECT_EQ(o.is_valid().message(), "memory_s must be increasing");
   o.memory_s = {-1.0};
   EXPECT_EQ(o.is_valid().message(), "memory_s must be in (0, 60] s (got -1.000000 s)");
   o.memory_s = {0.5};

@@ -42,8 +42,7 @@ Validity FeatureOptions::is_valid() const {
     if (!(memory_s[i] > 0.0 && memory_s[i] <= 60.0))
       return Invalid{"memory_s",
                      "must be in (0, 60] s (got " + std::to_string(memory_s[i]) + " s)"};
-    if (i > 0 && !(memory_s[i] > memory_s[i - 1]))
-      return Invalid{"memory_s", "must be increasing (the shortest time constant first)"};
+    if (i > 0 && !(memory_s[i] > memory_s[i - 1])) return Invalid{"memory_s", "must be increasing"};
   }
   if (!(lookahead_s >= 0.0 && lookahead_s <= 1.0))
     return Invalid{"lookahead_s",
