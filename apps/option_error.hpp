@@ -3,7 +3,7 @@
 //
 //   static constexpr OptionOfField kOptions[] = {{"memory_s", "--memory", "e.g. 0.5,2"}};
 //   if (const Validity v = o.is_valid(); !v) throw option_error(v.invalid(), kOptions, "features");
-//   // "--memory must be increasing (...); e.g. 0.5,2", or "features: grid_x must be ..."
+//   // "--memory must be increasing; e.g. 0.5,2", or "features: grid_x must be at least 1 (got 0)"
 #pragma once
 
 #include <span>
