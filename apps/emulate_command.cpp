@@ -13,6 +13,7 @@
 #include <thread>
 
 #include "apps/commands.hpp"
+#include "apps/option_error.hpp"
 #include "apps/run_options.hpp"
 #include "apps/vehicle_args.hpp"
 #include "forestpilot/core/error.hpp"
@@ -97,7 +98,18 @@ void run_emulate(const EmulateArgs& a) {
   if (!emulators::find_emulated_drone(a.drone))
     throw Error("emulate '" + a.drone + "': use " + emulators::emulated_drone_list());
   const sim::World world = sim::World::load(a.world, a.world_seed);
-  emulators::Emulator emulator(world, a.drone, emulator_options(a, world));
+  const emulators::EmulatorOptions o = emulator_options(a, world);
+  static constexpr OptionOfField kOptions[] = {{"port", "--port"},
+                                               {"state_port", "--state-port"},
+                                               {"video_port", "--video-port"},
+                                               {"truth_port", "--truth-port"},
+                                               {"battery_percent", "--battery"},
+                                               {"battery_drain_per_s", "--battery-drain"}};
+  if (const Validity v = o.is_valid(); !v) throw option_error(v.invalid(), kOptions, "emulate");
+  // the gains' fields are their options already (--tello-lateral-percent)
+  if (const Validity v = drivers::drone_kind(a.drone).gains_valid(o.gains); !v)
+    throw Error(v.message());
+  emulators::Emulator emulator(world, a.drone, o);
   StopSignals signals;
   std::printf("emulating %s in %s (test line %llu) at %s\n", a.drone.c_str(),
               world.params().name.c_str(), static_cast<unsigned long long>(a.test_line),

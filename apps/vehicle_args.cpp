@@ -4,6 +4,7 @@
 
 #include <csignal>
 
+#include "apps/option_error.hpp"
 #include "forestpilot/core/error.hpp"
 
 namespace forestpilot::app {
@@ -87,10 +88,14 @@ DroneFlightOptions VehicleArgs::options(int width, int height,
   o.gains = gains;
   if (!(max_time_s > 0)) throw Error("--max-time must be positive (s)");
   o.max_time_s = max_time_s;
-  std::string error;
-  if (!o.drone.is_valid(&error)) throw Error("--vehicle " + vehicle + ": " + error);
+  static constexpr OptionOfField kOptions[] = {
+      {"link_timeout_s", "--connect-timeout"},
+      {"failsafe.battery_land_percent", "--battery-land", "e.g. 20 (0: off)"}};
+  if (const Validity v = o.drone.is_valid(); !v)
+    throw option_error(v.invalid(), kOptions, "--vehicle " + vehicle);
+  // every kind's gain options are the user's (--<scheme>-<gain>): each is checked where it is given
   for (const drivers::DroneKind* kind : drivers::drone_kinds())
-    if (!kind->gains_valid(gains, &error)) throw Error(error);
+    if (const Validity v = kind->gains_valid(gains); !v) throw Error(v.message());
   return o;
 }
 

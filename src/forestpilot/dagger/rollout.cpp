@@ -11,20 +11,15 @@
 
 namespace forestpilot {
 
-bool RolloutOptions::is_valid(std::string* error) const {
-  auto fail = [&](const std::string& m) {
-    if (error) *error = m;
-    return false;
-  };
-  std::string why;
-  if (!features.is_valid(&why)) return fail("features: " + why);
-  if (!(beta >= 0 && beta <= 1)) return fail("beta must be in [0, 1]");
+Validity RolloutOptions::is_valid() const {
+  if (const Validity v = features.is_valid(); !v) return v.within("features");
+  if (!(beta >= 0 && beta <= 1)) return Invalid{"beta", "must be in [0, 1]"};
   const Teacher& t = rollout_teacher(*this);
   if (safety_takeover && !label && t.labels_online())
-    return fail("safety_takeover needs label (the " + t.name() + "'s command is its label)");
-  if (t.label_source().empty()) return fail("the teacher's label_source must not be empty");
-  if (!(pace >= 0 && std::isfinite(pace))) return fail("pace must be >= 0 (1 = real time)");
-  return true;
+    return Invalid{"safety_takeover", "needs label (the " + t.name() + "'s command is its label)"};
+  if (t.label_source().empty()) return Invalid{"teacher", "has an empty label source"};
+  if (!(pace >= 0 && std::isfinite(pace))) return Invalid{"pace", "must be >= 0 (1 = real time)"};
+  return {};
 }
 
 const Teacher& rollout_teacher(const RolloutOptions& options) {
@@ -98,8 +93,7 @@ FlightResult run_rollout(const sim::World& world, std::shared_ptr<const sim::Ren
                          const RolloutSpec& spec, const RolloutOptions& options,
                          SharedRecorder recorder, FlightObserver* extra,
                          const ObserverFactory& make_extra, std::size_t index) {
-  std::string error;
-  if (!options.is_valid(&error)) throw Error("rollout options: " + error);
+  if (const Validity v = options.is_valid(); !v) throw Error("rollout options: " + v.message());
 
   // the vehicle, the features, the teacher, the pilots
   sim::SimVehicle vehicle(world, rollout_vehicle_options(spec, options), std::move(renderer));

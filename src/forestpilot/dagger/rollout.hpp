@@ -23,6 +23,7 @@
 
 #include "forestpilot/control/controller.hpp"
 #include "forestpilot/control/teacher.hpp"
+#include "forestpilot/core/validity.hpp"
 #include "forestpilot/dagger/teachers.hpp"
 #include "forestpilot/data/recording_observer.hpp"
 #include "forestpilot/pilots/pilot_factory.hpp"
@@ -60,7 +61,7 @@ struct RolloutOptions {
   //            what a person flying or watching needs). A drone flies in real time anyway.
   FlightObserver* watcher = nullptr;
   double pace = 0.0;
-  bool is_valid(std::string* error) const;
+  Validity is_valid() const;
 };
 
 // The options' teacher: options.teacher, or default_teacher() when it has none.

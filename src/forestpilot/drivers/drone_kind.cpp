@@ -19,11 +19,6 @@ std::string number(double v) {
   return buf;
 }
 
-bool fail(std::string* error, std::string message) {
-  if (error) *error = std::move(message);
-  return false;
-}
-
 struct Registry {
   std::mutex mutex;
   std::deque<DroneKind> kinds;  // a deque: registering never moves the kinds handed out
@@ -34,9 +29,8 @@ struct Registry {
     return nullptr;
   }
   void add(DroneKind kind) {
-    std::string error;
-    if (!kind.is_valid(&error))
-      throw Error("drone kind '" + kind.scheme + "': " + error + "; see drivers/drone_kind.hpp");
+    if (const Validity v = kind.is_valid(); !v)
+      throw Error("drone kind '" + kind.scheme + "': " + v.message() + "; see drivers/drone_kind.hpp");
     if (find(kind.scheme)) throw Error("drone kind '" + kind.scheme + "' is already registered");
     kinds.push_back(std::move(kind));
   }
@@ -76,35 +70,35 @@ double DroneKind::gain(const DroneGains& values, std::string_view name) const {
   throw Error("drone kind '" + scheme + "' has no gain '" + std::string(name) + "'");
 }
 
-bool DroneKind::gains_valid(const DroneGains& values, std::string* error) const {
+Validity DroneKind::gains_valid(const DroneGains& values) const {
   for (const auto& g : gains) {
     const double v = gain(values, g.name);
     if (!(v > g.min_exclusive && v <= g.max_inclusive))
-      return fail(error, "--" + gain_key(g) + " must be in (" + number(g.min_exclusive) + ", " +
-                             number(g.max_inclusive) + "]");
+      return Invalid{"--" + gain_key(g), "must be in (" + number(g.min_exclusive) + ", " +
+                                             number(g.max_inclusive) + "]"};
   }
-  return true;
+  return {};
 }
 
-bool DroneKind::is_valid(std::string* error) const {
-  if (scheme.empty()) return fail(error, "no scheme");
+Validity DroneKind::is_valid() const {
+  if (scheme.empty()) return Invalid{"scheme", "is empty"};
   for (char c : scheme)
     if (!((c >= 'a' && c <= 'z') || (c >= '0' && c <= '9')))
-      return fail(error, "the scheme must be lowercase letters and digits");
-  if (scheme == "sim") return fail(error, "the scheme 'sim' is the simulator's");
-  if (title.empty()) return fail(error, "no title");
-  if (summary.empty()) return fail(error, "no summary (the line of --help)");
-  if (default_host.empty()) return fail(error, "no default host");
+      return Invalid{"scheme", "must be lowercase letters and digits"};
+  if (scheme == "sim") return Invalid{"scheme", "'sim' is the simulator's"};
+  if (title.empty()) return Invalid{"title", "is empty"};
+  if (summary.empty()) return Invalid{"summary", "is empty (the line of --help)"};
+  if (default_host.empty()) return Invalid{"default_host", "is empty"};
   for (int p : {command_port, state_port, video_port})
-    if (p < 1 || p > 65535) return fail(error, "the default ports must be in 1-65535");
-  if (!camera.is_valid()) return fail(error, "camera: not a valid camera");
+    if (p < 1 || p > 65535) return Invalid{"ports", "must be in 1-65535"};
+  if (!camera.is_valid()) return Invalid{"camera", "is not a valid camera"};
   for (const auto& g : gains) {
-    if (g.name.empty() || g.help.empty()) return fail(error, "a gain without a name or help");
+    if (g.name.empty() || g.help.empty()) return Invalid{"gains", "has a gain without a name or help"};
     if (!(g.default_value > g.min_exclusive && g.default_value <= g.max_inclusive))
-      return fail(error, "gain " + g.name + ": the default is out of its range");
+      return Invalid{"gains." + g.name, "has its default out of its range"};
   }
-  if (!make_link) return fail(error, "no make_link");
-  return true;
+  if (!make_link) return Invalid{"make_link", "is empty"};
+  return {};
 }
 
 void register_drone_kind(DroneKind kind) {

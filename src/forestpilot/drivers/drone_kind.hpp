@@ -29,6 +29,7 @@
 #include <string_view>
 #include <vector>
 
+#include "forestpilot/core/validity.hpp"
 #include "forestpilot/core/camera.hpp"
 #include "forestpilot/drivers/drone_link.hpp"
 #include "forestpilot/drivers/vehicle_url.hpp"
@@ -72,12 +73,12 @@ struct DroneKind {
   // The value of the gain `name` in `values`, or its default. Throws forestpilot::Error when the
   // kind has no such gain (a mistake of the kind's own code).
   double gain(const DroneGains& values, std::string_view name) const;
-  // Every gain of this kind in `values` within its range; else names the option and the range
+  // Every gain of this kind in `values` within its range; else the gain's option is the field
   // ("--tello-lateral-percent must be in (0, 100]").
-  bool gains_valid(const DroneGains& values, std::string* error) const;
+  Validity gains_valid(const DroneGains& values) const;
   // A complete description: scheme, title, ports in 1-65535, a valid camera, gains with a name,
   // a default in range, and a link factory; names the first field that is not.
-  bool is_valid(std::string* error) const;
+  Validity is_valid() const;
 };
 
 // Adds a kind. Throws forestpilot::Error when it is not valid or its scheme is taken. Thread-safe;

@@ -80,19 +80,19 @@ EmulatorFault parse_fault(const std::string& text) {
   return f;
 }
 
-bool EmulatorOptions::is_valid(std::string* error) const {
-  auto fail = [&](const char* m) {
-    if (error) *error = m;
-    return false;
-  };
-  for (int p : {port, state_port, video_port, truth_port})
-    if (p < 0 || p > 65535) return fail("ports must be in 0-65535");
+Validity EmulatorOptions::is_valid() const {
+  const std::pair<const char*, int> ports[] = {{"port", port},
+                                               {"state_port", state_port},
+                                               {"video_port", video_port},
+                                               {"truth_port", truth_port}};
+  for (const auto& [field, p] : ports)
+    if (p < 0 || p > 65535) return Invalid{field, "must be in 0-65535"};
   if (!(battery_percent > 0 && battery_percent <= 100))
-    return fail("battery must be in (0, 100] %");
-  if (!(battery_drain_per_s >= 0)) return fail("battery drain must be >= 0 %/s");
-  if (!(delay_s >= 0 && delay_s < 5)) return fail("delay must be in [0, 5) s");
-  if (crf < 0 || crf > 51) return fail("crf must be in 0-51");
-  return true;
+    return Invalid{"battery_percent", "must be in (0, 100] %"};
+  if (!(battery_drain_per_s >= 0)) return Invalid{"battery_drain_per_s", "must be >= 0 %/s"};
+  if (!(delay_s >= 0 && delay_s < 5)) return Invalid{"delay_s", "must be in [0, 5) s"};
+  if (crf < 0 || crf > 51) return Invalid{"crf", "must be in 0-51"};
+  return {};
 }
 
 struct Emulator::Impl {
@@ -132,9 +132,9 @@ Emulator::Emulator(const sim::World& world, const std::string& scheme,
   if (!drone)
     throw Error("no emulator of the drone '" + scheme + "'; the emulated drones are " +
                 emulated_drone_list());
-  std::string error;
-  if (!options.is_valid(&error) || !drivers::drone_kind(scheme).gains_valid(options.gains, &error))
-    throw Error("emulator options: " + error);
+  if (const Validity v = options.is_valid(); !v) throw Error("emulator options: " + v.message());
+  if (const Validity v = drivers::drone_kind(scheme).gains_valid(options.gains); !v)
+    throw Error("emulator options: " + v.message());
   impl_ = std::make_unique<Impl>(world, *drone, options);
 }
 

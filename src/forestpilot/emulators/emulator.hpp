@@ -27,6 +27,7 @@
 #include <string>
 #include <vector>
 
+#include "forestpilot/core/validity.hpp"
 #include "forestpilot/drivers/drone_kind.hpp"
 #include "forestpilot/sim/world.hpp"
 
@@ -63,7 +64,7 @@ struct EmulatorOptions {
   std::vector<EmulatorFault> faults;
   int crf = 23;  // H.264 quality (libx264 CRF)
   std::uint64_t garbage_seed = 1;
-  bool is_valid(std::string* error) const;
+  Validity is_valid() const;
 };
 
 struct EmulatorEvent {

@@ -113,8 +113,7 @@ class ExpertFlightTeacher : public FlightTeacher, public Pilot, public SafetyMon
 class ExpertTeacher : public Teacher {
  public:
   explicit ExpertTeacher(const ExpertOptions& options) : options_(options) {
-    std::string why;
-    if (!options_.is_valid(&why)) throw Error("expert options: " + why);
+    if (const Validity v = options_.is_valid(); !v) throw Error("expert options: " + v.message());
   }
   std::string name() const override { return "expert"; }
   std::string label_source() const override { return "expert"; }

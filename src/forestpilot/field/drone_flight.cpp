@@ -23,8 +23,8 @@ sim::ObstacleKind kind_from_string(std::string_view name) {
 // the kind's link, with its gains checked first
 std::unique_ptr<drivers::DroneLink> make_link(const DroneFlightOptions& o,
                                               const drivers::VehicleUrl& url) {
-  std::string error;
-  if (!drivers::drone_kind(url.scheme).gains_valid(o.gains, &error)) throw Error(error);
+  if (const Validity v = drivers::drone_kind(url.scheme).gains_valid(o.gains); !v)
+    throw Error(v.message());
   return drivers::make_drone_link(url, o.gains);
 }
 
@@ -113,8 +113,7 @@ CameraSpec drone_camera(const DroneFlightOptions& options) {
 FlightResult fly_drone(const DroneFlightOptions& options, const RolloutSpec& spec,
                        const RolloutOptions& rollout, SharedRecorder recorder,
                        const ProgressFn& progress) {
-  std::string error;
-  if (!rollout.is_valid(&error)) throw Error("rollout options: " + error);
+  if (const Validity v = rollout.is_valid(); !v) throw Error("rollout options: " + v.message());
   if (!(spec.distance_m > 0)) throw Error("the flight's distance must be positive (m)");
   const drivers::VehicleUrl url = drivers::parse_vehicle_url(options.url);
   const bool emulated = url.truth_port > 0;
