@@ -188,7 +188,9 @@ TEST(TelloState, UnknownKeysAreSkippedButMissingRepeatedOrOutOfRangeFieldsAreNot
   std::string no_bat(kZeroState);
   no_bat.replace(no_bat.find("bat:0;"), 6, "");
   refused(no_bat, "'bat' is missing");
-  refused(std::string(kZeroState.substr(0, kZeroState.size() - 2)) + "bat:1;", "appears twice");
+  std::string twice(kZeroState.substr(0, kZeroState.size() - 2));  // the state without "\r\n"
+  twice.append("bat:1;");
+  refused(twice, "appears twice");
   std::string full_bat(kZeroState);
   full_bat.replace(full_bat.find("bat:0"), 5, "bat:101");
   refused(full_bat, "0..100");
