@@ -15,3 +15,9 @@ add_subdirectory(eval)
 add_subdirectory(cluster)
 add_subdirectory(apps)
 add_subdirectory(package)
+
+# No function of the library or the command line over 150 lines (scripts/function_lengths.py)
+add_test(NAME function_lengths
+         COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/scripts/function_lengths.py
+                 ${PROJECT_SOURCE_DIR}/src ${PROJECT_SOURCE_DIR}/apps)
+set_tests_properties(function_lengths PROPERTIES LABELS style TIMEOUT 30 RESOURCE_GROUPS "cores:1")

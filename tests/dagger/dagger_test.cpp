@@ -17,6 +17,7 @@
 #include "forestpilot/data/recording.hpp"
 #include "forestpilot/eval/evaluate.hpp"
 #include "forestpilot/learning/linear_model.hpp"
+#include "../support/test_scale.hpp"
 #include "query.hpp"
 #include "test_worlds.hpp"
 

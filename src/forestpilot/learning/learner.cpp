@@ -92,9 +92,10 @@ FitSummary RidgeLearner::fit(const Dataset& data, const std::string& policy_path
     s.heldout_mse = r.summary.heldout_mse;
     s.train_mse = r.summary.train_mse;
     nlohmann::json trials = nlohmann::json::array();
-    for (const auto& t : r.summary.trials)
-      trials.push_back({t.lambda, std::isfinite(t.heldout_mse) ? nlohmann::json(t.heldout_mse)
-                                                               : nlohmann::json()});
+    for (const auto& t : r.summary.trials)  // null: a lambda that gave no held-out error
+      trials.push_back({{"lambda", t.lambda},
+                        {"heldout_mse", std::isfinite(t.heldout_mse) ? nlohmann::json(t.heldout_mse)
+                                                                     : nlohmann::json()}});
     s.details = {{"lambda", r.summary.lambda},
                  {"lambda_chosen", r.summary.lambda_chosen},
                  {"trials", trials},
