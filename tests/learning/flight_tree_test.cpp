@@ -145,6 +145,35 @@ TEST(FlightTree, AnyNumberOfRanksGivesTheOneProcessStatisticsBitForBit) {
   }
 }
 
+TEST(FlightTree, NodesWithOneSetGoBetweenRanksBitForBit) {
+  // flight 1 is all held out, the others all training: nodes with one set or both; at d = 1600 a
+  // triangle goes in two messages
+  constexpr int kD = 1600, kPer = 24, kCount = 3;
+  const auto data = testing::make_samples(kCount * kPer, kD, 9);
+  const auto stream_flights = [&](int lo, int hi) {
+    FlightTree tree(kD, small_batches(), lo);
+    for (int f = lo; f < hi; ++f)
+      for (int i = f * kPer; i < (f + 1) * kPer; ++i) {
+        const Eigen::VectorXf row = data.x.row(i).transpose();
+        StatisticsPair& leaf = tree.flight(f);
+        (f == 1 ? leaf.second : leaf.first).add({row.data(), kD}, data.y[i]);
+      }
+    return tree.fold(hi);
+  };
+  auto one = stream_flights(0, kCount);
+  ASSERT_TRUE(one.has_value());
+  EXPECT_EQ(one->second.count(), kPer);
+  for (int ranks = 2; ranks <= 3; ++ranks) {
+    SCOPED_TRACE(::testing::Message() << "ranks: " << ranks);
+    std::optional<StatisticsPair> root;
+    testing::run_thread_team(ranks, [&](const Team& team) {
+      auto mine = reduce_flight_tree(kCount, kD, small_batches(), team, stream_flights);
+      if (team.leader()) root = std::move(mine);
+    });
+    expect_identical(root, one);
+  }
+}
+
 TEST(RidgeTrainer, ThreeRanksTrainTheOneProcessModelBitForBit) {
   const int flights = 7, per = 60;
   const auto data = testing::make_samples(flights * per, 15, 21, 0.3);

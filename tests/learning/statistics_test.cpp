@@ -2,8 +2,11 @@
 #include "forestpilot/learning/statistics.hpp"
 
 #include <gtest/gtest.h>
+#include <sys/mman.h>
+#include <unistd.h>
 
 #include <Eigen/Dense>
+#include <vector>
 
 #include "test_data.hpp"
 
@@ -88,13 +91,47 @@ TEST(SufficientStatistics, PairSharesOneMatrixWithoutMixingTheTwoSets) {
   lower.flush();
   alone_a.flush();
   alone_b.flush();
-  EXPECT_EQ(&upper.gram_storage(), &lower.gram_storage());
+  EXPECT_EQ(upper.gram_storage().data(), lower.gram_storage().data());
   EXPECT_EQ(upper.reference(), lower.reference());
   EXPECT_EQ(lower.count(), alone_b.count());
   EXPECT_LT((scatter(upper) - scatter(alone_a)).norm(), 1e-6 * scatter(alone_a).norm());
   EXPECT_LT((scatter(lower) - scatter(alone_b)).norm(), 1e-6 * scatter(alone_b).norm());
   // the shared matrix's diagonal stays 0: each set keeps its own
   for (int i = 0; i < 7; ++i) EXPECT_EQ(upper.gram_storage()(i, i), 0.0);
+}
+
+// Pages of `bytes` at `p` that are resident (mincore).
+std::size_t resident_pages(const void* p, std::size_t bytes) {
+  const std::size_t page = static_cast<std::size_t>(sysconf(_SC_PAGESIZE));
+  std::vector<unsigned char> in((bytes + page - 1) / page);
+  EXPECT_EQ(mincore(const_cast<void*>(p), bytes, in.data()), 0);
+  std::size_t n = 0;
+  for (const unsigned char c : in) n += c & 1;
+  return n;
+}
+
+TEST(SufficientStatistics, ASetWithoutSamplesTakesNoMemoryOfThePairsMatrix) {
+  constexpr int kD = 2048;  // a column of the matrix spans several pages
+  const auto data = testing::make_samples(64, kD, 4);
+  auto [first, second] = SufficientStatistics::make_pair(kD, {.batch_size = 32});
+  add_rows(first, data, 0, 40);
+  first.release_buffers();
+  // resident: the pages of the first set's strict upper triangle, no other
+  const std::size_t page = static_cast<std::size_t>(sysconf(_SC_PAGESIZE));
+  const std::size_t column = kD * sizeof(double);
+  std::size_t upper_pages = 0;
+  for (std::size_t c = 1; c < kD; ++c) upper_pages += (c * sizeof(double) + page - 1) / page;
+  ASSERT_EQ(column % page, 0u);
+  const std::size_t bytes = column * kD;
+  const double* m = first.gram_storage().data();
+  EXPECT_LE(resident_pages(m, bytes), upper_pages);
+  EXPECT_LT(upper_pages, 2 * (bytes / page) / 3);
+  // the second set's samples bring in the rest
+  add_rows(second, data, 40, 64);
+  second.release_buffers();
+  EXPECT_EQ(resident_pages(m, bytes), bytes / page);
+  EXPECT_EQ(first.count(), 40);
+  EXPECT_EQ(second.count(), 24);
 }
 
 TEST(SufficientStatistics, RejectsBadOptions) {

@@ -1,6 +1,8 @@
 #include "forestpilot/learning/flight_tree.hpp"
 
+#include <algorithm>
 #include <cassert>
+#include <span>
 #include <string>
 
 #include "forestpilot/core/error.hpp"
@@ -78,15 +80,50 @@ std::optional<StatisticsPair> FlightTree::fold(int last) {
 
 namespace {
 
+// numbers per message of a node's matrix (8 MB)
+constexpr std::size_t kChunk = std::size_t{1} << 20;
+
+// The columns of the strict triangle `side` owns in its pair's matrix, in consecutive groups of at
+// most kChunk numbers (or one column), each given to `chunk` as the column segments it spans.
+void for_each_chunk(SufficientStatistics& side,
+                    const std::function<void(const std::vector<std::span<double>>&)>& chunk) {
+  const std::size_t d = static_cast<std::size_t>(side.dim());
+  double* m = side.shared_matrix().data();
+  const bool upper = side.uses_upper_triangle();
+  std::vector<std::span<double>> group;
+  std::size_t size = 0;
+  for (std::size_t c = 0; c < d; ++c) {
+    const std::size_t lo = upper ? 0 : c + 1, hi = upper ? c : d;
+    if (hi == lo) continue;
+    if (!group.empty() && size + (hi - lo) > kChunk) {
+      chunk(group);
+      group.clear();
+      size = 0;
+    }
+    group.emplace_back(m + c * d + lo, hi - lo);
+    size += hi - lo;
+  }
+  if (!group.empty()) chunk(group);
+}
+
 // A node between two ranks: a header (present, has one) and, when present, the state and the
-// shared matrix.
+// triangle of each set that has samples (the other is 0 on both sides).
 void send_node(const Team& team, int to, std::optional<StatisticsPair>& node) {
   const double present = node ? 1.0 : 0.0;
   team.send(to, {&present, 1});
   if (!node) return;
   const std::vector<double> state = SufficientStatistics::pair_state(node->first, node->second);
   team.send(to, state);
-  team.send(to, node->first.shared_matrix());
+  std::vector<double> buffer;
+  for (SufficientStatistics* side : {&node->first, &node->second}) {
+    if (side->count() == 0) continue;
+    for_each_chunk(*side, [&](const std::vector<std::span<double>>& group) {
+      buffer.clear();
+      for (const std::span<double> column : group)
+        buffer.insert(buffer.end(), column.begin(), column.end());
+      team.send(to, buffer);
+    });
+  }
   node.reset();
 }
 
@@ -98,8 +135,23 @@ std::optional<StatisticsPair> receive_node(const Team& team, int from, int dim,
   std::optional<StatisticsPair> node(SufficientStatistics::make_pair(dim, options));
   std::vector<double> state(SufficientStatistics::pair_state_size(dim));
   team.receive(from, state);
-  team.receive(from, node->first.shared_matrix());
   SufficientStatistics::restore_pair_state(node->first, node->second, state);
+  std::vector<double> buffer;
+  for (SufficientStatistics* side : {&node->first, &node->second}) {
+    if (side->count() == 0) continue;
+    for_each_chunk(*side, [&](const std::vector<std::span<double>>& group) {
+      std::size_t size = 0;
+      for (const std::span<double> column : group) size += column.size();
+      buffer.resize(size);
+      team.receive(from, buffer);
+      std::size_t at = 0;
+      for (const std::span<double> column : group) {
+        std::copy_n(buffer.begin() + static_cast<std::ptrdiff_t>(at), column.size(),
+                    column.begin());
+        at += column.size();
+      }
+    });
+  }
   return node;
 }
 

@@ -15,10 +15,11 @@
 //
 // reduce_flight_tree() evaluates the same tree over a Team: each rank folds the largest nodes
 // inside its share of the flights (Team::share), and a node that spans two ranks is completed on
-// the rank of its first flight after the other sends it its part (one d x d matrix, 298 MB at
-// d = 6099). The root ends on rank 0.
+// the rank of its first flight after the other sends it its part (the triangle of each set with
+// samples: at most one d x d matrix, 298 MB at d = 6099). The root ends on rank 0.
 //
-// Memory: a fold holds at most one node per level, log2(flights) + 1 matrices at its peak.
+// Memory: a fold holds at most one node per level, log2(flights) + 1 nodes at its peak; a node
+// keeps the triangle of each of its sets that has samples (half a matrix when only one has).
 #pragma once
 
 #include <functional>

@@ -59,7 +59,7 @@ RidgeSystem::RidgeSystem(std::span<const SufficientStatistics* const> train,
     double* col = &work_(0, i);
     for (int j = i + 1; j < d_; ++j) col[j] = 0.0;
     for (const auto* p : train) {
-      const Eigen::MatrixXd& g = p->gram_storage();
+      const Eigen::Map<const Eigen::MatrixXd> g = p->gram_storage();
       if (p->uses_upper_triangle())
         for (int j = i + 1; j < d_; ++j) col[j] += g(i, j);
       else

@@ -1,21 +1,78 @@
 #include "forestpilot/learning/statistics.hpp"
 
+#include <sys/mman.h>
+
 #include <cassert>
 #include <cmath>
+#include <new>
+#include <utility>
 
 #include "forestpilot/core/error.hpp"
 #include "forestpilot/learning/blas.hpp"
 
 namespace forestpilot {
+namespace {
 
 using learning::blas::Triangle;
 
+// `n` values of T, all 0, in an anonymous mapping of their own: a page becomes resident when it is
+// first written (reading an unwritten one gives zeros and costs no memory), and it goes back to
+// the system when the buffer is destroyed. Transparent huge pages are refused, so that a written
+// triangle does not bring in the other half of its matrix 2 MB at a time.
+template <class T>
+class ZeroPages {
+ public:
+  ZeroPages() = default;
+  explicit ZeroPages(std::size_t n) : bytes_(n * sizeof(T)) {
+    if (bytes_ == 0) return;
+    void* p = mmap(nullptr, bytes_, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+    if (p == MAP_FAILED) throw std::bad_alloc();
+#ifdef MADV_NOHUGEPAGE
+    madvise(p, bytes_, MADV_NOHUGEPAGE);  // advice only: its failure changes nothing but memory
+#endif
+    data_ = static_cast<T*>(p);
+  }
+  ZeroPages(ZeroPages&& o) noexcept
+      : data_(std::exchange(o.data_, nullptr)), bytes_(std::exchange(o.bytes_, 0)) {}
+  ZeroPages& operator=(ZeroPages&& o) noexcept {
+    if (this != &o) {
+      release();
+      data_ = std::exchange(o.data_, nullptr);
+      bytes_ = std::exchange(o.bytes_, 0);
+    }
+    return *this;
+  }
+  ZeroPages(const ZeroPages&) = delete;
+  ZeroPages& operator=(const ZeroPages&) = delete;
+  ~ZeroPages() {
+    release();
+  }
+
+  T* data() const {
+    return data_;
+  }
+  bool empty() const {
+    return data_ == nullptr;
+  }
+  void release() {
+    if (data_) munmap(data_, bytes_);
+    data_ = nullptr;
+    bytes_ = 0;
+  }
+
+ private:
+  T* data_ = nullptr;
+  std::size_t bytes_ = 0;
+};
+
+}  // namespace
+
 // What two statistics of a pair share: M's storage, the reference point and batch scratch.
 struct SufficientStatistics::Shared {
-  Eigen::MatrixXd gram;  // strict triangles hold M of the owners; diagonal kept at 0
+  ZeroPages<double> gram;  // d x d: strict triangles hold M of the owners; diagonal kept at 0
   Eigen::VectorXd reference;
   bool has_reference = false;
-  std::vector<float> scratch_f;   // d x d float product of one batch (kFloat32)
+  ZeroPages<float> scratch_f;     // d x d float product of one batch (kFloat32), owners' triangles
   std::vector<double> scratch_d;  // d x batch shifted samples in double (kFloat64)
 };
 
@@ -38,7 +95,7 @@ SufficientStatistics::SufficientStatistics(int dim, const StatisticsOptions& opt
   if (dim_ < 1) throw Error("statistics: the feature dimension must be at least 1");
   if (!shared_) {
     shared_ = std::make_shared<Shared>();
-    shared_->gram = Eigen::MatrixXd::Zero(dim_, dim_);
+    shared_->gram = ZeroPages<double>(static_cast<std::size_t>(dim_) * dim_);
     shared_->reference = Eigen::VectorXd::Zero(dim_);
   }
   sum_x_ = Eigen::VectorXd::Zero(dim_);
@@ -60,14 +117,15 @@ SufficientStatistics::~SufficientStatistics() = default;
 const Eigen::VectorXd& SufficientStatistics::reference() const {
   return shared_->reference;
 }
-const Eigen::MatrixXd& SufficientStatistics::gram_storage() const {
-  return shared_->gram;
+Eigen::Map<const Eigen::MatrixXd> SufficientStatistics::gram_storage() const {
+  return {shared_->gram.data(), dim_, dim_};
 }
 
 double SufficientStatistics::gram(int i, int j) const {
   if (i == j) return diag_[i];
   if (i > j) std::swap(i, j);
-  return upper_ ? shared_->gram(i, j) : shared_->gram(j, i);
+  const std::size_t d = static_cast<std::size_t>(dim_);
+  return upper_ ? shared_->gram.data()[j * d + i] : shared_->gram.data()[i * d + j];
 }
 
 void SufficientStatistics::add(std::span<const float> x, double y) {
@@ -122,7 +180,8 @@ void SufficientStatistics::flush() {
   const Triangle tri = upper_ ? Triangle::kUpper : Triangle::kLower;
   double* g = sh.gram.data();
   if (f32) {
-    sh.scratch_f.resize(d * d);
+    // syrk writes this object's triangle of the product only: that half alone becomes resident
+    if (sh.scratch_f.empty()) sh.scratch_f = ZeroPages<float>(d * d);
     float* c = sh.scratch_f.data();
     learning::blas::syrk(tri, dim_, k, 1.0f, batch_.data(), dim_, 0.0f, c, dim_);
     for (std::size_t j = 0; j < d; ++j) {
@@ -146,7 +205,7 @@ void SufficientStatistics::release_buffers() {
   flush();
   std::vector<float>().swap(batch_);
   std::vector<double>().swap(batch_y_);
-  std::vector<float>().swap(shared_->scratch_f);
+  shared_->scratch_f.release();
   std::vector<double>().swap(shared_->scratch_d);
 }
 
@@ -202,7 +261,7 @@ std::size_t SufficientStatistics::pair_state_size(int dim) {
 }
 
 std::span<double> SufficientStatistics::shared_matrix() {
-  return {shared_->gram.data(), static_cast<std::size_t>(shared_->gram.size())};
+  return {shared_->gram.data(), static_cast<std::size_t>(dim_) * dim_};
 }
 
 std::vector<double> SufficientStatistics::pair_state(SufficientStatistics& first,

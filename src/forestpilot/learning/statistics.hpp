@@ -8,13 +8,19 @@
 // predictor need, so memory depends on d (one d x d matrix of doubles: 298 MB at d = 6099), never
 // on the number of samples, and statistics of several flights, files or machines add up (merge()).
 //
+// Memory: M takes one strict triangle of a d x d matrix (149 MB at d = 6099). The matrix is an
+// anonymous mapping whose pages the system provides, zeroed, when they are first written, and a
+// statistics object writes nothing of its triangle before its first sample: of a pair (make_pair)
+// whose second set has no sample, only the first triangle is resident, half the matrix.
+//
 // The reference c is the mean of the first batch: it keeps sums of squares away from the
 // cancellation that raw moments of features with a large mean would suffer.
 //
 // Cost: samples are buffered and folded in by one symmetric rank-k update (BLAS syrk) per batch of
 // `batch_size` samples, d^2 * k multiply-adds per batch. With BatchPrecision::kFloat32 (the
 // default) the product of one batch is formed in float32, the precision the features are stored
-// in, and added to the double-precision totals; kFloat64 forms it in double at half the speed.
+// in, and added to the double-precision totals (its d x d float scratch is resident on the written
+// triangles only: 74 MB for one set); kFloat64 forms it in double at half the speed.
 #pragma once
 
 #include <Eigen/Core>
@@ -60,7 +66,8 @@ class SufficientStatistics {
 
   // A pair (make_pair) between processes (learning/flight_tree.hpp): pair_state() flushes both
   // and returns everything but the shared d x d matrix (pair_state_size(dim) numbers);
-  // restore_pair_state() sets a fresh pair from them. The matrix travels as shared_matrix().
+  // restore_pair_state() sets a fresh pair from them. The matrix travels as shared_matrix(), the
+  // triangle of each set that has samples (the other stays 0).
   static std::vector<double> pair_state(SufficientStatistics& first, SufficientStatistics& second);
   static void restore_pair_state(SufficientStatistics& first, SufficientStatistics& second,
                                  std::span<const double> state);
@@ -89,7 +96,8 @@ class SufficientStatistics {
 
   // Storage of M for the solvers: column-major d x d; the strict `upper` (or lower) triangle holds
   // M's off-diagonal entries, the diagonal is gram_diagonal() (the matrix's own diagonal is 0).
-  const Eigen::MatrixXd& gram_storage() const;
+  // The other triangle belongs to the other set of a pair: read it only through that one.
+  Eigen::Map<const Eigen::MatrixXd> gram_storage() const;
   bool uses_upper_triangle() const { return upper_; }
 
  private:
