@@ -25,10 +25,14 @@
 // with that lambda; a fixed lambda skips the grid but still reports the held-out error of the
 // training-only fit.
 //
-// Memory: one d x d matrix of doubles per level of the flight tree while accumulating (at most
-// log2(flights) + 1, 298 MB each at d = 6099), one d x d float scratch (freed after each flight),
-// then the root's matrix and one d x d matrix of doubles for the solves (650-700 MB), whatever the
-// number of samples: a peak of 1.93 GB for 50 flights (bench/learning_bench TrainRecording).
+// Memory: while accumulating, per node the flight tree holds (at most log2(flights) + 1), one
+// triangle of a d x d matrix of doubles (149 MB at d = 6099) for each of its two sets that has
+// samples, so half a matrix for a node of training flights only (statistics.hpp), and the float
+// product of the open flight's batch (74 MB, freed after each flight); then the root's matrix and
+// one d x d matrix of doubles for the solves (650-700 MB), whatever the number of samples: a peak
+// of 1.65 GB for 50 flights (bench/learning_bench TrainRecording, README). The sums keep the
+// tree's order, so while the flights stream in their order every node the tree holds stays whole:
+// 10 triangles (1.49 GB) at the 32nd of 50 flights with every fifth held out.
 #pragma once
 
 #include <cstdint>
