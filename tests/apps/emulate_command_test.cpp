@@ -40,8 +40,8 @@ class EmulateCommand : public ::testing::Test {
   // Shell: starts `emulate tello` with `args` in the background as $E, its output in a file that
   // the shell prints at the end (print_emulator()), and waits until it serves (at most 10 s).
   std::string start_emulator(const std::string& args) const {
-    return bin() + " emulate tello" + world() + ports_ + args + " >" + emulator_out() + " 2>&1 & E=$!; " +
-           wait_for_line(emulator_out(), "emulating tello");
+    return bin() + " emulate tello" + world() + ports_ + args + " >" + emulator_out() +
+           " 2>&1 & E=$!; " + wait_for_line(emulator_out(), "emulating tello");
   }
   std::string print_emulator() const { return "; cat " + emulator_out(); }
   std::string emulator_out() const { return dir_.path("emulate.out"); }
@@ -58,10 +58,10 @@ class EmulateCommand : public ::testing::Test {
 
 TEST_F(EmulateCommand, FlyRecordsADroneFlightThroughTheEmulatorAndItsLogSaysWhatHappened) {
   const std::string db = dir_.path("flight.db"), log = dir_.path("emulator.json");
-  const auto r = run_shell(start_emulator(" --seconds 30 --log " + log) + bin() + " fly --vehicle " +
-                           url_ + world() + " --pilot expert --distance 4 --grid 5x3 --frames jpeg" +
-                           " --keys off --out " + db + "; echo fly-exit=$?; kill -INT $E; wait $E" +
-                           print_emulator());
+  const auto r = run_shell(
+      start_emulator(" --seconds 30 --log " + log) + bin() + " fly --vehicle " + url_ + world() +
+      " --pilot expert --distance 4 --grid 5x3 --frames jpeg" + " --keys off --out " + db +
+      "; echo fly-exit=$?; kill -INT $E; wait $E" + print_emulator());
   EXPECT_NE(r.output.find("emulating tello"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("fly-exit=0"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("link check passed"), std::string::npos) << r.output;
@@ -87,13 +87,12 @@ TEST_F(EmulateCommand, SignalsLandTheDroneAndKeepTheRecording) {
     // (the background fly has SIGINT ignored by the shell; forestpilot's handler replaces that)
     // the signal comes 2 s into the flight (about 20 frames)
     const std::string fly_out = dir_.path("fly-" + signal + ".out");
-    const auto r = run_shell(start_emulator(" --seconds 30 --log " + log) + bin() +
-                             " fly --vehicle " + url_ + world() +
-                             " --pilot expert --distance 1000 --grid 5x3 --keys off" + " --out " +
-                             db + " >" + fly_out + " 2>&1 & F=$!; " +
-                             wait_for_line(fly_out, "taking off") + "sleep 2; kill -" + signal +
-                             " $F; wait $F;" + " echo fly-exit=$?; cat " + fly_out +
-                             "; kill -INT $E; wait $E" + print_emulator());
+    const auto r =
+        run_shell(start_emulator(" --seconds 30 --log " + log) + bin() + " fly --vehicle " + url_ +
+                  world() + " --pilot expert --distance 1000 --grid 5x3 --keys off" + " --out " +
+                  db + " >" + fly_out + " 2>&1 & F=$!; " + wait_for_line(fly_out, "taking off") +
+                  "sleep 2; kill -" + signal + " $F; wait $F;" + " echo fly-exit=$?; cat " +
+                  fly_out + "; kill -INT $E; wait $E" + print_emulator());
     EXPECT_NE(r.output.find("fly-exit=0"), std::string::npos) << signal << "\n" << r.output;
     EXPECT_NE(r.output.find("stop requested: landing"), std::string::npos) << r.output;
     std::ifstream in(log);
@@ -107,9 +106,10 @@ TEST_F(EmulateCommand, SignalsLandTheDroneAndKeepTheRecording) {
 
 TEST_F(EmulateCommand, EvaluateMeasuresAFlightThroughTheEmulator) {
   const std::string out = dir_.path("metrics.json");
-  const auto r = run_shell(start_emulator(" --seconds 30") + bin() + " evaluate --vehicle " + url_ +
-                           world() + " --pilot straight --distance 4 --grid 5x3 --keys off --out " +
-                           out + "; echo evaluate-exit=$?; kill -INT $E; wait $E" + print_emulator());
+  const auto r =
+      run_shell(start_emulator(" --seconds 30") + bin() + " evaluate --vehicle " + url_ + world() +
+                " --pilot straight --distance 4 --grid 5x3 --keys off --out " + out +
+                "; echo evaluate-exit=$?; kill -INT $E; wait $E" + print_emulator());
   EXPECT_NE(r.output.find("evaluate-exit=0"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("straight on tello://"), std::string::npos) << r.output;
   std::ifstream in(out);

@@ -12,12 +12,12 @@
 #include <nlohmann/json.hpp>
 #include <vector>
 
+#include "../support/test_scale.hpp"
 #include "forestpilot/core/error.hpp"
 #include "forestpilot/dagger/lines.hpp"
 #include "forestpilot/data/recording.hpp"
 #include "forestpilot/eval/evaluate.hpp"
 #include "forestpilot/learning/linear_model.hpp"
-#include "../support/test_scale.hpp"
 #include "query.hpp"
 #include "test_worlds.hpp"
 

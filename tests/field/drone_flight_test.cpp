@@ -26,8 +26,8 @@ using emulators::EmulatorFault;
 using emulators::EmulatorOptions;
 using emulators::EmulatorSummary;
 using testing::has_event;
-using testing::summary_once_down;
 using testing::RunningEmulator;
+using testing::summary_once_down;
 using testing::TempDir;
 using testing::wait_for_takeoff;
 

@@ -59,14 +59,13 @@ emulators::EmulatorSummary summary_once(const RunningEmulator& emu, Done done,
 
 // What the emulator knows once the drone's landing (or its motors' cut) has reached it.
 inline emulators::EmulatorSummary summary_once_down(const RunningEmulator& emu) {
-  return summary_once(emu, [](const emulators::EmulatorSummary& s) {
-    return s.landed || s.emergency;
-  });
+  return summary_once(emu,
+                      [](const emulators::EmulatorSummary& s) { return s.landed || s.emergency; });
 }
 
 inline void wait_for_takeoff(const RunningEmulator& emu) {
-  summary_once(emu, [](const emulators::EmulatorSummary& s) { return has_event(s, "takeoff"); },
-               10.0);
+  summary_once(
+      emu, [](const emulators::EmulatorSummary& s) { return has_event(s, "takeoff"); }, 10.0);
 }
 
 // The drone options of a test flight through `url` for `world`'s camera: a 3 s link check and

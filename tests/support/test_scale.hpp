@@ -27,9 +27,12 @@ inline TestScale test_scale() {
 template <typename T>
 T by_scale(T small, T short_form, T full) {
   switch (test_scale()) {
-    case TestScale::small: return small;
-    case TestScale::short_form: return short_form;
-    case TestScale::full: return full;
+    case TestScale::small:
+      return small;
+    case TestScale::short_form:
+      return short_form;
+    case TestScale::full:
+      return full;
   }
   return full;
 }

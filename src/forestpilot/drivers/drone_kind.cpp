@@ -30,7 +30,8 @@ struct Registry {
   }
   void add(DroneKind kind) {
     if (const Validity v = kind.is_valid(); !v)
-      throw Error("drone kind '" + kind.scheme + "': " + v.message() + "; see drivers/drone_kind.hpp");
+      throw Error("drone kind '" + kind.scheme + "': " + v.message() +
+                  "; see drivers/drone_kind.hpp");
     if (find(kind.scheme)) throw Error("drone kind '" + kind.scheme + "' is already registered");
     kinds.push_back(std::move(kind));
   }
@@ -93,7 +94,8 @@ Validity DroneKind::is_valid() const {
     if (p < 1 || p > 65535) return Invalid{"ports", "must be in 1-65535"};
   if (!camera.is_valid()) return Invalid{"camera", "is not a valid camera"};
   for (const auto& g : gains) {
-    if (g.name.empty() || g.help.empty()) return Invalid{"gains", "has a gain without a name or help"};
+    if (g.name.empty() || g.help.empty())
+      return Invalid{"gains", "has a gain without a name or help"};
     if (!(g.default_value > g.min_exclusive && g.default_value <= g.max_inclusive))
       return Invalid{"gains." + g.name, "has its default out of its range"};
   }

@@ -29,8 +29,8 @@
 #include <string_view>
 #include <vector>
 
-#include "forestpilot/core/validity.hpp"
 #include "forestpilot/core/camera.hpp"
+#include "forestpilot/core/validity.hpp"
 #include "forestpilot/drivers/drone_link.hpp"
 #include "forestpilot/drivers/vehicle_url.hpp"
 
