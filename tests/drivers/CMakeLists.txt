@@ -18,6 +18,3 @@ forestpilot_test(drivers_tests
   REALTIME "UdpSocket.*:TcpStream.*:TcpListener.*:Failsafe.*:PersonAtKeys.*:TerminalKeys.*"
   REALTIME_TIMEOUT 60
 )
-# GCC 12 at -O3 warns falsely (-Warray-bounds, in libstdc++'s char_traits.h) on this file's
-# std::string::replace calls when the standard headers come from the precompiled header
-set_source_files_properties(tello_protocol_test.cpp PROPERTIES SKIP_PRECOMPILE_HEADERS ON)
