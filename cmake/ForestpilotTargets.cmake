@@ -122,10 +122,10 @@ function(forestpilot_test name)
   forestpilot_precompile(${name} ${ARG_DEPS} GTest::gtest)
   if(FORESTPILOT_PCH AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU"
      AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
-    # GCC 12 at -O3 warns falsely (-Warray-bounds, inside libstdc++'s char_traits.h) on tests'
-    # string concatenations and replacements once the standard headers come precompiled; the
-    # library's own code keeps the warning
-    target_compile_options(${name} PRIVATE -Wno-array-bounds)
+    # GCC 12 at -O3 warns falsely (-Warray-bounds, -Wstringop-overflow, inside libstdc++'s
+    # char_traits.h) on tests' string concatenations and replacements once the standard headers
+    # come precompiled; the library's own code keeps both warnings
+    target_compile_options(${name} PRIVATE -Wno-array-bounds -Wno-stringop-overflow)
   endif()
 
   set(scale 1)
