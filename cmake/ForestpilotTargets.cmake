@@ -100,7 +100,7 @@ endfunction()
 # one GoogleTest executable, each of its tests a CTest test. Filters are GoogleTest's
 # (Suite.*:Other.Name), and a test is in one group only:
 #   (the rest)  CPU-bound: each takes one of the machine's cores (CTest's resource "cores", which
-#               scripts/test.sh sizes to the machine) and runs at a lower priority (nice 10), so that
+#               scripts/ctest.sh sizes to the machine) and runs at a lower priority (nice 10), so that
 #               a real-time test beside it keeps its pace; limit TIMEOUT (default 60 s)
 #   SLOW        CPU-bound and long by nature (full-scale statistics): limit SLOW_TIMEOUT
 #   REALTIME    in real time (emulators on loopback, servers, sockets, a person's keys): mostly

@@ -5,7 +5,8 @@ if(NOT FORESTPILOT_SANITIZE)
   add_test(NAME mpirun_two_ranks
     COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/mpirun_test.sh $<TARGET_FILE:forestpilot>
             ${CMAKE_CURRENT_BINARY_DIR}/mpirun)
-  # two ranks: both cores (oversubscribed they would share one with another test)
-  set_tests_properties(mpirun_two_ranks PROPERTIES LABELS "cluster;slow" TIMEOUT 600
-                       RESOURCE_GROUPS "cores:2" COST 600)
+  # one core's slot: its two ranks share the machine with the other tests rather than hold both
+  # cores for its minutes
+  set_tests_properties(mpirun_two_ranks PROPERTIES LABELS "cluster;slow" TIMEOUT 900
+                       RESOURCE_GROUPS "cores:1" COST 900)
 endif()

@@ -112,10 +112,11 @@ TEST(FakeDrone, ARegisteredEmulatorIsServedAndListed) {
   EXPECT_DOUBLE_EQ(url.rate_hz, world.params().camera.rate_hz);
   std::atomic<bool> stop{false};
   std::thread serve([&] { emulator.run(stop); });
-  // until the fake drone has taken off and flown (at most 5 s)
+  // until the fake drone has taken off, flown and streamed (at most 5 s)
   const auto flown = [&] {
     const auto s = emulator.summary();
-    return testing::has_event(s, "takeoff") && s.flying && s.distance_m > 0.0;
+    return testing::has_event(s, "takeoff") && s.flying && s.distance_m > 0.0 &&
+           s.frames_sent > 3 && s.motion_commands > 3;
   };
   const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(5);
   while (!flown() && std::chrono::steady_clock::now() < until)

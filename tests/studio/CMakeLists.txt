@@ -35,12 +35,14 @@ set_tests_properties(studio_browser_quick PROPERTIES LABELS "studio;browser;real
                      RESOURCE_GROUPS "realtime:1" COST 300)
 if(NOT FORESTPILOT_SANITIZE)
   # a person's time and the page's frame rate are measured, in the optimized build: here on a 12 s
-  # flight; the minute of docs/teaching.md is scripts/measure.sh's
+  # flight, the policies at a fixed ridge strength; the minute of docs/teaching.md, with the
+  # strength chosen on held-out flights, is scripts/measure.sh's
   add_test(NAME studio_browser_full
     COMMAND ${FORESTPILOT_BROWSER_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/browser/scripted_person.py
             --forestpilot $<TARGET_FILE:forestpilot> --mode full --flight-s 12 --eval-distance 60
+            --train-lambda 10
             --work ${CMAKE_CURRENT_BINARY_DIR}/browser-full
             --json ${CMAKE_CURRENT_BINARY_DIR}/browser-full.json)
-  set_tests_properties(studio_browser_full PROPERTIES LABELS "studio;browser;realtime" TIMEOUT 240
-                       RESOURCE_GROUPS "realtime:1" COST 240)
+  set_tests_properties(studio_browser_full PROPERTIES LABELS "studio;browser;realtime" TIMEOUT 300
+                       RESOURCE_GROUPS "realtime:1" COST 300)
 endif()

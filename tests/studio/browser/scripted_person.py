@@ -18,7 +18,7 @@ The script then checks the recording itself, with sqlite3:
            the last labelled frame;
          - a studio bound beyond loopback refuses the page without its token.
   full   (scripts/measure.sh, and the bench of docs/teaching.md) a 60 s flight; CTest runs it in
-         Release on a 12 s flight (--flight-s 12 --eval-distance 60):
+         Release on a 12 s flight (--flight-s 12 --eval-distance 60 --train-lambda 10):
          - the person's time to relabel it at 1/3 speed, loading included, is at most 3.2 min;
            the page draws at >= 30 fps at 640x360;
          - a policy trained on the browser's labels flies within noise of one trained on the
@@ -826,8 +826,9 @@ def full(args):
     results = {}
     for source in ("human", "direct", "expert"):
         policy = os.path.join(args.work, f"policy-{source}.json")
-        # lambda chosen on held-out flights for each, as anyone would train
-        run([args.forestpilot, "train", "--data", db, "--label-source", source, "--out", policy, "--quiet"])
+        # lambda chosen on held-out flights for each, as anyone would train (or --lambda's)
+        run([args.forestpilot, "train", "--data", db, "--label-source", source, "--out", policy,
+             "--lambda", args.train_lambda, "--quiet"])
         results[source] = evaluate(args, policy, source)
     summary = {}
     for source, r in results.items():
@@ -858,6 +859,7 @@ def main():
     p.add_argument("--json", help="write the measurements here")
     p.add_argument("--eval-distance", type=float, default=150.0, help="full: test distance per seed (m)")
     p.add_argument("--flight-s", type=float, default=60.0, help="full: seconds of flight to relabel")
+    p.add_argument("--train-lambda", default="auto", help="full: the policies' ridge strength (train --lambda)")
     args = p.parse_args()
     shutil.rmtree(args.work, ignore_errors=True)
     os.makedirs(args.work)
