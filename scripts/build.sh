@@ -5,7 +5,8 @@
 #   --target TARGET  build only TARGET and what it needs (repeatable); default: every target
 # Compiles through ccache when it is installed (scripts/setup-debian.sh installs it). Its cache lives
 # outside the clone ($CCACHE_DIR, by default ~/.cache/ccache), and paths are taken relative to the
-# clone, so that a later clone on the same machine (CI's) reuses what an earlier one compiled.
+# clone, so that a later clone at the same path on the same machine (CI's next run) reuses what an
+# earlier one compiled (a precompiled header records its absolute path: elsewhere it compiles anew).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 dir=build
