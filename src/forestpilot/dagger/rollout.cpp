@@ -263,40 +263,6 @@ FlightResult flight_result_from_v1(const nlohmann::json& j) {
 
 }  // namespace
 
-void to_json(nlohmann::json& j, const RolloutSpec& s) {
-  j = {{"flight_id", s.flight_id},   {"iteration", s.iteration},   {"seed", s.seed},
-       {"scenario", s.scenario},     {"start_x_m", s.start_x_m},   {"start_y_m", s.start_y_m},
-       {"distance_m", s.distance_m}, {"max_time_s", s.max_time_s}, {"pilot_name", s.pilot_name}};
-}
-
-void from_json(const nlohmann::json& j, RolloutSpec& s) {
-  s.flight_id = j.at("flight_id");
-  s.iteration = j.at("iteration");
-  s.seed = j.at("seed");
-  s.scenario = j.at("scenario");
-  s.start_x_m = j.at("start_x_m");
-  s.start_y_m = j.at("start_y_m");
-  s.distance_m = j.at("distance_m");
-  s.max_time_s = j.at("max_time_s");
-  s.pilot_name = j.at("pilot_name");
-}
-
-void to_json(nlohmann::json& j, const TrajectoryPoint& p) {
-  j = {{"time_s", p.time_s},
-       {"x_m", p.x_m},
-       {"y_m", p.y_m},
-       {"command", p.command},
-       {"intervention", p.intervention}};
-}
-
-void from_json(const nlohmann::json& j, TrajectoryPoint& p) {
-  p.time_s = j.at("time_s");
-  p.x_m = j.at("x_m");
-  p.y_m = j.at("y_m");
-  p.command = j.at("command");
-  p.intervention = j.at("intervention");
-}
-
 void to_json(nlohmann::json& j, const FlightResult& r) {
   nlohmann::json collisions = nlohmann::json::array();
   for (const auto& c : r.collisions) collisions.push_back(collision_json(c));

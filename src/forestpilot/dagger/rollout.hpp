@@ -100,10 +100,9 @@ void from_json(const nlohmann::json& j, FlightResult& result);
 nlohmann::json to_json(const FlightResult& result);
 FlightResult flight_result_from_json(const nlohmann::json& j);
 // The parts, named: a spec's travelling fields (its pilot factory stays behind) and a point.
-void to_json(nlohmann::json& j, const RolloutSpec& spec);
-void from_json(const nlohmann::json& j, RolloutSpec& spec);
-void to_json(nlohmann::json& j, const TrajectoryPoint& point);
-void from_json(const nlohmann::json& j, TrajectoryPoint& point);
+NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(RolloutSpec, flight_id, iteration, seed, scenario, start_x_m,
+                                   start_y_m, distance_m, max_time_s, pilot_name)
+NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(TrajectoryPoint, time_s, x_m, y_m, command, intervention)
 
 // How run_rollout() sets a flight up, for a loop of its own over the same flight (the Python
 // module's environment): the simulator's options (vehicle seed, start, free start, the id
