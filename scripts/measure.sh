@@ -2,8 +2,9 @@
 # The measurements that take minutes by nature, at the full scale the README and the docs quote.
 # The test command (scripts/test.sh) runs each in a short form; this runs them whole, in the
 # Release build, and writes what they print to OUT/NAME.log (default OUT: runs/measure):
-#   emulators  a policy trained in park flies a 200 m park test line through the Tello and the
-#              AR.Drone 2.0 emulators, in real time, against the simulator directly (docs/drones.md)
+#   emulators  a policy trained in park flies a 200 m park test line through the Tello, the
+#              AR.Drone 2.0 and the PX4 emulators, in real time, against the simulator directly
+#              (docs/drones.md)
 #   dagger     DAgger against behaviour cloning with the same labelled frames, over six seeds
 #   browser    a scripted person relabels a 60 s flight at 1/3 speed in headless Chromium, and three
 #              policies trained on its labels fly (docs/teaching.md; also writes OUT/browser.json)

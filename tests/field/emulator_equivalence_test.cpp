@@ -1,6 +1,7 @@
 // Tests that the drivers and the emulators change nothing of a flight but the link: a policy
-// trained in the simulator flies a park test line through each emulator (H.264 video, navdata or
-// state strings, commands over loopback UDP, real time) with the same metrics as the simulator
+// trained in the simulator flies a park test line through each emulator, the Tello's, the
+// AR.Drone's and PX4's (H.264 video over UDP, TCP or RTP; navdata, state strings or MAVLink
+// telemetry; commands over loopback UDP; real time) with the same metrics as the simulator
 // flies it directly. At full scale (scripts/measure.sh) 200 m, as the drivers issue asks; in the
 // test command 60 m, and 30 m under the sanitizers.
 #include <gtest/gtest.h>
@@ -8,6 +9,7 @@
 #include <atomic>
 #include <cmath>
 #include <thread>
+#include <vector>
 
 #include "../dagger/test_worlds.hpp"
 #include "../drivers/test_ports.hpp"
@@ -120,20 +122,27 @@ TEST(EmulatorEquivalence, APolicyTrainedInTheSimulatorFliesAParkLineThroughEachE
   ASSERT_EQ(direct.flights.size(), 1u);
   const FlightResult& sim_flight = direct.flights.front();
 
-  // the same line through each emulator, both at once (side by side on their own ports)
+  // the same line through each emulator, all at once (side by side on their own ports)
   RolloutSpec line = test_flights(world, eo).front();
   line.pilot = policy;
   line.pilot_name = "policy";
   line.max_time_s = 3.0 * kTestM / world.params().vehicle.forward_speed_mps + 10.0;
   RolloutOptions rollout;  // the default features, the expert's labels, as evaluate's
-  DroneRun tello, ardrone;
-  std::thread t([&] { tello = fly_through(world, "tello", line, rollout); });
-  ardrone = fly_through(world, "ardrone2", line, rollout);
-  t.join();
+  struct Drone {
+    const char* scheme;
+    const char* name;
+    DroneRun run;
+  };
+  Drone drones[] = {{"tello", "Tello", {}}, {"ardrone2", "AR.Drone 2.0", {}}, {"px4", "PX4", {}}};
+  std::vector<std::thread> flights;
+  for (Drone& d : drones)
+    flights.emplace_back([&] { d.run = fly_through(world, d.scheme, line, rollout); });
+  for (std::thread& f : flights) f.join();
 
   const int sim_collisions = static_cast<int>(sim_flight.collisions.size());
-  for (const auto* run : {&tello, &ardrone}) {
-    const char* name = run == &tello ? "Tello" : "AR.Drone 2.0";
+  for (const Drone& d : drones) {
+    const DroneRun* run = &d.run;
+    const char* name = d.name;
     ASSERT_TRUE(run->error.empty()) << name << ": " << run->error;
     const FlightResult& r = run->result;
     const int collisions = static_cast<int>(r.collisions.size());
