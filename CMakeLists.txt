@@ -21,7 +21,7 @@ option(FORESTPILOT_SANITIZE "Build with ASan and UBSan, assertions on" OFF)
 option(FORESTPILOT_PCH "Precompile the heaviest headers" ON)
 
 # every dependency comes from Debian 12 packages (scripts/setup-debian.sh installs them)
-find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs video optflow)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs video videoio optflow)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(SQLite3 REQUIRED)
 find_package(yaml-cpp REQUIRED)

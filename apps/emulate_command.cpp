@@ -1,5 +1,6 @@
 // forestpilot emulate ardrone2|tello|... --world park [--test-line 1] [--port 9000
-//     --state-port 9001 --video-port 9002 --truth-port 9003] [--fault video@5+3 ...] [--seconds 60]
+//     --state-port 9001 --video-port 9002 --truth-port 9003] [--serial] [--fault video@5+3 ...]
+//     [--seconds 60]
 //
 // Any emulated drone registered (emulators/emulated_drone.hpp); the help and the errors list them.
 #include <CLI/CLI.hpp>
@@ -34,6 +35,7 @@ struct EmulateArgs {
   std::vector<double> start;
   std::string host = "127.0.0.1";
   int port = 0, state_port = 0, video_port = 0, truth_port = 0;
+  bool serial = false;
   std::vector<std::string> faults;
   double battery = 100.0, battery_drain = 0.0, delay_ms = 0.0, seconds = 0.0;
   drivers::DroneGains gains;  // --<scheme>-<gain> (vehicle_args.hpp)
@@ -61,6 +63,7 @@ emulators::EmulatorOptions emulator_options(const EmulateArgs& a, const sim::Wor
   o.port = a.port;
   o.state_port = a.state_port;
   o.video_port = a.video_port;
+  o.serial = a.serial;
   o.truth_port = a.truth_port;
   for (const auto& f : a.faults) o.faults.push_back(emulators::parse_fault(f));
   o.battery_percent = a.battery;
@@ -177,6 +180,9 @@ void add_emulate_command(CLI::App& app) {
                       per_drone([](auto&, auto& e) { return e.video_port_help; }) + ")");
   cmd->add_option("--truth-port", a->truth_port,
                   "The client's port for the ground truth and the expert (0: none)");
+  cmd->add_flag("--serial", a->serial,
+                "px4, ardupilot: speak MAVLink over a pseudo-terminal, as over the flight "
+                "controller's USB port (the address printed names it: px4+serial:///dev/pts/N)");
   cmd->add_option("--fault", a->faults,
                   "KIND@START+DURATION or KIND@always; KIND: video, telemetry, replies, stall, "
                   "garbage (repeatable)");

@@ -68,6 +68,11 @@ void add_gain_options(CLI::App& cmd, drivers::DroneGains& gains, bool emulator) 
 
 void VehicleArgs::add_to(CLI::App& cmd) {
   cmd.add_option("--vehicle", vehicle, drivers::vehicle_option_help())->capture_default_str();
+  cmd.add_option("--camera", camera,
+                 "Drone with a companion computer (mavlink://, px4://, ardupilot://): its camera, "
+                 "apart from the autopilot: udp://:5600 (H.264 over RTP, the default), "
+                 "v4l2:///dev/video0, rtsp://HOST:PORT/PATH or a video file; "
+                 "?hfov=DEG&rate=HZ state it");
   cmd.add_option("--connect-timeout", connect_timeout_s,
                  "Drone: link check limit (s); nothing takes off before it passes")
       ->capture_default_str();
@@ -86,6 +91,7 @@ DroneFlightOptions VehicleArgs::options(int width, int height,
   DroneFlightOptions o;
   o.url = vehicle;
   drivers::parse_vehicle_url(vehicle);  // the address's own error first
+  o.camera = camera;
   o.drone.width = width;
   o.drone.height = height;
   o.drone.link_timeout_s = connect_timeout_s;

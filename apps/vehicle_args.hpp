@@ -14,6 +14,7 @@ namespace forestpilot::app {
 
 struct VehicleArgs {
   std::string vehicle = "sim";
+  std::string camera;  // --camera (drivers/camera_source.hpp); empty: the drone's own stream
   double connect_timeout_s = 5.0;
   double battery_land_percent = 15.0;
   std::string keys = "auto";  // auto (the terminal, when stdin is one), on, off

@@ -59,5 +59,36 @@ TEST(VehicleUrl, BadAddressesNameWhatIsWrong) {
   EXPECT_TRUE(is_drone_url("tello://h"));
 }
 
+TEST(VehicleUrl, AKindWithASerialLinkTakesADeviceAndABaudRate) {
+  const VehicleUrl u = parse_vehicle_url("mavlink+serial:///dev/ttyACM0?baud=57600&video=5601");
+  EXPECT_EQ(u.scheme, "mavlink");
+  EXPECT_TRUE(u.is_serial());
+  EXPECT_EQ(u.serial_device, "/dev/ttyACM0");
+  EXPECT_EQ(u.baud, 57600);
+  EXPECT_EQ(u.video_port, 5601);
+  const VehicleUrl again = parse_vehicle_url(u.str());
+  EXPECT_EQ(again.serial_device, "/dev/ttyACM0");
+  EXPECT_EQ(again.baud, 57600);
+  EXPECT_EQ(parse_vehicle_url("px4+serial:///dev/ttyAMA0").baud, kDefaultBaud);
+  EXPECT_FALSE(parse_vehicle_url("px4://127.0.0.1").is_serial());
+
+  auto message = [](const std::string& url) {
+    try {
+      parse_vehicle_url(url);
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_NE(message("tello+serial:///dev/ttyUSB0").find("the Tello has no serial link"),
+            std::string::npos);
+  EXPECT_NE(message("px4+serial://ttyACM0").find("no serial device"), std::string::npos);
+  EXPECT_NE(message("px4+serial:///dev/ttyACM0?baud=12345").find("is not one of"),
+            std::string::npos);
+  EXPECT_NE(message("px4+serial:///dev/ttyACM0?state=14540").find("the keys are baud"),
+            std::string::npos);
+  EXPECT_NE(message("px4://127.0.0.1?baud=57600").find("unknown key 'baud'"), std::string::npos);
+}
+
 }  // namespace
 }  // namespace forestpilot::drivers

@@ -10,6 +10,7 @@ forestpilot_test(field_tests
     forestpilot::emulators
     forestpilot::eval
     forestpilot::data
+    opencv_videoio
   LABELS field
   # a policy trained, then flown through both emulators; every drone flight is in real time
   REALTIME "EmulatorEquivalence.APolicy*:DroneDagger.*:EveryDrone/DroneFlight.*:MavlinkEmulator.*"

@@ -9,8 +9,10 @@
 #include <cmath>
 #include <functional>
 #include <thread>
+#include <vector>
 
 #include "../dagger/test_worlds.hpp"
+#include "../drivers/test_video.hpp"
 #include "forestpilot/core/error.hpp"
 #include "forestpilot/drivers/mavlink_protocol.hpp"
 #include "forestpilot/drivers/net.hpp"
@@ -189,22 +191,68 @@ TEST(MavlinkEmulator, ArduPilotTakesOffOnlyInGuidedAndLandsOnCommand) {
   EXPECT_FALSE(emu.summary().emergency);
 }
 
-TEST(MavlinkEmulator, AMavlinkAddressFliesWhicheverAutopilotAnswers) {
+// mavlink:// flies whichever autopilot answers, over UDP or over the flight controller's serial
+// line (a pseudo-terminal here, the camera's RTP on UDP as a companion's): the three flights side
+// by side, each with its own emulator.
+TEST(MavlinkEmulator, AMavlinkAddressFliesEitherAutopilotOverUdpOrASerialLine) {
   Fixture f;
   RolloutOptions rollout;
   rollout.features = testing::small_features();
-  for (const std::string kind : {"px4", "ardupilot"}) {
-    SCOPED_TRACE(kind);
-    RunningEmulator emu(f.world, kind, {});
-    std::string url = emu.url();
-    url.replace(0, url.find("://"), "mavlink");
-    RolloutSpec spec;
-    spec.distance_m = 3.0;
-    spec.pilot_name = "expert";
-    const FlightResult r = fly_drone(testing::test_drone_options(f.world, url), spec, rollout);
-    EXPECT_GE(r.distance_m, 3.0);
-    EXPECT_EQ(r.failsafe, "");
-    EXPECT_TRUE(testing::summary_once_down(emu).landed);
+  struct Case {
+    const char* kind;
+    bool serial;
+  };
+  const Case cases[] = {{"px4", false}, {"ardupilot", false}, {"px4", true}};
+  std::vector<std::thread> flights;
+  for (const Case& c : cases)
+    flights.emplace_back([&f, &rollout, c] {
+      SCOPED_TRACE(std::string(c.kind) + (c.serial ? " over a serial line" : " over UDP"));
+      emulators::EmulatorOptions o;
+      o.serial = c.serial;
+      RunningEmulator emu(f.world, c.kind, o);
+      std::string url = emu.url();
+      if (c.serial) {
+        EXPECT_EQ(url.rfind("px4+serial:///dev/pts/", 0), 0u) << url;
+      }
+      url.replace(0, url.find(c.serial ? "+serial://" : "://"), "mavlink");
+      RolloutSpec spec;
+      spec.distance_m = 3.0;
+      spec.pilot_name = "expert";
+      const FlightResult r = fly_drone(testing::test_drone_options(f.world, url), spec, rollout);
+      EXPECT_GE(r.distance_m, 3.0);
+      EXPECT_EQ(r.failsafe, "");
+      EXPECT_TRUE(testing::summary_once_down(emu).landed);
+    });
+  for (std::thread& t : flights) t.join();
+}
+
+// --camera replaces the autopilot's stream: the link check passes on the file's frames, and when
+// the file ends the drone's lost-video failsafe lands it.
+TEST(MavlinkEmulator, ACameraApartFromTheAutopilotFeedsTheLoopAndItsLossLands) {
+  Fixture f;
+  testing::TempDir dir("mavlink_camera");
+  const std::string video = dir.path("companion.avi");
+  ASSERT_TRUE(testing::write_test_video(video, 15, 10.0));
+  RunningEmulator emu(f.world, "px4", {});
+  DroneFlightOptions o = testing::test_drone_options(f.world, emu.url());
+  o.camera = video + "?hfov=" + std::to_string(f.world.params().camera.hfov_deg);
+  RolloutSpec spec;
+  spec.distance_m = 50.0;
+  spec.pilot_name = "expert";
+  RolloutOptions rollout;
+  rollout.features = testing::small_features();
+  const FlightResult r = fly_drone(o, spec, rollout);
+  EXPECT_LT(r.distance_m, 50.0);
+  EXPECT_NE(r.failsafe.find("no video"), std::string::npos) << r.failsafe;
+  EXPECT_TRUE(testing::summary_once_down(emu).landed);
+
+  o.url = "tello://127.0.0.1";  // a drone that sends its own camera's video
+  try {
+    fly_drone(o, spec, rollout);
+    ADD_FAILURE() << "a Tello flew with --camera";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("sends its own camera's video"), std::string::npos)
+        << e.what();
   }
 }
 

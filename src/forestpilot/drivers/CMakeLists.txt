@@ -8,6 +8,10 @@ forestpilot_layer(drivers
     h264.cpp
     rtp_h264.cpp
     mavlink_link.cpp
+    camera_source.cpp
+    url_query.cpp
+    serial_port.cpp
+    mavlink_transport.cpp
     net.cpp
     vehicle_url.cpp
     drone_kind.cpp
@@ -28,4 +32,5 @@ forestpilot_layer(drivers
     nlohmann_json::nlohmann_json
     spdlog::spdlog
     opencv_imgproc
+    opencv_videoio
 )

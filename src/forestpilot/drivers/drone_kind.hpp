@@ -62,6 +62,12 @@ struct DroneKind {
   int state_port = 0;
   int video_port = 0;
   CameraSpec camera;  // the documented stream camera (the address's hfov and rate override it)
+  // The link takes its frames from a camera apart from the drone (--camera, VehicleUrl::camera,
+  // camera_source.hpp) when one is given: a companion computer's.
+  bool separate_camera = false;
+  // The link also runs over a serial line: SCHEME+serial:///dev/ttyACM0?baud=921600
+  // (VehicleUrl::serial_device).
+  bool serial_line = false;
   std::vector<DroneGain> gains;
   // Makes the link to the drone at `url` (every port resolved) with the user's gains (read them
   // with gain()). Must not open sockets: DroneLink::connect() does.

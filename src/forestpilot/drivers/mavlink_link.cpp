@@ -10,12 +10,12 @@
 #include <optional>
 #include <thread>
 
-#include "forestpilot/drivers/h264.hpp"
+#include "forestpilot/drivers/camera_source.hpp"
 #include "forestpilot/drivers/latest_frame.hpp"
 #include "forestpilot/drivers/link_clock.hpp"
 #include "forestpilot/drivers/mavlink_protocol.hpp"
+#include "forestpilot/drivers/mavlink_transport.hpp"
 #include "forestpilot/drivers/net.hpp"
-#include "forestpilot/drivers/rtp_h264.hpp"
 
 namespace forestpilot::drivers {
 
@@ -53,32 +53,32 @@ class MavlinkLink : public DroneLink {
       : url_(url),
         options_(options),
         autopilot_(options.autopilot),
-        autopilot_at_{url.host, url.command_port} {}
+        transport_(make_mavlink_transport(url)),
+        camera_url_(url.camera.empty() ? rtp_camera_url(url.video_port)
+                                       : parse_camera_url(url.camera)),
+        camera_(make_camera_source(camera_url_)) {}
 
   ~MavlinkLink() override {
     quit_ = true;
-    for (auto* t : {&mavlink_thread_, &video_thread_})
-      if (t->joinable()) t->join();
+    if (mavlink_thread_.joinable()) mavlink_thread_.join();
   }
 
   std::string name() const override {
-    return std::string(autopilot_title(autopilot_)) + " at " + url_.host + ":" +
-           std::to_string(url_.command_port);
+    return std::string(autopilot_title(autopilot_)) + " at " + where();
   }
   CameraSpec stream_camera() const override {
     CameraSpec c = kCompanionCamera;
     if (url_.hfov_deg > 0) c.hfov_deg = url_.hfov_deg;
     if (url_.rate_hz > 0) c.rate_hz = url_.rate_hz;
-    return c;
+    return camera_spec(camera_url_, c);
   }
   double command_period_s() const override { return options_.command_period_s; }
   double now_s() const override { return clock_.now_s(); }
 
   LinkCheck connect(double timeout_s) override {
-    socket_ = UdpSocket::bind("0.0.0.0", url_.state_port);
-    video_socket_ = UdpSocket::bind("0.0.0.0", url_.video_port);
+    transport_->open();
+    camera_->start(clock_, latest_);
     mavlink_thread_ = std::thread([this] { receive_mavlink(); });
-    video_thread_ = std::thread([this] { receive_video(); });
 
     const double deadline = now_s() + timeout_s;
     std::unique_lock lock(mutex_);
@@ -149,24 +149,35 @@ class MavlinkLink : public DroneLink {
  private:
   LinkCheck check_locked() const {
     LinkCheck check;
-    const std::string where = "UDP port " + std::to_string(url_.state_port);
+    const std::string where = transport_->receives_on();
     if (!autopilot_seen_) {
-      check.missing = wrong_autopilot_.empty() ? "no autopilot HEARTBEAT on " + where +
-                                                     " (sent ours to " + autopilot_at_.str() + ")"
-                                               : wrong_autopilot_;
+      check.missing = wrong_autopilot_.empty()
+                          ? "no autopilot HEARTBEAT on " + where + " (sent ours to " +
+                                transport_->sends_to() + ")"
+                          : wrong_autopilot_;
       return check;
     }
     check.command = streams_accepted_;
     check.telemetry = attitude_s_ >= 0 && position_s_ >= 0;
     check.video = latest_.received_s() >= 0;
     if (!check.command)
-      check.missing = "no accepted COMMAND_ACK to MAV_CMD_SET_MESSAGE_INTERVAL from " + to_.str();
+      check.missing =
+          "no accepted COMMAND_ACK to MAV_CMD_SET_MESSAGE_INTERVAL from " + transport_->sends_to();
     else if (!check.telemetry)
       check.missing = "no ATTITUDE and LOCAL_POSITION_NED on " + where +
                       " (does the autopilot have a position estimate?)";
     else if (!check.video)
-      check.missing = "no H.264 frame over RTP on UDP port " + std::to_string(url_.video_port);
+      check.missing = "no frame from the camera: " + camera_->describe();
     return check;
+  }
+
+  // "127.0.0.1:14580", "/dev/ttyACM0"; and as the address has it after the scheme
+  std::string where() const {
+    return url_.is_serial() ? url_.serial_device
+                            : url_.host + ":" + std::to_string(url_.command_port);
+  }
+  std::string where_in_url() const {
+    return url_.is_serial() ? "+serial://" + url_.serial_device : "://" + where();
   }
 
   mav::CommandLong command(std::uint16_t id) const {
@@ -180,7 +191,7 @@ class MavlinkLink : public DroneLink {
   template <class M>
   void send_locked(const M& m) {
     header_.seq = static_cast<std::uint8_t>(header_.seq + 1);
-    socket_->send_to(to_, mav::encode_frame(header_, m));
+    transport_->send(mav::encode_frame(header_, m));
   }
 
   void begin_locked(Phase p) {
@@ -292,7 +303,7 @@ class MavlinkLink : public DroneLink {
     return heartbeat_.custom_mode == mav::copter_mode::guided;
   }
 
-  void on_heartbeat(const mav::Frame& f, const Endpoint& from) {
+  void on_heartbeat(const mav::Frame& f) {
     mav::Heartbeat h;
     mav::decode(f, h);
     if (h.autopilot == mav::mav_autopilot::invalid) return;  // a camera, a gimbal, a station
@@ -301,19 +312,19 @@ class MavlinkLink : public DroneLink {
     if (options_.autopilot == Autopilot::either && (px4 || ardupilot) && !autopilot_seen_)
       autopilot_ = px4 ? Autopilot::px4 : Autopilot::ardupilot;  // mavlink://: the one there
     if (autopilot_ == Autopilot::either || h.autopilot != autopilot_id(autopilot_)) {
-      wrong_autopilot_ = "the autopilot on UDP port " + std::to_string(url_.state_port) + " is " +
-                         (px4         ? "PX4: use px4://"
-                          : ardupilot ? "ArduPilot: use ardupilot://"
-                                      : "of MAV_AUTOPILOT " + std::to_string(h.autopilot)) +
-                         (px4 || ardupilot ? url_.host + ":" + std::to_string(url_.command_port)
-                                           : std::string(", which forestpilot does not fly"));
+      wrong_autopilot_ =
+          "the autopilot on " + transport_->receives_on() + " is " +
+          (px4         ? "PX4: use px4"
+           : ardupilot ? "ArduPilot: use ardupilot"
+                       : "of MAV_AUTOPILOT " + std::to_string(h.autopilot)) +
+          (px4 || ardupilot ? where_in_url() : std::string(", which forestpilot does not fly"));
       return;
     }
     if (!autopilot_seen_) {
       autopilot_seen_ = true;
       target_system_ = f.sysid;
       target_component_ = f.compid;
-      to_ = from;  // answer where it speaks from, as a ground station does
+      transport_->answer_last_sender();  // where it speaks from, as a ground station does
     }
     if (h.armed() != heartbeat_.armed() || h.custom_mode != heartbeat_.custom_mode)
       spdlog::debug("{}: {}, custom mode {}", name(), h.armed() ? "armed" : "disarmed",
@@ -355,8 +366,8 @@ class MavlinkLink : public DroneLink {
                    status_text_.empty() ? "" : " (" + status_text_ + ")");
   }
 
-  void on_frame(const mav::Frame& f, const Endpoint& from) {
-    if (f.msgid == mav::Heartbeat::kId) return on_heartbeat(f, from);
+  void on_frame(const mav::Frame& f) {
+    if (f.msgid == mav::Heartbeat::kId) return on_heartbeat(f);
     if (!autopilot_seen_ || f.sysid != target_system_) return;
     const double now = now_s();
     if (mav::decode(f, attitude_)) {
@@ -385,15 +396,14 @@ class MavlinkLink : public DroneLink {
     mav::ParseResult r;
     double next_heartbeat_s = 0.0;
     while (!quit_) {
-      Endpoint from;
-      const auto n = socket_->receive(buf, options_.command_period_s, &from);
+      const std::size_t n = transport_->receive(buf, options_.command_period_s);
       std::lock_guard lock(mutex_);
-      if (n) {
-        std::span<const std::uint8_t> in(buf.data(), *n);
+      if (n > 0) {
+        std::span<const std::uint8_t> in(buf.data(), n);
         while (parser.next(in, r))
-          if (r.event == mav::Event::frame) on_frame(r.frame, from);
-        while (parser.flush(r))
-          if (r.event == mav::Event::frame) on_frame(r.frame, from);
+          if (r.event == mav::Event::frame) on_frame(r.frame);
+        while (transport_->whole_frames() && parser.flush(r))
+          if (r.event == mav::Event::frame) on_frame(r.frame);
       }
       if (now_s() >= next_heartbeat_s) {
         send_heartbeat_locked();
@@ -404,31 +414,16 @@ class MavlinkLink : public DroneLink {
     }
   }
 
-  void receive_video() {
-    H264Decoder decoder;
-    rtp::H264Depacketizer rtp;
-    std::vector<std::uint8_t> buf(65536);
-    while (!quit_) {
-      const auto n = video_socket_->receive(buf, 0.1);
-      if (!n || rtp.feed({buf.data(), *n}) == 0) continue;
-      for (const auto& au : rtp.access_units())
-        if (decoder.decode_access_unit(au.bytes))
-          latest_.put(decoder.latest(), decoder.frames() - 1, now_s());
-    }
-  }
-
   VehicleUrl url_;
   MavlinkOptions options_;
   std::atomic<Autopilot> autopilot_;  // the one flown: the address's, or the first heartbeat's
-  Endpoint autopilot_at_;             // where the first messages go: the address's command port
   LinkClock clock_;
-  std::optional<UdpSocket> socket_, video_socket_;
-  std::thread mavlink_thread_, video_thread_;
+  std::unique_ptr<MavlinkTransport> transport_;
+  std::thread mavlink_thread_;
   std::atomic<bool> quit_{false};
 
   mutable std::mutex mutex_;
   std::condition_variable changed_;
-  Endpoint to_{autopilot_at_};
   mav::Header header_{.seq = 0, .sysid = 255, .compid = mav::mav_component::onboard_computer};
   bool autopilot_seen_ = false;
   std::string wrong_autopilot_;
@@ -447,6 +442,8 @@ class MavlinkLink : public DroneLink {
   double phase_s_ = 0.0, next_send_s_ = 0.0, last_setpoint_s_ = -1.0;
   std::uint8_t confirmation_ = 0;
   LatestFrame latest_;
+  CameraUrl camera_url_;
+  std::unique_ptr<CameraSource> camera_;  // declared last: its thread stops first
 };
 
 DroneKind mavlink_drone_kind(Autopilot a) {
@@ -474,6 +471,8 @@ DroneKind mavlink_drone_kind(Autopilot a) {
   k.state_port = kMavlinkStatePort;
   k.video_port = kRtpVideoPort;
   k.camera = kCompanionCamera;
+  k.separate_camera = true;
+  k.serial_line = true;
   const MavlinkOptions d;
   k.gains = {{"lateral-speed", "left-right speed at a full lateral command (m/s)",
               d.lateral_speed_mps, 0.0, 10.0},

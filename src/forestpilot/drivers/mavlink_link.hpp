@@ -7,7 +7,9 @@
 //            computer (MAV_TYPE_ONBOARD_CONTROLLER, component 191) and sends its HEARTBEAT at 1 Hz.
 //   video    UDP port 5600 on this computer: H.264 over RTP (RFC 6184), as
 //            `gst-launch-1.0 v4l2src ! videoconvert ! x264enc tune=zerolatency ! rtph264pay !
-//            udpsink host=127.0.0.1 port=5600` sends it from the companion's camera.
+//            udpsink host=127.0.0.1 port=5600` sends it from the companion's camera; or the
+//            camera of --camera (VehicleUrl::camera): a V4L2 device, an RTSP stream, a video
+//            file (camera_source.hpp).
 //
 // connect() asks the autopilot for ATTITUDE, LOCAL_POSITION_NED, EXTENDED_SYS_STATE and SYS_STATUS
 // at 20 Hz (MAV_CMD_SET_MESSAGE_INTERVAL); the link check needs an autopilot's HEARTBEAT of the

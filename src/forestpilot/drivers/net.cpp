@@ -118,6 +118,12 @@ SocketFd bound_socket(int type, const char* proto, const std::string& host, int 
 
 }  // namespace
 
+bool wait_ready(int fd, short events, double timeout_s) {
+  return wait_until(fd, events,
+                    Clock::now() + std::chrono::duration_cast<Clock::duration>(
+                                       std::chrono::duration<double>(std::max(0.0, timeout_s))));
+}
+
 std::string Endpoint::str() const {
   return host + ":" + std::to_string(port);
 }

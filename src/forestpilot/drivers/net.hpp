@@ -40,6 +40,10 @@ struct Endpoint {
   friend bool operator==(const Endpoint&, const Endpoint&) = default;
 };
 
+// Waits at most timeout_s (0: poll once) until `fd` is ready for the poll(2) `events` (POLLIN,
+// POLLOUT); true when ready, or in error (which the next call on it reports). EINTR waits on.
+bool wait_ready(int fd, short events, double timeout_s);
+
 // One owned file descriptor (closed on destruction).
 class SocketFd {
  public:

@@ -1,12 +1,13 @@
 #include "forestpilot/drivers/vehicle_url.hpp"
 
-#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <string_view>
 
 #include "forestpilot/core/error.hpp"
 #include "forestpilot/drivers/drone_kind.hpp"
+#include "forestpilot/drivers/serial_port.hpp"
+#include "forestpilot/drivers/url_query.hpp"
 
 namespace forestpilot::drivers {
 
@@ -23,47 +24,34 @@ std::string example() {
   return s + " or " + kinds.back()->scheme + "://127.0.0.1:9000?state=9001&video=9002&truth=9003";
 }
 
-int parse_port(std::string_view text, const std::string& url, std::string_view what) {
-  int port = 0;
-  const auto* end = text.data() + text.size();
-  const auto r = std::from_chars(text.data(), end, port);
-  if (text.empty() || r.ec != std::errc() || r.ptr != end || port < 1 || port > 65535)
-    throw Error("--vehicle " + url + ": " + std::string(what) + " '" + std::string(text) +
-                "' is not a port in 1-65535" + example());
-  return port;
-}
-
-// A number in (lo, hi) (hi inclusive when `hi_inclusive`), or Error naming the key and `range`.
-double parse_number(std::string_view value, const std::string& url, std::string_view key, double lo,
-                    double hi, bool hi_inclusive, std::string_view range) {
-  const std::string v(value);
-  char* end = nullptr;
-  const double x = std::strtod(v.c_str(), &end);
-  if (v.empty() || *end != '\0' || !(x > lo && (hi_inclusive ? x <= hi : x < hi)))
-    throw Error("--vehicle " + url + ": " + std::string(key) + " '" + v + "' is not " +
-                std::string(range));
-  return x;
+int parse_baud(std::string_view value, const std::string& context) {
+  const double baud = parse_url_number(value, "baud", 0, 1e7, true, "a baud rate", context);
+  if (baud != std::floor(baud) || !is_standard_baud(static_cast<int>(baud)))
+    throw Error(context + ": baud " + std::string(value) + " is not one of " + standard_bauds());
+  return static_cast<int>(baud);
 }
 
 // One KEY=VALUE of the query into `u`.
-void parse_query_item(std::string_view item, const std::string& url, VehicleUrl& u) {
-  const auto eq = item.find('=');
-  if (eq == std::string_view::npos)
-    throw Error("--vehicle " + url + ": '" + std::string(item) + "' is not KEY=VALUE" + example());
-  const std::string_view key = item.substr(0, eq), value = item.substr(eq + 1);
-  if (key == "state")
-    u.state_port = parse_port(value, url, "state");
+void parse_query_item(std::string_view key, std::string_view value, const std::string& url,
+                      VehicleUrl& u) {
+  const std::string context = "--vehicle " + url;
+  if (key == "state" && !u.is_serial())
+    u.state_port = parse_url_port(value, "state", context, example());
   else if (key == "video")
-    u.video_port = parse_port(value, url, "video");
+    u.video_port = parse_url_port(value, "video", context, example());
   else if (key == "truth")
-    u.truth_port = parse_port(value, url, "truth");
+    u.truth_port = parse_url_port(value, "truth", context, example());
   else if (key == "hfov")
-    u.hfov_deg = parse_number(value, url, key, 0, 360, false, "an angle in (0, 360) deg");
+    u.hfov_deg = parse_url_number(value, key, 0, 360, false, "an angle in (0, 360) deg", context);
   else if (key == "rate")
-    u.rate_hz = parse_number(value, url, key, 0, 1000, true, "a frame rate in (0, 1000] Hz");
+    u.rate_hz =
+        parse_url_number(value, key, 0, 1000, true, "a frame rate in (0, 1000] Hz", context);
+  else if (key == "baud" && u.is_serial())
+    u.baud = parse_baud(value, context);
   else
-    throw Error("--vehicle " + url + ": unknown key '" + std::string(key) +
-                "'; the keys are state, video, truth, hfov and rate");
+    throw Error(context + ": unknown key '" + std::string(key) + "'; the keys are " +
+                (u.is_serial() ? "baud, video, truth, hfov and rate"
+                               : "state, video, truth, hfov and rate"));
 }
 
 }  // namespace
@@ -82,19 +70,45 @@ bool is_drone_url(const std::string& text) {
   return text.find("://") != std::string::npos;
 }
 
+// HOST[:COMMAND_PORT] into `u`.
+void parse_host(std::string_view rest, const std::string& text, VehicleUrl& u) {
+  if (const auto colon = rest.rfind(':'); colon != std::string_view::npos) {
+    u.command_port =
+        parse_url_port(rest.substr(colon + 1), "command port", "--vehicle " + text, example());
+    rest = rest.substr(0, colon);
+  }
+  if (rest.empty()) throw Error("--vehicle " + text + ": no host" + example());
+  u.host = std::string(rest);
+}
+
+// SCHEME+serial:///DEVICE into `u`, for a kind that flies over a serial line.
+void parse_serial_device(std::string_view rest, const std::string& text, const DroneKind& kind,
+                         VehicleUrl& u) {
+  if (!kind.serial_line)
+    throw Error("--vehicle " + text + ": the " + kind.title + " has no serial link; use " +
+                kind.scheme + "://HOST");
+  if (rest.empty() || rest.front() != '/')
+    throw Error("--vehicle " + text + ": no serial device; e.g. " + kind.scheme +
+                "+serial:///dev/ttyACM0?baud=921600");
+  u.serial_device = std::string(rest);
+  u.baud = kDefaultBaud;
+}
+
 VehicleUrl parse_vehicle_url(const std::string& text) {
-  // the scheme: a registered kind, whose documented ports are the defaults
+  // the scheme: a registered kind, whose documented ports are the defaults; "+serial" after it
+  // for its serial line
   const auto sep = text.find("://");
   if (sep == std::string::npos)
     throw Error("--vehicle " + text + ": not a drone address; use sim" + example());
-  const std::string scheme = text.substr(0, sep);
+  std::string scheme = text.substr(0, sep);
+  const bool serial = scheme.size() > 7 && scheme.ends_with("+serial");
+  if (serial) scheme.resize(scheme.size() - 7);
   const DroneKind* kind = find_drone_kind(scheme);
   if (!kind)
     throw Error("--vehicle " + text + ": unknown drone '" + scheme + "'; use " +
                 drone_scheme_list() + example());
   VehicleUrl u = default_ports(*kind);
 
-  // HOST[:COMMAND_PORT]
   std::string_view rest(text);
   rest.remove_prefix(sep + 3);
   std::string_view query;
@@ -102,25 +116,24 @@ VehicleUrl parse_vehicle_url(const std::string& text) {
     query = rest.substr(q + 1);
     rest = rest.substr(0, q);
   }
-  if (const auto colon = rest.rfind(':'); colon != std::string_view::npos) {
-    u.command_port = parse_port(rest.substr(colon + 1), text, "command port");
-    rest = rest.substr(0, colon);
-  }
-  if (rest.empty()) throw Error("--vehicle " + text + ": no host" + example());
-  u.host = std::string(rest);
+  if (serial)
+    parse_serial_device(rest, text, *kind, u);
+  else
+    parse_host(rest, text, u);
 
   // ?KEY=VALUE&...
-  while (!query.empty()) {
-    const auto amp = query.find('&');
-    parse_query_item(query.substr(0, amp), text, u);
-    query = amp == std::string_view::npos ? std::string_view() : query.substr(amp + 1);
-  }
+  for (const auto& [key, value] : url_query_items(query, "--vehicle " + text, example()))
+    parse_query_item(key, value, text, u);
   return u;
 }
 
 std::string VehicleUrl::str() const {
-  std::string s = scheme + "://" + host + ":" + std::to_string(command_port) +
-                  "?state=" + std::to_string(state_port) + "&video=" + std::to_string(video_port);
+  std::string s = is_serial()
+                      ? scheme + "+serial://" + serial_device + "?baud=" + std::to_string(baud) +
+                            "&video=" + std::to_string(video_port)
+                      : scheme + "://" + host + ":" + std::to_string(command_port) +
+                            "?state=" + std::to_string(state_port) +
+                            "&video=" + std::to_string(video_port);
   if (truth_port > 0) s += "&truth=" + std::to_string(truth_port);
   auto number = [](double v) {
     char buf[32];

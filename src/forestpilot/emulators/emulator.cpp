@@ -133,8 +133,13 @@ Emulator::Emulator(const sim::World& world, const std::string& scheme,
     throw Error("no emulator of the drone '" + scheme + "'; the emulated drones are " +
                 emulated_drone_list());
   if (const Validity v = options.is_valid(); !v) throw Error("emulator options: " + v.message());
-  if (const Validity v = drivers::drone_kind(scheme).gains_valid(options.gains); !v)
+  const drivers::DroneKind& kind = drivers::drone_kind(scheme);
+  if (const Validity v = kind.gains_valid(options.gains); !v)
     throw Error("emulator options: " + v.message());
+  if (options.serial && !kind.serial_line)
+    throw Error("--serial: the " + kind.title +
+                " has no serial link; the emulators with one are "
+                "px4 and ardupilot");
   impl_ = std::make_unique<Impl>(world, *drone, options);
 }
 

@@ -63,6 +63,9 @@ struct EmulatorOptions {
   double delay_s = 0.0;              // added to every frame and telemetry packet (s)
   std::vector<EmulatorFault> faults;
   int crf = 23;  // H.264 quality (libx264 CRF)
+  // A drone with a serial link (DroneKind::serial_line: the MAVLink autopilots) speaks over a
+  // pseudo-terminal instead of UDP; url() names its slave (px4+serial:///dev/pts/N?...).
+  bool serial = false;
   std::uint64_t garbage_seed = 1;
   Validity is_valid() const;
 };

@@ -24,6 +24,7 @@
 #include "forestpilot/drivers/mavlink_protocol.hpp"
 #include "forestpilot/drivers/net.hpp"
 #include "forestpilot/drivers/rtp_h264.hpp"
+#include "forestpilot/drivers/serial_port.hpp"
 #include "forestpilot/emulators/emulated_drone.hpp"
 
 namespace forestpilot::emulators {
@@ -51,11 +52,14 @@ class MavlinkServer : public ProtocolServer {
         scheme_(autopilot == Autopilot::px4 ? "px4" : "ardupilot"),
         lateral_speed_(drivers::drone_kind(scheme_).gain(o.gains, "lateral-speed")),
         forward_speed_(drivers::drone_kind(scheme_).gain(o.gains, "forward-speed")),
-        socket_(UdpSocket::bind(o.host, o.port > 0 ? o.port : drivers::kMavlinkCommandPort)),
+        socket_(o.serial
+                    ? UdpSocket()
+                    : UdpSocket::bind(o.host, o.port > 0 ? o.port : drivers::kMavlinkCommandPort)),
         video_out_(UdpSocket::bind(o.host, 0)),
         state_port_(o.state_port > 0 ? o.state_port : drivers::kMavlinkStatePort),
         video_port_(o.video_port > 0 ? o.video_port : drivers::kRtpVideoPort),
         packetizer_(0x46505256) {  // "FPRV"
+    if (o.serial) line_ = drivers::PseudoTerminal::open();
     mode_ = autopilot == Autopilot::px4
                 ? mav::px4_custom_mode(mav::px4_main_mode::auto_, mav::px4_auto_sub_mode::loiter)
                 : mav::copter_mode::stabilize;
@@ -63,16 +67,14 @@ class MavlinkServer : public ProtocolServer {
 
   void receive(double timeout_s, DroneInputs& in, bool reply) override {
     std::uint8_t buf[2048];
-    Endpoint from;
     double wait = timeout_s;
-    while (const auto n = socket_.receive(buf, wait, &from)) {
+    while (const std::size_t n = receive_bytes(buf, wait)) {
       wait = 0.0;  // drain what is there, then back to the loop
-      client_ = from;
-      std::span<const std::uint8_t> bytes(buf, *n);
+      std::span<const std::uint8_t> bytes(buf, n);
       mav::ParseResult r;
       while (parser_.next(bytes, r))
         if (r.event == mav::Event::frame) handle(r.frame, in, reply);
-      while (parser_.flush(r))
+      while (!line_ && parser_.flush(r))  // a datagram holds whole frames; a line does not
         if (r.event == mav::Event::frame) handle(r.frame, in, reply);
     }
   }
@@ -133,7 +135,7 @@ class MavlinkServer : public ProtocolServer {
 
   void send_garbage(std::span<const std::uint8_t> bytes) override {
     if (!client_) return;
-    socket_.send_to({client_->host, state_port_}, bytes);
+    send_bytes(bytes);
     video_out_.send_to({client_->host, video_port_}, bytes);
   }
 
@@ -143,9 +145,13 @@ class MavlinkServer : public ProtocolServer {
   }
   bool video_started() const override { return client_.has_value(); }
   std::string url() const override {
-    std::string u = scheme_ + "://" + options_.host + ":" + std::to_string(socket_.local_port()) +
-                    "?state=" + std::to_string(state_port_) +
-                    "&video=" + std::to_string(video_port_);
+    std::string u =
+        line_
+            ? scheme_ + "+serial://" + line_->slave_path +
+                  "?baud=" + std::to_string(drivers::kDefaultBaud) +
+                  "&video=" + std::to_string(video_port_)
+            : scheme_ + "://" + options_.host + ":" + std::to_string(socket_.local_port()) +
+                  "?state=" + std::to_string(state_port_) + "&video=" + std::to_string(video_port_);
     if (options_.truth_port > 0) u += "&truth=" + std::to_string(options_.truth_port);
     return u;
   }
@@ -162,7 +168,27 @@ class MavlinkServer : public ProtocolServer {
   template <class M>
   void send(const M& m) {
     header_.seq = static_cast<std::uint8_t>(header_.seq + 1);
-    socket_.send_to({client_->host, state_port_}, mav::encode_frame(header_, m));
+    send_bytes(mav::encode_frame(header_, m));
+  }
+
+  // The client's bytes, from UDP (the client is who sent them) or from the line (the client is
+  // this computer: the video goes to loopback); 0 when none came within timeout_s.
+  std::size_t receive_bytes(std::span<std::uint8_t> buf, double timeout_s) {
+    if (line_) {
+      const std::size_t n = line_->master.read(buf, timeout_s);
+      if (n > 0) client_ = Endpoint{"127.0.0.1", 0};
+      return n;
+    }
+    Endpoint from;
+    const auto n = socket_.receive(buf, timeout_s, &from);
+    if (n) client_ = from;
+    return n.value_or(0);
+  }
+  void send_bytes(std::span<const std::uint8_t> bytes) {
+    if (line_)
+      line_->master.write(bytes);
+    else
+      socket_.send_to({client_->host, state_port_}, bytes);
   }
 
   void say(std::uint8_t severity, const std::string& text) {
@@ -295,6 +321,7 @@ class MavlinkServer : public ProtocolServer {
   std::string scheme_;
   double lateral_speed_, forward_speed_;  // the driver's gains (mavlink_link.hpp)
   UdpSocket socket_, video_out_;
+  std::optional<drivers::PseudoTerminal> line_;  // the serial link, when options.serial
   int state_port_, video_port_;
   drivers::rtp::H264Packetizer packetizer_;
   mav::Parser parser_;

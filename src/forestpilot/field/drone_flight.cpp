@@ -7,6 +7,7 @@
 
 #include "forestpilot/core/error.hpp"
 #include "forestpilot/data/recording_observer.hpp"
+#include "forestpilot/drivers/camera_source.hpp"
 #include "forestpilot/sim/obstacle.hpp"
 
 namespace forestpilot {
@@ -18,6 +19,24 @@ sim::ObstacleKind kind_from_string(std::string_view name) {
     if (sim::to_string(static_cast<sim::ObstacleKind>(k)) == name)
       return static_cast<sim::ObstacleKind>(k);
   return sim::ObstacleKind::tree;
+}
+
+// The address of --vehicle with the camera of --camera, for a kind that takes one.
+drivers::VehicleUrl vehicle_url(const DroneFlightOptions& o) {
+  drivers::VehicleUrl url = drivers::parse_vehicle_url(o.url);
+  if (o.camera.empty()) return url;
+  const drivers::DroneKind& kind = drivers::drone_kind(url.scheme);
+  if (!kind.separate_camera)
+    throw Error("--camera " + o.camera + ": the " + kind.title +
+                " sends its own camera's video; --camera is for a drone with a companion "
+                "computer's camera (mavlink://, px4://, ardupilot://)");
+  // its own error before anything connects; the camera's field of view and rate, where it states
+  // them, are the ones the frames have
+  const drivers::CameraUrl camera = drivers::parse_camera_url(o.camera);
+  if (camera.hfov_deg > 0) url.hfov_deg = camera.hfov_deg;
+  if (camera.rate_hz > 0) url.rate_hz = camera.rate_hz;
+  url.camera = o.camera;
+  return url;
 }
 
 // the kind's link, with its gains checked first
@@ -114,7 +133,7 @@ std::string failsafe_ending(const drivers::DroneStats& stats, double flown_m, do
 }
 
 CameraSpec drone_camera(const DroneFlightOptions& options) {
-  const drivers::VehicleUrl url = drivers::parse_vehicle_url(options.url);
+  const drivers::VehicleUrl url = vehicle_url(options);
   drivers::DroneVehicle drone(make_link(options, url), drone_options(options, url));
   return drone.camera();
 }
@@ -124,7 +143,7 @@ FlightResult fly_drone(const DroneFlightOptions& options, const RolloutSpec& spe
                        const ProgressFn& progress) {
   if (const Validity v = rollout.is_valid(); !v) throw Error("rollout options: " + v.message());
   if (!(spec.distance_m > 0)) throw Error("the flight's distance must be positive (m)");
-  const drivers::VehicleUrl url = drivers::parse_vehicle_url(options.url);
+  const drivers::VehicleUrl url = vehicle_url(options);
   const bool emulated = url.truth_port > 0;
   drivers::DroneVehicle drone(make_link(options, url), drone_options(options, url));
   FeatureExtractor extractor(rollout.features);

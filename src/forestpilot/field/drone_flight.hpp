@@ -25,7 +25,10 @@
 namespace forestpilot {
 
 struct DroneFlightOptions {
-  std::string url;              // --vehicle: SCHEME://HOST... of a registered drone kind
+  std::string url;  // --vehicle: SCHEME://HOST... of a registered drone kind
+  // --camera: a camera apart from the drone (drivers/camera_source.hpp), for a kind that takes
+  // one (the MAVLink autopilots); empty: the drone's own stream
+  std::string camera;
   drivers::DroneOptions drone;  // control rate, frame size, failsafe, keys, stop flag
   // The links' gains by option name ("tello-lateral-percent"); unset: the kind's default.
   drivers::DroneGains gains;

@@ -1,0 +1,76 @@
+#include "forestpilot/drivers/mavlink_transport.hpp"
+
+#include <mutex>
+#include <optional>
+
+#include "forestpilot/drivers/net.hpp"
+#include "forestpilot/drivers/serial_port.hpp"
+
+namespace forestpilot::drivers {
+
+namespace {
+
+class UdpTransport : public MavlinkTransport {
+ public:
+  explicit UdpTransport(const VehicleUrl& url)
+      : listen_port_(url.state_port), to_{url.host, url.command_port} {}
+  void open() override { socket_ = UdpSocket::bind("0.0.0.0", listen_port_); }
+  std::size_t receive(std::span<std::uint8_t> buf, double timeout_s) override {
+    return socket_.receive(buf, timeout_s, &last_from_).value_or(0);
+  }
+  void send(std::span<const std::uint8_t> frame) override {
+    std::lock_guard lock(mutex_);
+    socket_.send_to(to_, frame);
+  }
+  void answer_last_sender() override {
+    std::lock_guard lock(mutex_);
+    to_ = last_from_;
+  }
+  bool whole_frames() const override { return true; }
+  std::string receives_on() const override { return "UDP port " + std::to_string(listen_port_); }
+  std::string sends_to() const override {
+    std::lock_guard lock(mutex_);
+    return to_.str();
+  }
+
+ private:
+  int listen_port_;
+  UdpSocket socket_;
+  Endpoint last_from_;  // the receiving thread's only
+  mutable std::mutex mutex_;
+  Endpoint to_;
+};
+
+class SerialTransport : public MavlinkTransport {
+ public:
+  explicit SerialTransport(const VehicleUrl& url) : device_(url.serial_device), baud_(url.baud) {}
+  void open() override { line_ = SerialPort::open(device_, baud_); }
+  std::size_t receive(std::span<std::uint8_t> buf, double timeout_s) override {
+    return line_.read(buf, timeout_s);
+  }
+  void send(std::span<const std::uint8_t> frame) override {
+    std::lock_guard lock(mutex_);
+    line_.write(frame);
+  }
+  void answer_last_sender() override {}
+  bool whole_frames() const override { return false; }
+  std::string receives_on() const override {
+    return "serial " + device_ + " at " + std::to_string(baud_) + " baud";
+  }
+  std::string sends_to() const override { return device_; }
+
+ private:
+  std::string device_;
+  int baud_;
+  SerialPort line_;
+  std::mutex mutex_;  // writes from the command thread and the receiving thread
+};
+
+}  // namespace
+
+std::unique_ptr<MavlinkTransport> make_mavlink_transport(const VehicleUrl& url) {
+  if (url.is_serial()) return std::make_unique<SerialTransport>(url);
+  return std::make_unique<UdpTransport>(url);
+}
+
+}  // namespace forestpilot::drivers
