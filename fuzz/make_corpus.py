@@ -44,6 +44,13 @@ write("navdata", "bootstrap", checksummed(navdata_header(1 << 11, 1, 0)))
 flying = navdata_header(0x00000001 | (1 << 10), 5000) + demo_option(ctrl=3 << 16, bat=55, alt=900) + \
     time_option(100, 1)
 write("navdata", "flying", checksummed(flying))
+full = navdata_header(0x00000001, 77, 0) + time_option(7, 125000) + \
+    struct.pack("<HH3H3h2hI9HIih", 2, 52, 2040, 2050, 2510, -12, 34, -56, 7, -8, 12150,
+                100, 200, 300, 400, 500, 600, 700, 1, 2, 123456, -789, -41) + \
+    struct.pack("<HH8B4f3if3if", 9, 60, 10, 20, 30, 40, 50, 60, 70, 80, 1.25, -0.5, 2.0, -3.0,
+                -100, 200, -300, 0.125, 1, -2, 3, 4.5) + \
+    struct.pack("<HHII", 26, 12, 3, 0xDEADBEEF) + struct.pack("<HH6B", 40, 10, 1, 2, 3, 4, 5, 6)
+write("navdata", "full_options", checksummed(full))
 bad = bytearray(checksummed(hand))
 bad[-1] ^= 0x80
 write("navdata", "wrong_checksum", bytes(bad))
@@ -177,6 +184,22 @@ bad = bytearray(hb_px4)
 bad[12] ^= 0x40
 write("mavlink", "bad_crc", b"\x07" + bytes(bad))
 write("mavlink", "cut_arm", b"\x02" + arm[:-3])
+
+
+# mavlink_log: telemetry logs (.tlog), each record a big-endian uint64 time in microseconds since
+# 1970 and one frame
+def tlog(frames, start_us=1700000000000000, step_us=20000):
+    return b"".join(struct.pack(">Q", start_us + k * step_us) + f for k, f in enumerate(frames))
+
+
+write("mavlink_log", "every_message", tlog(every))
+write("mavlink_log", "v1_signed_unknown",
+      tlog([mav1(0, hb_px4[10:19], seq=7), bytes(signed) + bytes(range(13)),
+            mav2(0x123456, b"\x01\x02\x03", seq=3, extra=77), hb_px4]))
+write("mavlink_log", "bad_garbage_between",
+      tlog(every[:3]) + b"\xFD\x00\x06\x0A\x55" + tlog(every[3:], start_us=1700000000100000))
+write("mavlink_log", "bad_start_junk", b"\x00\x06junk" + tlog(every[:2]))
+write("mavlink_log", "cut_end", tlog(every[:4])[:-5])
 
 
 # rtp_h264: datagrams, each after its length byte; the packets of tests/drivers/rtp_h264_test.cpp

@@ -1,5 +1,6 @@
 // Fuzzes ardrone2::parse_navdata: any datagram is refused or parsed; what parses re-encodes to a
-// packet that parses to the same values and encodes to the same bytes.
+// packet that parses to the same values and encodes to the same bytes. Its options, each decoded
+// by its layout, cover the packet after the header, and hold the elements of the fields that fit.
 #include <algorithm>
 #include <cstdint>
 #include <string>
@@ -8,6 +9,33 @@
 #include "fuzz_check.hpp"
 
 using namespace forestpilot::drivers::ardrone2;
+
+namespace {
+
+void navdata_check_options(const Navdata& nd, std::size_t size) {
+  std::size_t bytes = kNavdataHeaderSize;
+  for (const NavdataOption& o : nd.options) {
+    bytes += o.size;
+    FUZZ_CHECK(o.size >= 4 && o.layout == find_navdata_layout(o.tag));
+    if (!o.layout) {
+      FUZZ_CHECK(o.fields == 0 && o.bits.empty() && !navdata_option_warning(o).empty());
+      continue;
+    }
+    std::size_t elements = 0, used = 4;
+    for (std::size_t k = 0; k < o.fields; ++k) {
+      elements += o.layout->fields[k].count;
+      used += o.layout->fields[k].bytes();
+      FUZZ_CHECK(o.field(k).size() == o.layout->fields[k].count);
+    }
+    FUZZ_CHECK(o.fields <= o.layout->fields.size() && o.bits.size() == elements && used <= o.size);
+    FUZZ_CHECK(o.fields == o.layout->fields.size() ||
+               used + o.layout->fields[o.fields].bytes() > o.size);
+    FUZZ_CHECK(navdata_option_warning(o).empty() == o.size_matches());
+  }
+  FUZZ_CHECK(bytes == size);
+}
+
+}  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   if (size < kNavdataHeaderSize || size > kMaxNavdataPacket + 16) return -1;  // cheap cases
@@ -18,6 +46,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     return 0;
   }
   FUZZ_CHECK(nd.has_checksum);
+  navdata_check_options(nd, size);
   const auto once = encode_navdata(nd);
   Navdata back;
   FUZZ_CHECK(parse_navdata(once, back, &why));

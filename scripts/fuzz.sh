@@ -16,7 +16,7 @@ while [ $# -gt 0 ]; do
     *) echo "usage: scripts/fuzz.sh [--runs N] [--target T]..." >&2; exit 2 ;;
   esac
 done
-all=(navdata pave at_packet tello_state tello_reply pcap mavlink rtp_h264)
+all=(navdata pave at_packet tello_state tello_reply pcap mavlink mavlink_log rtp_h264)
 [ ${#targets[@]} -gt 0 ] || targets=("${all[@]}")
 
 # the protocol source each target needs
@@ -26,6 +26,7 @@ sources_of() {
     tello_state|tello_reply) echo src/forestpilot/drivers/tello_protocol.cpp ;;
     pcap) echo src/forestpilot/drivers/capture.cpp ;;
     mavlink) echo src/forestpilot/drivers/mavlink_protocol.cpp ;;
+    mavlink_log) echo src/forestpilot/drivers/mavlink_log.cpp src/forestpilot/drivers/mavlink_protocol.cpp ;;
     rtp_h264) echo src/forestpilot/drivers/rtp_h264.cpp ;;
     *) echo "error: unknown fuzz target '$1'; the targets are: ${all[*]}" >&2; return 1 ;;
   esac
@@ -38,7 +39,7 @@ for t in "${targets[@]}"; do
   src=$(sources_of "$t")
   out=build-fuzz/${t}_fuzzer
   if [ ! -x "$out" ] || [ -n "$(find fuzz/${t}_fuzzer.cpp fuzz/fuzz_check.hpp $src \
-       src/forestpilot/drivers/*_protocol.hpp src/forestpilot/drivers/capture.hpp src/forestpilot/drivers/rtp_h264.hpp -newer "$out" 2>/dev/null)" ]; then
+       src/forestpilot/drivers/*_protocol.hpp src/forestpilot/drivers/mavlink_log.hpp src/forestpilot/drivers/capture.hpp src/forestpilot/drivers/rtp_h264.hpp -newer "$out" 2>/dev/null)" ]; then
     echo "== building $out"
     # shellcheck disable=SC2086
     clang++ "${flags[@]}" "fuzz/${t}_fuzzer.cpp" $src -o "$out"

@@ -1,8 +1,10 @@
 // Tests apps/drone_command.cpp: `forestpilot drone decode` on raw and pcap captures it writes
-// (little and big endian, Ethernet and Linux cooked), and its errors.
+// (little and big endian, Ethernet and Linux cooked) and on MAVLink telemetry logs, and its errors.
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <array>
+#include <bit>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -13,6 +15,8 @@
 #include "command_runner.hpp"
 #include "forestpilot/drivers/ardrone2_protocol.hpp"
 #include "forestpilot/drivers/h264.hpp"
+#include "forestpilot/drivers/mavlink_log.hpp"
+#include "forestpilot/drivers/mavlink_protocol.hpp"
 #include "forestpilot/drivers/tello_protocol.hpp"
 
 namespace forestpilot {
@@ -303,6 +307,233 @@ TEST_F(DroneCommand, H264FramesOfARawStreamAndOfTelloDatagramsAreCounted) {
   r = run_forestpilot("drone decode h264 " + write("noise.h264", text_bytes("not a video")));
   EXPECT_EQ(r.exit_code, 1) << r.output;
   EXPECT_NE(r.output.find("no frame decoded"), std::string::npos) << r.output;
+}
+
+// ---- navdata options, written by hand from navdata_common.h
+void le(Bytes& b, std::uint32_t v, int n) {
+  put(b, v, n, false);
+}
+void lef(Bytes& b, float v) {
+  put(b, std::bit_cast<std::uint32_t>(v), 4, false);
+}
+
+// a full-navdata packet: raw_measures, pwm cut to 60 bytes (its layout: 76), wifi, tag 40
+Bytes full_navdata() {
+  Bytes b;
+  for (const std::uint32_t v : {0x55667788u, 1u, 9u, 0u}) le(b, v, 4);  // header: flying, seq 9
+  le(b, 2, 2);
+  le(b, 52, 2);  // raw_measures
+  for (const int v : {2040, 2050, 2510, -12, 34, -56, 7, -8})
+    le(b, static_cast<std::uint32_t>(v), 2);
+  le(b, 12150, 4);  // vbat_raw
+  for (const int v : {100, 200, 300, 400, 500, 600, 700, 1, 2})
+    le(b, static_cast<std::uint32_t>(v), 2);
+  le(b, 123456, 4);                            // sum_echo
+  le(b, static_cast<std::uint32_t>(-789), 4);  // alt_temp_raw
+  le(b, static_cast<std::uint32_t>(-41), 2);   // gradient
+  le(b, 9, 2);
+  le(b, 60, 2);                                               // pwm, 16 bytes short
+  for (std::uint8_t m = 1; m <= 8; ++m) b.push_back(m * 10);  // motor1-4, sat_motor1-4
+  for (const float v : {1.25f, -0.5f, 2.0f, -3.0f}) lef(b, v);
+  for (const int v : {-100, 200, -300}) le(b, static_cast<std::uint32_t>(v), 4);
+  lef(b, 0.125f);
+  for (const int v : {1, -2, 3}) le(b, static_cast<std::uint32_t>(v), 4);
+  lef(b, 4.5f);
+  for (const std::uint32_t v : {26u, 8u}) le(b, v, 2);  // wifi
+  le(b, 3, 4);
+  for (const std::uint32_t v : {40u, 6u}) le(b, v, 2);  // not in the SDK
+  b.insert(b.end(), {0xAB, 0xCD});
+  std::uint32_t sum = 0;
+  for (const std::uint8_t x : b) sum += x;
+  for (const std::uint32_t v : {0xFFFFu, 8u}) le(b, v, 2);
+  le(b, sum, 4);
+  return b;
+}
+
+TEST_F(DroneCommand, NavdataOptionsAreListedByTheirSdkNamesWithSizeWarnings) {
+  const std::string file = write("full.raw", full_navdata());
+  auto r = run_forestpilot("drone decode ardrone2-navdata " + file);
+  EXPECT_EQ(r.exit_code, 0) << r.output;  // warnings, not bad packets
+  EXPECT_NE(
+      r.output.find("raw_measures (tag 2, 52 bytes): raw_accs=[2040 2050 2510] raw_gyros=[-12 "
+                    "34 -56] raw_gyros_110=[7 -8] vbat_raw=12150"),
+      std::string::npos)
+      << r.output;
+  EXPECT_NE(r.output.find("alt_temp_raw=-789 gradient=-41\n"), std::string::npos);
+  EXPECT_NE(r.output.find("pwm (tag 9, 60 bytes): motor1=10"), std::string::npos);
+  EXPECT_NE(r.output.find("yaw_u_I=0.125"), std::string::npos);
+  EXPECT_NE(r.output.find("u_gaz_planif=4.5\n"), std::string::npos);  // the last field that fits
+  EXPECT_NE(r.output.find("warning: option pwm (tag 9) is 60 bytes, its layout 76: 20 of 26"),
+            std::string::npos);
+  EXPECT_NE(r.output.find("wifi (tag 26, 8 bytes): link_quality=3"), std::string::npos);
+  EXPECT_NE(r.output.find("warning: option tag 40 is not documented (SDK 2.0): size 6, 2 data"),
+            std::string::npos);
+  EXPECT_NE(r.output.find("1 ok, 0 bad"), std::string::npos);
+  r = run_forestpilot("drone decode ardrone2-navdata --format json " + file);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const auto doc = nlohmann::json::parse(r.output);
+  const auto& options = doc["packets"][0]["options"];
+  ASSERT_EQ(options.size(), 5u);
+  EXPECT_EQ(options[0]["name"], "raw_measures");
+  EXPECT_EQ(options[0]["fields"]["vbat_raw"], 12150);
+  EXPECT_EQ(options[0]["fields"]["raw_gyros"][2], -56);
+  EXPECT_EQ(options[1]["size"], 60);
+  EXPECT_EQ(options[1]["layout_size"], 76);
+  EXPECT_EQ(options[1]["fields"]["vz_ref"], -3.0);
+  EXPECT_FALSE(options[1]["fields"].contains("current_motor1"));
+  EXPECT_NE(options[1]["warning"].get<std::string>().find("20 of 26 fields"), std::string::npos);
+  EXPECT_EQ(options[3]["name"], "unknown");
+  EXPECT_EQ(options[3]["data_bytes"], 2);
+  EXPECT_EQ(options[4]["name"], "cks");
+  EXPECT_EQ(doc["packets"][0]["warnings"].size(), 2u);
+  EXPECT_EQ(doc["summary"]["warnings"], 2);
+}
+
+// ---- MAVLink
+namespace mav = drivers::mavlink;
+
+// HEARTBEAT of a PX4 quadrotor, written from the MAVLink 2 serialization, checksum by hand
+const Bytes kHeartbeat = {0xFD, 0x09, 0x00, 0x00, 0x05, 0x01, 0x01, 0x00, 0x00, 0x00, 0x00,
+                          0x00, 0x03, 0x00, 0x02, 0x0C, 0x51, 0x04, 0x03, 0xB9, 0x58};
+constexpr std::uint64_t kT0_us = 1700000000123456ull;
+
+Bytes attitude_frame() {
+  mav::Attitude a;
+  a.time_boot_ms = 4321;
+  a.roll = 0.1f;
+  a.yaw = -3.0f;
+  return mav::encode_frame({.seq = 6, .sysid = 1, .compid = 1}, a);
+}
+
+// HEARTBEAT signed: the incompat flag, its checksum again, 13 signature bytes
+Bytes signed_heartbeat() {
+  Bytes f = kHeartbeat;
+  f[2] = mav::kIncompatSigned;
+  const std::uint16_t crc = mav::crc_accumulate(mav::find_message(0)->crc_extra,
+                                                mav::crc16(std::span(f).subspan(1, f.size() - 3)));
+  f[f.size() - 2] = static_cast<std::uint8_t>(crc);
+  f[f.size() - 1] = static_cast<std::uint8_t>(crc >> 8);
+  f.insert(f.end(), 13, 0x5A);
+  return f;
+}
+
+Bytes unknown_frame() {  // BATTERY_STATUS (147) is not in the codec
+  std::array<std::uint8_t, mav::kMaxFrame> out{};
+  const Bytes payload = {1, 2, 3, 4};
+  const auto n = mav::write_frame({.seq = 9, .sysid = 1, .compid = 1}, 147, 154, payload, out);
+  return Bytes(out.begin(), out.begin() + static_cast<std::ptrdiff_t>(n));
+}
+
+Bytes small_tlog() {
+  const auto text =
+      mav::encode_frame({.seq = 7, .sysid = 1, .compid = 1},
+                        mav::Statustext::with_text(mav::mav_severity::info, "Armed \"\xB0\""));
+  Bytes log;
+  std::uint64_t t = kT0_us;
+  for (const Bytes& f : {kHeartbeat, attitude_frame(), text, unknown_frame(), signed_heartbeat()}) {
+    const Bytes r = mav::tlog_record(t, f);
+    log.insert(log.end(), r.begin(), r.end());
+    t += 250000;
+  }
+  return log;
+}
+
+TEST_F(DroneCommand, MavlinkTlogFramesAreListedFieldByField) {
+  // a .bin: found to be a tlog by its content
+  const std::string file = write("flight.bin", small_tlog());
+  auto r = run_forestpilot("drone decode mavlink " + file);
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("#1 t 1700000000.123456 v2 seq 5 sys 1 comp 1 msg 0 HEARTBEAT: type=2 "
+                          "autopilot=12 base_mode=81 custom_mode=196608 system_status=4 "
+                          "mavlink_version=3\n"),
+            std::string::npos)
+      << r.output;
+  EXPECT_NE(r.output.find("#2 t 1700000000.373456 v2 seq 6 sys 1 comp 1 msg 30 ATTITUDE: "
+                          "time_boot_ms=4321 roll=0.1 pitch=0 yaw=-3"),
+            std::string::npos);
+  // bytes that are not printable ASCII, and quotes, escaped
+  EXPECT_NE(r.output.find("STATUSTEXT: severity=6 text=\"Armed \\x22\\xb0\\x22\" id=0 chunk_seq=0"),
+            std::string::npos);
+  EXPECT_NE(r.output.find("msg 147 unknown id, 4 payload bytes"), std::string::npos);
+  EXPECT_NE(r.output.find("msg 0 HEARTBEAT signed"), std::string::npos);
+  EXPECT_NE(r.output.find("(tlog): 5 ok, 0 bad"), std::string::npos);
+  r = run_forestpilot("drone decode mavlink --format json " + file);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const auto doc = nlohmann::json::parse(r.output);
+  EXPECT_EQ(doc["capture"], "tlog");
+  EXPECT_EQ(doc["summary"]["records"], 5);
+  EXPECT_EQ(doc["summary"]["frames"], 3);
+  EXPECT_EQ(doc["summary"]["unknown_ids"], 1);
+  EXPECT_EQ(doc["summary"]["signed_frames"], 1);
+  EXPECT_EQ(doc["summary"]["bad_crc"], 0);
+  const auto& hb = doc["packets"][0];
+  EXPECT_EQ(hb["name"], "HEARTBEAT");
+  EXPECT_EQ(hb["fields"]["custom_mode"], 196608);
+  EXPECT_DOUBLE_EQ(hb["time_s"].get<double>(), 1700000000.123456);
+  EXPECT_EQ(doc["packets"][1]["fields"]["roll"].get<float>(), 0.1f);
+  EXPECT_EQ(doc["packets"][2]["fields"]["text"], "Armed \\x22\\xb0\\x22");
+  EXPECT_EQ(doc["packets"][3]["event"], "unknown_message");
+  EXPECT_EQ(doc["packets"][3]["msgid"], 147);
+}
+
+TEST_F(DroneCommand, MavlinkDamagedTlogListsTheBadFramesAndRecords) {
+  Bytes log = small_tlog();
+  log[8 + 12] ^= 0x01;  // inside the first HEARTBEAT's payload: its checksum fails
+  log.insert(log.begin() + 29, {'j', 'u', 'n', 'k'});  // between the first two records
+  log.resize(log.size() - 20);                         // the signed HEARTBEAT cut short
+  const auto r = run_forestpilot("drone decode mavlink " + write("flight.tlog", log));
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_NE(r.output.find("CRC error: v2 seq 5 sys 1 comp 1 msg 0 HEARTBEAT"), std::string::npos)
+      << r.output;
+  EXPECT_NE(r.output.find("4 bytes at byte 29 are no tlog record"), std::string::npos);
+  EXPECT_NE(r.output.find("cut short (truncated) in the record at byte"), std::string::npos);
+  EXPECT_NE(r.output.find("msg 30 ATTITUDE"), std::string::npos);  // the others still decoded
+  EXPECT_NE(r.output.find("3 ok,"), std::string::npos);
+}
+
+TEST_F(DroneCommand, MavlinkDatagramsOfAPcapOnTheDocumentedPortsOrOnePassed) {
+  PcapWriter w(false, 1);
+  Bytes two = kHeartbeat;
+  const Bytes att = attitude_frame();
+  two.insert(two.end(), att.begin(), att.end());
+  w.add(17, 14580, 14540, two);         // PX4 to the offboard port: two frames
+  w.add(17, 40000, 14550, kHeartbeat);  // a ground station's
+  w.add(17, 40000, 5000, kHeartbeat);   // not a MAVLink port
+  const std::string file = write("px4.pcap", w.file);
+  auto r = run_forestpilot("drone decode mavlink --format json " + file);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  auto doc = nlohmann::json::parse(r.output);
+  EXPECT_EQ(doc["summary"]["datagrams"], 2);
+  EXPECT_EQ(doc["summary"]["frames"], 3);
+  EXPECT_EQ(doc["packets"][1]["name"], "ATTITUDE");
+  EXPECT_EQ(doc["packets"][1]["where"], "UDP 192.168.1.1:14580 -> 192.168.1.2:14540");
+  EXPECT_DOUBLE_EQ(doc["packets"][2]["time_s"].get<double>(), 1700000000.25);
+  r = run_forestpilot("drone decode mavlink --port 5000 " + file);
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("(pcap): 1 ok, 0 bad"), std::string::npos) << r.output;
+  r = run_forestpilot("drone decode mavlink --port 6000 " + file);
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("to or from port 6000"), std::string::npos) << r.output;
+}
+
+TEST_F(DroneCommand, MavlinkMissingEmptyOrForeignFilesExitTwo) {
+  auto r = run_forestpilot("drone decode mavlink " + (dir_ / "none.tlog").string());
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("none.tlog: no such file"), std::string::npos) << r.output;
+  r = run_forestpilot("drone decode mavlink " + write("empty.tlog", {}));
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("empty; nothing to decode"), std::string::npos) << r.output;
+  r = run_forestpilot("drone decode mavlink " + write("text.log", text_bytes("hello")));
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("neither a pcap, a tlog nor a MAVLink stream"), std::string::npos)
+      << r.output;
+  r = run_forestpilot("drone decode mavlink " + write("junk.tlog", text_bytes("\xFD junk")));
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("junk.tlog: no tlog record"), std::string::npos) << r.output;
+  // a raw stream (a serial capture): the frames back to back
+  r = run_forestpilot("drone decode mavlink " + write("serial.raw", kHeartbeat));
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("(raw): 1 ok, 0 bad"), std::string::npos) << r.output;
 }
 
 }  // namespace

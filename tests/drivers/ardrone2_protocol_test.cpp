@@ -478,6 +478,222 @@ TEST(ArDrone2Navdata, BrokenPacketsNameTheFault) {
 }
 
 // ---------------------------------------------------------------------------------------------
+// Navdata options by their layouts (navdata_common.h)
+
+// little-endian writers for the options below, each value written as the SDK's type
+void le16(Bytes& b, std::uint16_t v) {
+  b.push_back(static_cast<std::uint8_t>(v));
+  b.push_back(static_cast<std::uint8_t>(v >> 8));
+}
+void le32(Bytes& b, std::uint32_t v) {
+  for (int i = 0; i < 4; ++i) b.push_back(static_cast<std::uint8_t>(v >> (8 * i)));
+}
+void lei16(Bytes& b, std::int16_t v) {
+  le16(b, static_cast<std::uint16_t>(v));
+}
+void lei32(Bytes& b, std::int32_t v) {
+  le32(b, static_cast<std::uint32_t>(v));
+}
+void lef(Bytes& b, float v) {
+  le32(b, std::bit_cast<std::uint32_t>(v));
+}
+void option_head(Bytes& b, std::uint16_t tag, std::uint16_t size) {
+  le16(b, tag);
+  le16(b, size);
+}
+
+// A full-navdata packet: time, raw_measures, phys_measures, pwm cut to 60 bytes (its layout is
+// 76), magneto, wifi grown to 12 bytes (its layout is 8), an undocumented tag 40, the checksum.
+Bytes full_navdata_packet() {
+  Bytes b;
+  le32(b, kNavdataHeader);
+  le32(b, state_bit::flying);
+  le32(b, 77);  // sequence
+  le32(b, 0);   // vision_defined
+  option_head(b, 1, 8);
+  le32(b, (7u << 21) | 125000u);                                // time: 7.125 s
+  option_head(b, 2, 52);                                        // raw_measures
+  for (const std::uint16_t v : {2040, 2050, 2510}) le16(b, v);  // raw_accs
+  for (const std::int16_t v : {-12, 34, -56}) lei16(b, v);      // raw_gyros
+  for (const std::int16_t v : {7, -8}) lei16(b, v);             // raw_gyros_110
+  le32(b, 12150);                                               // vbat_raw
+  // us_debut_echo, us_fin_echo, us_association_echo, us_distance_echo, us_courbe_temps,
+  // us_courbe_valeur, us_courbe_ref, flag_echo_ini, nb_echo
+  for (const std::uint16_t v : {100, 200, 300, 400, 500, 600, 700, 1, 2}) le16(b, v);
+  le32(b, 123456);        // sum_echo
+  lei32(b, -789);         // alt_temp_raw
+  lei16(b, -41);          // gradient
+  option_head(b, 3, 46);  // phys_measures
+  lef(b, 41.5f);          // accs_temp
+  le16(b, 333);           // gyro_temp: the floats after it are not 4-byte aligned
+  for (const float v : {0.5f, -0.25f, -1000.0f}) lef(b, v);  // phys_accs
+  for (const float v : {1.0f, 2.0f, 3.0f}) lef(b, v);        // phys_gyros
+  for (const std::uint32_t v : {1u, 2u, 3u}) le32(b, v);     // alim3V3, vrefEpson, vrefIDG
+  option_head(b, 9, 60);  // pwm, 16 bytes short: up to u_gaz_planif
+  for (const std::uint8_t v : {10, 20, 30, 40, 50, 60, 70, 80}) b.push_back(v);  // motor, sat_motor
+  for (const float v : {1.25f, -0.5f, 2.0f, -3.0f}) lef(b, v);  // gaz_feed_forward .. vz_ref
+  for (const std::int32_t v : {-100, 200, -300}) lei32(b, v);   // u_pitch, u_roll, u_yaw
+  lef(b, 0.125f);                                               // yaw_u_I
+  for (const std::int32_t v : {1, -2, 3}) lei32(b, v);          // u_*_planif
+  lef(b, 4.5f);                                                 // u_gaz_planif
+  option_head(b, 22, 75);                                       // magneto
+  for (const std::int16_t v : {-100, 200, -300}) lei16(b, v);   // mx, my, mz
+  for (const float v : {1.5f, -2.5f, 3.0f, 4.0f, 5.0f, 6.0f, -7.0f, -8.0f, -9.0f})
+    lef(b, v);  // magneto_raw, magneto_rectified, magneto_offset
+  for (const float v : {90.5f, 91.5f, 92.5f}) lef(b, v);   // heading_*_unwrapped
+  b.push_back(1);                                          // magneto_calibration_ok (char)
+  le32(b, 2);                                              // magneto_state
+  for (const float v : {300.25f, 0.5f, 0.75f}) lef(b, v);  // magneto_radius, error_mean, _var
+  option_head(b, 26, 12);                                  // wifi, 4 bytes more than documented
+  le32(b, 3);                                              // link_quality
+  le32(b, 0xDEADBEEF);
+  option_head(b, 40, 10);  // not in the SDK
+  for (std::uint8_t v = 1; v <= 6; ++v) b.push_back(v);
+  return checksummed(b);
+}
+
+// Element e of the field called `name` of option o, as a number.
+double value(const NavdataOption& o, std::string_view name, std::size_t e = 0) {
+  for (std::size_t k = 0; k < o.fields; ++k)
+    if (o.layout->fields[k].name == name) {
+      const auto elements = o.field(k);
+      EXPECT_LT(e, elements.size()) << name;
+      return e < elements.size() ? navdata_value(o.layout->fields[k].type, elements[e]) : NAN;
+    }
+  ADD_FAILURE() << "no decoded field " << name << " in option " << o.tag;
+  return NAN;
+}
+
+TEST(ArDrone2NavdataOptions, EveryDocumentedOptionHasItsStructsSize) {
+  // sizeof each navdata_*_t of navdata_common.h (packed), counted field by field
+  const std::vector<std::pair<std::string_view, std::size_t>> expected = {{"demo", 148},
+                                                                          {"time", 8},
+                                                                          {"raw_measures", 52},
+                                                                          {"phys_measures", 46},
+                                                                          {"gyros_offsets", 16},
+                                                                          {"euler_angles", 12},
+                                                                          {"references", 88},
+                                                                          {"trims", 16},
+                                                                          {"rc_references", 24},
+                                                                          {"pwm", 76},
+                                                                          {"altitude", 56},
+                                                                          {"vision_raw", 16},
+                                                                          {"vision_of", 44},
+                                                                          {"vision", 92},
+                                                                          {"vision_perf", 108},
+                                                                          {"trackers_send", 364},
+                                                                          {"vision_detect", 328},
+                                                                          {"watchdog", 8},
+                                                                          {"adc_data_frame", 40},
+                                                                          {"video_stream", 65},
+                                                                          {"games", 12},
+                                                                          {"pressure_raw", 18},
+                                                                          {"magneto", 75},
+                                                                          {"wind_speed", 56},
+                                                                          {"kalman_pressure", 72},
+                                                                          {"hdvideo_stream", 32},
+                                                                          {"wifi", 8},
+                                                                          {"zimmu_3000", 12}};
+  const auto layouts = navdata_layouts();
+  ASSERT_EQ(layouts.size(), expected.size() + 1);
+  for (std::size_t tag = 0; tag < expected.size(); ++tag) {
+    const NavdataOptionLayout* l = find_navdata_layout(static_cast<std::uint16_t>(tag));
+    ASSERT_NE(l, nullptr) << tag;
+    EXPECT_EQ(l->name, expected[tag].first) << tag;
+    EXPECT_EQ(l->size(), expected[tag].second) << l->name;
+  }
+  ASSERT_NE(find_navdata_layout(kTagChecksum), nullptr);
+  EXPECT_EQ(find_navdata_layout(kTagChecksum)->name, "cks");
+  EXPECT_EQ(find_navdata_layout(kTagChecksum)->size(), kChecksumOptionSize);
+  EXPECT_EQ(find_navdata_layout(28), nullptr);
+  EXPECT_EQ(find_navdata_layout(kTagDemo)->size(), kDemoOptionSize);
+  EXPECT_EQ(navdata_type_name(NavdataType::bool32), "bool_t");
+  EXPECT_EQ(navdata_type_size(NavdataType::bool32), 4u);
+}
+
+TEST(ArDrone2NavdataOptions, HandWrittenFullPacketDecodesFieldByField) {
+  const Bytes packet = full_navdata_packet();
+  Navdata nd;
+  std::string why;
+  ASSERT_TRUE(parse_navdata(packet, nd, &why)) << why;
+  EXPECT_EQ(nd.sequence, 77u);
+  EXPECT_DOUBLE_EQ(nd.time_s(), 7.125);
+  EXPECT_EQ(nd.skipped_tags, (std::vector<std::uint16_t>{2, 3, 9, 22, 26, 40}));
+  ASSERT_EQ(nd.options.size(), 8u);
+  const NavdataOption &raw = nd.options[1], &phys = nd.options[2], &pwm = nd.options[3],
+                      &mag = nd.options[4], &wifi = nd.options[5], &unknown = nd.options[6];
+  EXPECT_TRUE(raw.size_matches());
+  EXPECT_EQ(raw.fields, raw.layout->fields.size());
+  EXPECT_EQ(value(raw, "raw_accs", 2), 2510);
+  EXPECT_EQ(value(raw, "raw_gyros", 0), -12);
+  EXPECT_EQ(value(raw, "raw_gyros_110", 1), -8);
+  EXPECT_EQ(value(raw, "vbat_raw"), 12150);
+  EXPECT_EQ(value(raw, "us_courbe_ref"), 700);
+  EXPECT_EQ(value(raw, "nb_echo"), 2);
+  EXPECT_EQ(value(raw, "sum_echo"), 123456);
+  EXPECT_EQ(value(raw, "alt_temp_raw"), -789);
+  EXPECT_EQ(value(raw, "gradient"), -41);
+  EXPECT_EQ(navdata_option_warning(raw), "");
+  EXPECT_EQ(value(phys, "accs_temp"), 41.5);
+  EXPECT_EQ(value(phys, "gyro_temp"), 333);
+  EXPECT_EQ(value(phys, "phys_accs", 2), -1000.0);
+  EXPECT_EQ(value(phys, "phys_gyros", 1), 2.0);
+  EXPECT_EQ(value(phys, "vrefIDG"), 3);
+  EXPECT_EQ(value(mag, "mz"), -300);
+  EXPECT_EQ(value(mag, "magneto_raw", 1), -2.5);
+  EXPECT_EQ(value(mag, "magneto_offset", 2), -9.0);
+  EXPECT_EQ(value(mag, "heading_fusion_unwrapped"), 92.5);
+  EXPECT_EQ(value(mag, "magneto_calibration_ok"), 1);
+  EXPECT_EQ(value(mag, "magneto_state"), 2);
+  EXPECT_EQ(value(mag, "error_var"), 0.75);
+  // pwm: 16 bytes short, the fields that fit are decoded, the mismatch said
+  EXPECT_FALSE(pwm.size_matches());
+  EXPECT_EQ(pwm.fields, 20u);
+  EXPECT_EQ(value(pwm, "motor4"), 40);
+  EXPECT_EQ(value(pwm, "sat_motor1"), 50);
+  EXPECT_EQ(value(pwm, "vz_ref"), -3.0);
+  EXPECT_EQ(value(pwm, "u_yaw"), -300);
+  EXPECT_EQ(value(pwm, "u_gaz_planif"), 4.5);
+  EXPECT_TRUE(pwm.field(20).empty());  // current_motor1 does not fit
+  EXPECT_EQ(navdata_option_warning(pwm),
+            "option pwm (tag 9) is 60 bytes, its layout 76: 20 of 26 fields decoded");
+  // wifi: larger than documented, every field decoded, the extra bytes not read
+  EXPECT_EQ(value(wifi, "link_quality"), 3);
+  EXPECT_EQ(wifi.bits.size(), 1u);
+  EXPECT_EQ(navdata_option_warning(wifi),
+            "option wifi (tag 26) is 12 bytes, its layout 8: 1 of 1 fields decoded");
+  EXPECT_EQ(unknown.layout, nullptr);
+  EXPECT_EQ(unknown.data_bytes(), 6u);
+  EXPECT_EQ(navdata_option_warning(unknown),
+            "option tag 40 is not documented (SDK 2.0): size 10, 6 data bytes");
+  EXPECT_EQ(nd.options.back().layout->name, "cks");
+}
+
+TEST(ArDrone2NavdataOptions, OptionsCutOrBrokenNeverReadOutside) {
+  NavdataOption o;
+  EXPECT_FALSE(decode_navdata_option(Bytes{15, 0, 8}, o));           // no whole tag and size
+  EXPECT_FALSE(decode_navdata_option(Bytes{15, 0, 3, 0}, o));        // size below 4
+  EXPECT_FALSE(decode_navdata_option(Bytes{15, 0, 9, 0, 1, 2}, o));  // size past the bytes
+  // trackers_send cut inside its first array: no field decoded
+  Bytes cut;
+  option_head(cut, 15, 104);
+  cut.resize(104, 0x11);
+  ASSERT_TRUE(decode_navdata_option(cut, o));
+  EXPECT_EQ(o.layout->name, "trackers_send");
+  EXPECT_EQ(o.fields, 0u);
+  EXPECT_TRUE(o.bits.empty());
+  EXPECT_TRUE(o.field(0).empty());
+  // every truncation of the full packet is refused with a reason (its checksum is gone)
+  const Bytes packet = full_navdata_packet();
+  for (std::size_t n = 0; n < packet.size(); ++n) {
+    Navdata nd;
+    std::string why;
+    EXPECT_FALSE(parse_navdata(std::span(packet).first(n), nd, &why)) << n;
+    EXPECT_FALSE(why.empty());
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
 // PaVE
 
 // A PaVE header written field by field from parrot_video_encapsulation_t, then a 5-byte payload.

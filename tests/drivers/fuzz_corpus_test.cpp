@@ -32,6 +32,9 @@
 #define LLVMFuzzerTestOneInput fuzz_mavlink
 #include "../../fuzz/mavlink_fuzzer.cpp"
 #undef LLVMFuzzerTestOneInput
+#define LLVMFuzzerTestOneInput fuzz_mavlink_log
+#include "../../fuzz/mavlink_log_fuzzer.cpp"
+#undef LLVMFuzzerTestOneInput
 #define LLVMFuzzerTestOneInput fuzz_rtp_h264
 #include "../../fuzz/rtp_h264_fuzzer.cpp"
 #undef LLVMFuzzerTestOneInput
@@ -61,7 +64,8 @@ TEST(FuzzCorpus, EveryTargetsSeedsPassTheirHarness) {
       {"navdata", fuzz_navdata},         {"pave", fuzz_pave},
       {"at_packet", fuzz_at_packet},     {"tello_state", fuzz_tello_state},
       {"tello_reply", fuzz_tello_reply}, {"pcap", fuzz_pcap},
-      {"mavlink", fuzz_mavlink},         {"rtp_h264", fuzz_rtp_h264}};
+      {"mavlink", fuzz_mavlink},         {"mavlink_log", fuzz_mavlink_log},
+      {"rtp_h264", fuzz_rtp_h264}};
   for (const auto& [name, harness] : targets) {
     const auto files = corpus(name);
     EXPECT_GE(files.size(), 3u) << name;
@@ -104,6 +108,17 @@ TEST(FuzzCorpus, SeedsFromValidPacketsParseAndBrokenOnesDoNot) {
     }
     const bool broken = file.starts_with("bad_") || file.starts_with("cut_");
     EXPECT_EQ(p.stats().frames == 0, broken) << file;
+  }
+  for (const auto& [file, bytes] : corpus("mavlink_log")) {
+    // a log whose name says it is damaged has garbage or a cut record; the others are clean
+    std::size_t records = 0, other = 0;
+    mavlink::TlogItem item;
+    for (std::size_t at = 0; mavlink::next_tlog_item(bytes, at, item); at += item.size)
+      ++(item.kind == mavlink::TlogItemKind::record ? records : other);
+    const bool broken = file.starts_with("bad_") || file.starts_with("cut_");
+    EXPECT_EQ(other > 0, broken) << file;
+    EXPECT_GT(records, 0u) << file;
+    EXPECT_EQ(mavlink::looks_like_tlog(bytes), !file.starts_with("bad_start")) << file;
   }
   const auto pave = corpus("pave");
   ardrone2::PaveStream s;

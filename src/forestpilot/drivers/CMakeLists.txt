@@ -18,6 +18,7 @@ forestpilot_layer(drivers
     ardrone2_protocol.cpp
     tello_protocol.cpp
     mavlink_protocol.cpp
+    mavlink_log.cpp
     failsafe.cpp
     person_keys.cpp
     truth.cpp

@@ -33,9 +33,6 @@ std::uint32_t get32(std::span<const std::uint8_t> b, std::size_t at) {
          (static_cast<std::uint32_t>(b[at + 2]) << 16) |
          (static_cast<std::uint32_t>(b[at + 3]) << 24);
 }
-float getf(std::span<const std::uint8_t> b, std::size_t at) {
-  return std::bit_cast<float>(get32(b, at));
-}
 void put16(std::vector<std::uint8_t>& out, std::uint16_t v) {
   out.push_back(static_cast<std::uint8_t>(v & 0xFF));
   out.push_back(static_cast<std::uint8_t>(v >> 8));
@@ -287,6 +284,462 @@ std::uint32_t navdata_checksum(std::span<const std::uint8_t> bytes) {
   return sum;
 }
 
+// ---------------------------------------------------------------------------------------------
+// The options' layouts, from navdata_common.h of the SDK 2.0
+
+namespace {
+
+using T = NavdataType;
+constexpr NavdataField fd(std::string_view name, NavdataType type, std::uint16_t count = 1) {
+  return NavdataField{name, type, count};
+}
+// the SDK's composite types, flattened
+constexpr std::uint16_t kMatrix33 = 9, kVector31 = 3, kVector21 = 2, kScreenPoint = 2;
+constexpr std::uint16_t kAccs = 3, kGyros = 3;  // NB_ACCS, NB_GYROS
+constexpr std::uint16_t kDetections = 4;        // NB_NAVDATA_DETECTION_RESULTS
+constexpr std::uint16_t kTrackers = 6 * 5;      // DEFAULT_NB_TRACKERS_WIDTH x HEIGHT
+constexpr std::uint16_t kCustomTimes = 20;      // NAVDATA_MAX_CUSTOM_TIME_SAVE
+
+constexpr std::array kDemo = {
+    fd("ctrl_state", T::uint32),
+    fd("vbat_flying_percentage", T::uint32),
+    fd("theta", T::float32),
+    fd("phi", T::float32),
+    fd("psi", T::float32),
+    fd("altitude", T::int32),
+    fd("vx", T::float32),
+    fd("vy", T::float32),
+    fd("vz", T::float32),
+    fd("num_frames", T::uint32),
+    fd("detection_camera_rot", T::float32, kMatrix33),
+    fd("detection_camera_trans", T::float32, kVector31),
+    fd("detection_tag_index", T::uint32),
+    fd("detection_camera_type", T::uint32),
+    fd("drone_camera_rot", T::float32, kMatrix33),
+    fd("drone_camera_trans", T::float32, kVector31),
+};
+constexpr std::array kTime = {fd("time", T::uint32)};
+constexpr std::array kRawMeasures = {
+    fd("raw_accs", T::uint16, kAccs),
+    fd("raw_gyros", T::int16, kGyros),
+    fd("raw_gyros_110", T::int16, 2),
+    fd("vbat_raw", T::uint32),
+    fd("us_debut_echo", T::uint16),
+    fd("us_fin_echo", T::uint16),
+    fd("us_association_echo", T::uint16),
+    fd("us_distance_echo", T::uint16),
+    fd("us_courbe_temps", T::uint16),
+    fd("us_courbe_valeur", T::uint16),
+    fd("us_courbe_ref", T::uint16),
+    fd("flag_echo_ini", T::uint16),
+    fd("nb_echo", T::uint16),
+    fd("sum_echo", T::uint32),
+    fd("alt_temp_raw", T::int32),
+    fd("gradient", T::int16),
+};
+constexpr std::array kPhysMeasures = {
+    fd("accs_temp", T::float32),        fd("gyro_temp", T::uint16),
+    fd("phys_accs", T::float32, kAccs), fd("phys_gyros", T::float32, kGyros),
+    fd("alim3V3", T::uint32),           fd("vrefEpson", T::uint32),
+    fd("vrefIDG", T::uint32),
+};
+constexpr std::array kGyrosOffsets = {fd("offset_g", T::float32, kGyros)};
+constexpr std::array kEulerAngles = {fd("theta_a", T::float32), fd("phi_a", T::float32)};
+constexpr std::array kReferences = {
+    fd("ref_theta", T::int32), fd("ref_phi", T::int32),           fd("ref_theta_I", T::int32),
+    fd("ref_phi_I", T::int32), fd("ref_pitch", T::int32),         fd("ref_roll", T::int32),
+    fd("ref_yaw", T::int32),   fd("ref_psi", T::int32),           fd("vx_ref", T::float32),
+    fd("vy_ref", T::float32),  fd("theta_mod", T::float32),       fd("phi_mod", T::float32),
+    fd("k_v_x", T::float32),   fd("k_v_y", T::float32),           fd("k_mode", T::uint32),
+    fd("ui_time", T::float32), fd("ui_theta", T::float32),        fd("ui_phi", T::float32),
+    fd("ui_psi", T::float32),  fd("ui_psi_accuracy", T::float32), fd("ui_seq", T::int32),
+};
+constexpr std::array kTrims = {
+    fd("angular_rates_trim_r", T::float32),
+    fd("euler_angles_trim_theta", T::float32),
+    fd("euler_angles_trim_phi", T::float32),
+};
+constexpr std::array kRcReferences = {
+    fd("rc_ref_pitch", T::int32), fd("rc_ref_roll", T::int32), fd("rc_ref_yaw", T::int32),
+    fd("rc_ref_gaz", T::int32),   fd("rc_ref_ag", T::int32),
+};
+constexpr std::array kPwm = {
+    fd("motor1", T::uint8),
+    fd("motor2", T::uint8),
+    fd("motor3", T::uint8),
+    fd("motor4", T::uint8),
+    fd("sat_motor1", T::uint8),
+    fd("sat_motor2", T::uint8),
+    fd("sat_motor3", T::uint8),
+    fd("sat_motor4", T::uint8),
+    fd("gaz_feed_forward", T::float32),
+    fd("gaz_altitude", T::float32),
+    fd("altitude_integral", T::float32),
+    fd("vz_ref", T::float32),
+    fd("u_pitch", T::int32),
+    fd("u_roll", T::int32),
+    fd("u_yaw", T::int32),
+    fd("yaw_u_I", T::float32),
+    fd("u_pitch_planif", T::int32),
+    fd("u_roll_planif", T::int32),
+    fd("u_yaw_planif", T::int32),
+    fd("u_gaz_planif", T::float32),
+    fd("current_motor1", T::uint16),
+    fd("current_motor2", T::uint16),
+    fd("current_motor3", T::uint16),
+    fd("current_motor4", T::uint16),
+    fd("altitude_prop", T::float32),
+    fd("altitude_der", T::float32),
+};
+constexpr std::array kAltitude = {
+    fd("altitude_vision", T::int32),     fd("altitude_vz", T::float32),
+    fd("altitude_ref", T::int32),        fd("altitude_raw", T::int32),
+    fd("obs_accZ", T::float32),          fd("obs_alt", T::float32),
+    fd("obs_x", T::float32, kVector31),  fd("obs_state", T::uint32),
+    fd("est_vb", T::float32, kVector21), fd("est_state", T::uint32),
+};
+constexpr std::array kVisionRaw = {
+    fd("vision_tx_raw", T::float32),
+    fd("vision_ty_raw", T::float32),
+    fd("vision_tz_raw", T::float32),
+};
+constexpr std::array kVisionOf = {fd("of_dx", T::float32, 5), fd("of_dy", T::float32, 5)};
+constexpr std::array kVision = {
+    fd("vision_state", T::uint32),
+    fd("vision_misc", T::int32),
+    fd("vision_phi_trim", T::float32),
+    fd("vision_phi_ref_prop", T::float32),
+    fd("vision_theta_trim", T::float32),
+    fd("vision_theta_ref_prop", T::float32),
+    fd("new_raw_picture", T::int32),
+    fd("theta_capture", T::float32),
+    fd("phi_capture", T::float32),
+    fd("psi_capture", T::float32),
+    fd("altitude_capture", T::int32),
+    fd("time_capture", T::uint32),
+    fd("body_v", T::float32, 3),  // velocities_t
+    fd("delta_phi", T::float32),
+    fd("delta_theta", T::float32),
+    fd("delta_psi", T::float32),
+    fd("gold_defined", T::uint32),
+    fd("gold_reset", T::uint32),
+    fd("gold_x", T::float32),
+    fd("gold_y", T::float32),
+};
+constexpr std::array kVisionPerf = {
+    fd("time_szo", T::float32),
+    fd("time_corners", T::float32),
+    fd("time_compute", T::float32),
+    fd("time_tracking", T::float32),
+    fd("time_trans", T::float32),
+    fd("time_update", T::float32),
+    fd("time_custom", T::float32, kCustomTimes),
+};
+constexpr std::array kTrackersSend = {
+    fd("locked", T::int32, kTrackers),
+    fd("point", T::int32, kTrackers* kScreenPoint),
+};
+constexpr std::array kVisionDetect = {
+    fd("nb_detected", T::uint32),
+    fd("type", T::uint32, kDetections),
+    fd("xc", T::uint32, kDetections),
+    fd("yc", T::uint32, kDetections),
+    fd("width", T::uint32, kDetections),
+    fd("height", T::uint32, kDetections),
+    fd("dist", T::uint32, kDetections),
+    fd("orientation_angle", T::float32, kDetections),
+    fd("rotation", T::float32, kDetections* kMatrix33),
+    fd("translation", T::float32, kDetections* kVector31),
+    fd("camera_source", T::uint32, kDetections),
+};
+constexpr std::array kWatchdog = {fd("watchdog", T::int32)};
+constexpr std::array kAdcDataFrame = {fd("version", T::uint32), fd("data_frame", T::uint8, 32)};
+constexpr std::array kVideoStream = {
+    fd("quant", T::uint8),
+    fd("frame_size", T::uint32),
+    fd("frame_number", T::uint32),
+    fd("atcmd_ref_seq", T::uint32),
+    fd("atcmd_mean_ref_gap", T::uint32),
+    fd("atcmd_var_ref_gap", T::float32),
+    fd("atcmd_ref_quality", T::uint32),
+    fd("out_bitrate", T::uint32),
+    fd("desired_bitrate", T::uint32),
+    fd("data1", T::int32),
+    fd("data2", T::int32),
+    fd("data3", T::int32),
+    fd("data4", T::int32),
+    fd("data5", T::int32),
+    fd("tcp_queue_level", T::uint32),
+    fd("fifo_queue_level", T::uint32),
+};
+constexpr std::array kGames = {fd("double_tap_counter", T::uint32),
+                               fd("finish_line_counter", T::uint32)};
+constexpr std::array kPressureRaw = {
+    fd("up", T::int32),
+    fd("ut", T::int16),
+    fd("Temperature_meas", T::int32),
+    fd("Pression_meas", T::int32),
+};
+constexpr std::array kMagneto = {
+    fd("mx", T::int16),
+    fd("my", T::int16),
+    fd("mz", T::int16),
+    fd("magneto_raw", T::float32, kVector31),
+    fd("magneto_rectified", T::float32, kVector31),
+    fd("magneto_offset", T::float32, kVector31),
+    fd("heading_unwrapped", T::float32),
+    fd("heading_gyro_unwrapped", T::float32),
+    fd("heading_fusion_unwrapped", T::float32),
+    fd("magneto_calibration_ok", T::char8),
+    fd("magneto_state", T::uint32),
+    fd("magneto_radius", T::float32),
+    fd("error_mean", T::float32),
+    fd("error_var", T::float32),
+};
+constexpr std::array kWindSpeed = {
+    fd("wind_speed", T::float32),
+    fd("wind_angle", T::float32),
+    fd("wind_compensation_theta", T::float32),
+    fd("wind_compensation_phi", T::float32),
+    fd("state_x1", T::float32),
+    fd("state_x2", T::float32),
+    fd("state_x3", T::float32),
+    fd("state_x4", T::float32),
+    fd("state_x5", T::float32),
+    fd("state_x6", T::float32),
+    fd("magneto_debug1", T::float32),
+    fd("magneto_debug2", T::float32),
+    fd("magneto_debug3", T::float32),
+};
+constexpr std::array kKalmanPressure = {
+    fd("offset_pressure", T::float32),
+    fd("est_z", T::float32),
+    fd("est_zdot", T::float32),
+    fd("est_bias_PWM", T::float32),
+    fd("est_biais_pression", T::float32),
+    fd("offset_US", T::float32),
+    fd("prediction_US", T::float32),
+    fd("cov_alt", T::float32),
+    fd("cov_PWM", T::float32),
+    fd("cov_vitesse", T::float32),
+    fd("bool_effet_sol", T::bool32),
+    fd("somme_inno", T::float32),
+    fd("flag_rejet_US", T::bool32),
+    fd("u_multisinus", T::float32),
+    fd("gaz_altitude", T::float32),
+    fd("Flag_multisinus", T::bool32),
+    fd("Flag_multisinus_debut", T::bool32),
+};
+constexpr std::array kHdvideoStream = {
+    fd("hdvideo_state", T::uint32),         fd("storage_fifo_nb_packets", T::uint32),
+    fd("storage_fifo_size", T::uint32),     fd("usbkey_size", T::uint32),
+    fd("usbkey_freespace", T::uint32),      fd("frame_number", T::uint32),
+    fd("usbkey_remaining_time", T::uint32),
+};
+constexpr std::array kWifi = {fd("link_quality", T::uint32)};
+constexpr std::array kZimmu3000 = {fd("vzimmuLSB", T::int32), fd("vzfind", T::float32)};
+constexpr std::array kCks = {fd("cks", T::uint32)};
+
+constexpr std::array<NavdataOptionLayout, 29> kLayouts = {{
+    {kTagDemo, "demo", kDemo},
+    {kTagTime, "time", kTime},
+    {2, "raw_measures", kRawMeasures},
+    {3, "phys_measures", kPhysMeasures},
+    {4, "gyros_offsets", kGyrosOffsets},
+    {5, "euler_angles", kEulerAngles},
+    {6, "references", kReferences},
+    {7, "trims", kTrims},
+    {8, "rc_references", kRcReferences},
+    {9, "pwm", kPwm},
+    {10, "altitude", kAltitude},
+    {11, "vision_raw", kVisionRaw},
+    {12, "vision_of", kVisionOf},
+    {13, "vision", kVision},
+    {14, "vision_perf", kVisionPerf},
+    {15, "trackers_send", kTrackersSend},
+    {16, "vision_detect", kVisionDetect},
+    {17, "watchdog", kWatchdog},
+    {18, "adc_data_frame", kAdcDataFrame},
+    {19, "video_stream", kVideoStream},
+    {20, "games", kGames},
+    {21, "pressure_raw", kPressureRaw},
+    {22, "magneto", kMagneto},
+    {23, "wind_speed", kWindSpeed},
+    {24, "kalman_pressure", kKalmanPressure},
+    {25, "hdvideo_stream", kHdvideoStream},
+    {26, "wifi", kWifi},
+    {kTagZimmu3000, "zimmu_3000", kZimmu3000},
+    {kTagChecksum, "cks", kCks},
+}};
+
+// The demo option's fields, from its decoded elements (the layout's order).
+NavdataDemo demo_of(const NavdataOption& o) {
+  NavdataDemo d;
+  std::size_t k = 0;
+  auto u32 = [&] { return o.bits[k++]; };
+  auto f32 = [&] { return std::bit_cast<float>(o.bits[k++]); };
+  d.ctrl_state = u32();
+  d.battery_percent = u32();
+  d.pitch_mdeg = f32();
+  d.roll_mdeg = f32();
+  d.yaw_mdeg = f32();
+  d.altitude_mm = static_cast<std::int32_t>(u32());
+  d.vx_mmps = f32();
+  d.vy_mmps = f32();
+  d.vz_mmps = f32();
+  d.frame_index = u32();
+  for (float& v : d.detection_camera_rot) v = f32();
+  for (float& v : d.detection_camera_trans) v = f32();
+  d.detection_tag_index = u32();
+  d.detection_camera_type = u32();
+  for (float& v : d.drone_camera_rot) v = f32();
+  for (float& v : d.drone_camera_trans) v = f32();
+  return d;
+}
+
+// Takes a demo, time or checksum option into `out`'s fields; false (and `error`) when it breaks
+// the packet's rules. `what` names the option; `at` is its offset in `packet`.
+bool take_option(std::span<const std::uint8_t> packet, std::size_t at, const NavdataOption& o,
+                 const std::string& what, Navdata& out, std::string* error) {
+  if (o.tag == kTagDemo) {
+    if (o.size != kDemoOptionSize)
+      return fail(error, what + ": the demo option is documented as 148 bytes");
+    if (out.demo) return fail(error, what + ": a second demo option");
+    out.demo = demo_of(o);
+  } else if (o.tag == kTagTime) {
+    if (o.size != kTimeOptionSize)
+      return fail(error, what + ": the time option is documented as 8 bytes");
+    if (out.time_raw) return fail(error, what + ": a second time option");
+    out.time_raw = o.bits[0];
+  } else if (o.tag == kTagChecksum) {
+    if (o.size != kChecksumOptionSize)
+      return fail(error, what + ": the checksum option is documented as 8 bytes");
+    const std::uint32_t expected = navdata_checksum(packet.first(at));
+    const std::uint32_t got = o.bits[0];
+    if (got != expected)
+      return fail(error, what + ": checksum " + hex(got) + " but the bytes before it sum to " +
+                             hex(expected) + " (corrupt packet)");
+    if (at + o.size != packet.size())
+      return fail(error, what + ": " + std::to_string(packet.size() - at - o.size) +
+                             " bytes after the checksum, which must be the last option");
+    out.has_checksum = true;
+  } else {
+    out.skipped_tags.push_back(o.tag);
+  }
+  return true;
+}
+
+}  // namespace
+
+std::size_t navdata_type_size(NavdataType t) {
+  switch (t) {
+    case T::uint8:
+    case T::char8:
+      return 1;
+    case T::uint16:
+    case T::int16:
+      return 2;
+    case T::uint32:
+    case T::int32:
+    case T::float32:
+    case T::bool32:
+      return 4;
+  }
+  return 4;
+}
+
+std::string_view navdata_type_name(NavdataType t) {
+  switch (t) {
+    case T::uint8:
+      return "uint8_t";
+    case T::char8:
+      return "char";
+    case T::uint16:
+      return "uint16_t";
+    case T::int16:
+      return "int16_t";
+    case T::uint32:
+      return "uint32_t";
+    case T::int32:
+      return "int32_t";
+    case T::float32:
+      return "float32_t";
+    case T::bool32:
+      return "bool_t";
+  }
+  return "";
+}
+
+std::size_t NavdataOptionLayout::size() const {
+  std::size_t n = 4;
+  for (const NavdataField& f : fields) n += f.bytes();
+  return n;
+}
+
+std::span<const NavdataOptionLayout> navdata_layouts() {
+  return kLayouts;
+}
+
+const NavdataOptionLayout* find_navdata_layout(std::uint16_t tag) {
+  const auto it = std::find_if(kLayouts.begin(), kLayouts.end(),
+                               [tag](const NavdataOptionLayout& l) { return l.tag == tag; });
+  return it == kLayouts.end() ? nullptr : &*it;
+}
+
+std::span<const std::uint32_t> NavdataOption::field(std::size_t k) const {
+  if (!layout || k >= fields) return {};
+  std::size_t first = 0;
+  for (std::size_t i = 0; i < k; ++i) first += layout->fields[i].count;
+  return std::span<const std::uint32_t>(bits).subspan(first, layout->fields[k].count);
+}
+
+bool decode_navdata_option(std::span<const std::uint8_t> option, NavdataOption& out) {
+  out = NavdataOption{};
+  if (option.size() < 4) return false;
+  const std::uint16_t size = get16(option, 2);
+  if (size < 4 || size > option.size()) return false;
+  out.tag = get16(option, 0);
+  out.size = size;
+  out.layout = find_navdata_layout(out.tag);
+  if (!out.layout) return true;
+  std::size_t at = 4;
+  for (const NavdataField& f : out.layout->fields) {
+    if (f.bytes() > size - at) break;  // this field does not fit: neither do those after it
+    const std::size_t width = navdata_type_size(f.type);
+    for (std::size_t e = 0; e < f.count; ++e, at += width)
+      out.bits.push_back(width == 1   ? option[at]
+                         : width == 2 ? get16(option, at)
+                                      : get32(option, at));
+    ++out.fields;
+  }
+  return true;
+}
+
+double navdata_value(NavdataType t, std::uint32_t bits) {
+  switch (t) {
+    case T::int16:
+      return static_cast<std::int16_t>(static_cast<std::uint16_t>(bits));
+    case T::int32:
+    case T::bool32:
+      return static_cast<std::int32_t>(bits);
+    case T::float32:
+      return std::bit_cast<float>(bits);
+    default:
+      return bits;
+  }
+}
+
+std::string navdata_option_warning(const NavdataOption& o) {
+  const std::string sizes = " is " + std::to_string(o.size) + " bytes";
+  if (!o.layout)
+    return "option tag " + std::to_string(o.tag) + " is not documented (SDK 2.0): size " +
+           std::to_string(o.size) + ", " + std::to_string(o.data_bytes()) + " data bytes";
+  if (o.size_matches()) return "";
+  return "option " + std::string(o.layout->name) + " (tag " + std::to_string(o.tag) + ")" + sizes +
+         ", its layout " + std::to_string(o.layout->size()) + ": " + std::to_string(o.fields) +
+         " of " + std::to_string(o.layout->fields.size()) + " fields decoded";
+}
+
 bool parse_navdata(std::span<const std::uint8_t> packet, Navdata& out, std::string* error) {
   out = Navdata{};
   const std::size_t n = packet.size();
@@ -316,60 +769,10 @@ bool parse_navdata(std::span<const std::uint8_t> packet, Navdata& out, std::stri
     if (size > n - at)
       return fail(error, what + ": runs past the end of the " + std::to_string(n) +
                              "-byte packet (truncated)");
-    const auto body = packet.subspan(at, size);
-    if (tag == kTagDemo) {
-      if (size != kDemoOptionSize)
-        return fail(error, what + ": the demo option is documented as 148 bytes");
-      if (out.demo) return fail(error, what + ": a second demo option");
-      NavdataDemo d;
-      std::size_t k = 4;
-      auto u32 = [&] {
-        const auto v = get32(body, k);
-        k += 4;
-        return v;
-      };
-      auto f32 = [&] {
-        const auto v = getf(body, k);
-        k += 4;
-        return v;
-      };
-      d.ctrl_state = u32();
-      d.battery_percent = u32();
-      d.pitch_mdeg = f32();
-      d.roll_mdeg = f32();
-      d.yaw_mdeg = f32();
-      d.altitude_mm = static_cast<std::int32_t>(u32());
-      d.vx_mmps = f32();
-      d.vy_mmps = f32();
-      d.vz_mmps = f32();
-      d.frame_index = u32();
-      for (float& v : d.detection_camera_rot) v = f32();
-      for (float& v : d.detection_camera_trans) v = f32();
-      d.detection_tag_index = u32();
-      d.detection_camera_type = u32();
-      for (float& v : d.drone_camera_rot) v = f32();
-      for (float& v : d.drone_camera_trans) v = f32();
-      out.demo = d;
-    } else if (tag == kTagTime) {
-      if (size != kTimeOptionSize)
-        return fail(error, what + ": the time option is documented as 8 bytes");
-      if (out.time_raw) return fail(error, what + ": a second time option");
-      out.time_raw = get32(body, 4);
-    } else if (tag == kTagChecksum) {
-      if (size != kChecksumOptionSize)
-        return fail(error, what + ": the checksum option is documented as 8 bytes");
-      const std::uint32_t expected = navdata_checksum(packet.first(at));
-      const std::uint32_t got = get32(body, 4);
-      if (got != expected)
-        return fail(error, what + ": checksum " + hex(got) + " but the bytes before it sum to " +
-                               hex(expected) + " (corrupt packet)");
-      if (at + size != n)
-        return fail(error, what + ": " + std::to_string(n - at - size) +
-                               " bytes after the checksum, which must be the last option");
-      out.has_checksum = true;
-    } else {
-      out.skipped_tags.push_back(tag);
-    }
+    NavdataOption o;
+    decode_navdata_option(packet.subspan(at, size), o);
+    if (!take_option(packet, at, o, what, out, error)) return false;
+    out.options.push_back(std::move(o));
     at += size;
   }
   if (!out.has_checksum)

@@ -204,6 +204,78 @@ struct NavdataDemo {
   std::array<float, 3> drone_camera_trans{};
 };
 
+// The layout of every option the SDK 2.0 documents (navdata_common.h: packed structs, little
+// endian), as one table: each option is its tag, its name and its fields after the tag and size,
+// in wire order. A field is its SDK name, its element type and its element count: the SDK's
+// composite types are flattened (matrix33_t: 9 float32_t, row-major; vector31_t: 3 float32_t x,
+// y, z; vector21_t: 2; velocities_t: 3; screen_point_t: 2 int32_t x, y), and an array of them
+// multiplies the count (vision_detect's matrix33_t rotation[4] is 36 float32_t).
+enum class NavdataType : std::uint8_t {
+  uint8,
+  char8,
+  uint16,
+  int16,
+  uint32,
+  int32,
+  float32,
+  bool32
+};
+// 1, 2 or 4; bool_t is a 32-bit int.
+std::size_t navdata_type_size(NavdataType t);
+// The SDK's spelling: "uint8_t", "char", "uint16_t", "int16_t", "uint32_t", "int32_t",
+// "float32_t", "bool_t".
+std::string_view navdata_type_name(NavdataType t);
+
+struct NavdataField {
+  std::string_view name;  // the SDK's name: "vbat_flying_percentage"
+  NavdataType type = NavdataType::uint32;
+  std::uint16_t count = 1;  // elements; above 1 an array
+  std::size_t bytes() const { return navdata_type_size(type) * count; }
+};
+
+struct NavdataOptionLayout {
+  std::uint16_t tag = 0;
+  std::string_view name;  // "demo", "raw_measures", ..., "cks" (the struct's name without navdata_)
+  std::span<const NavdataField> fields;
+  // 4 (tag and size) plus every field's bytes: the size the option's size field should hold.
+  std::size_t size() const;
+};
+
+inline constexpr std::uint16_t kTagZimmu3000 = 27;  // the highest tag of the SDK 2.0
+// Every documented option, tags 0 to 27 then the checksum (0xFFFF), in tag order.
+std::span<const NavdataOptionLayout> navdata_layouts();
+// nullptr for a tag the SDK does not document.
+const NavdataOptionLayout* find_navdata_layout(std::uint16_t tag);
+
+// One option read by its layout. The elements of the fields that fit wholly in the option's size
+// are kept as the bits read (8 and 16-bit ones zero-extended); a field the size cuts, and those
+// after it, are not decoded, and bytes past the layout are not read.
+struct NavdataOption {
+  std::uint16_t tag = 0;
+  std::uint16_t size = 0;                       // as the option's size field says (4 included)
+  const NavdataOptionLayout* layout = nullptr;  // nullptr: a tag the SDK does not document
+  std::size_t fields = 0;                       // fields of `layout` decoded, from the first
+  std::vector<std::uint32_t> bits;              // their elements, in order
+  std::size_t data_bytes() const { return size - 4u; }
+  bool size_matches() const { return layout && size == layout->size(); }
+  // The elements of decoded field k (< fields).
+  std::span<const std::uint32_t> field(std::size_t k) const;
+};
+
+// Decodes one option: `option` holds its tag, its size and at least size - 4 bytes of data (more
+// are ignored). False, with `out` reset, when it is shorter than 4 bytes, or its size is below 4
+// or above option.size(). Never reads outside `option`. Costs O(size).
+bool decode_navdata_option(std::span<const std::uint8_t> option, NavdataOption& out);
+
+// Element `bits` of a field of type t as a number: sign-extended for the signed types, the
+// IEEE-754 value for float32_t. Exact: no type is wider than 32 bits.
+double navdata_value(NavdataType t, std::uint32_t bits);
+
+// "" when the option is documented and of its layout's size; otherwise one sentence: the size
+// found, the layout's, and how many fields were decoded ("option pwm (tag 9) is 60 bytes, its
+// layout 76: 21 of 26 fields decoded"); for an unknown tag, its size and data bytes.
+std::string navdata_option_warning(const NavdataOption& o);
+
 struct Navdata {
   std::uint32_t drone_state = 0;  // state_bit::*
   std::uint32_t sequence = 0;     // increases by one per packet sent
@@ -214,20 +286,28 @@ struct Navdata {
   // time_raw in seconds; NaN when the packet had no time option.
   double time_s() const;
   bool has_checksum = false;  // the checksum option was present and matched (always, parsed)
-  std::vector<std::uint16_t> skipped_tags;  // options not decoded, skipped by their size
+  // The tags of the options other than demo, time and the checksum, in packet order: options not
+  // decoded into the fields above (the driver needs no more), decoded in `options` only.
+  std::vector<std::uint16_t> skipped_tags;
+  // Every option of the packet in order, demo, time and the checksum included, decoded by its
+  // layout (a documented option of another size too: see NavdataOption).
+  std::vector<NavdataOption> options;
 };
 
 // Decodes one navdata datagram into `out` (reset first). Checks the magic; walks the options by
-// their size; decodes demo and time (each at its documented size, at most once); verifies the
-// checksum option, which must be present and the last bytes of the packet (the drone always
-// sends it; without it a corrupt option tag could pass for an unknown option). Errors: shorter
-// than the header, above kMaxNavdataPacket, wrong magic, an option size below 4 or running past
-// the end, a demo or time option of the wrong size or repeated, no checksum option, a wrong
-// checksum, bytes after the checksum. Costs O(size).
+// their size, decoding each by its layout into `options`; takes demo and time into their fields
+// (each at its documented size, at most once); verifies the checksum option, which must be
+// present and the last bytes of the packet (the drone always sends it; without it a corrupt
+// option tag could pass for an unknown option). Any other option, of any size, and an unknown
+// tag are not errors (navdata_option_warning says what was odd). Errors: shorter than the
+// header, above kMaxNavdataPacket, wrong magic, an option size below 4 or running past the end,
+// a demo or time option of the wrong size or repeated, no checksum option, a wrong checksum,
+// bytes after the checksum. Costs O(size).
 bool parse_navdata(std::span<const std::uint8_t> packet, Navdata& out, std::string* error);
 
 // The header, the demo option (if set, 148 bytes), the time option (if set), then the checksum
-// option: what the drone sends in navdata_demo mode. skipped_tags are not written back.
+// option: what the drone sends in navdata_demo mode. skipped_tags and options are not written
+// back.
 std::vector<std::uint8_t> encode_navdata(const Navdata& nd);
 
 // The checksum the drone computes: the sum of the bytes, as a wrapping uint32.
