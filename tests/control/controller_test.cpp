@@ -410,5 +410,43 @@ TEST(Fly, TimeLimitAndInvalidOptions) {
   EXPECT_THROW(fly(vehicle, extractor, pilot, nullptr, nullptr, nullptr, o), Error);
 }
 
+// A pilot that reads neither the visual features nor anything but the flight groups.
+class BlindPilot : public ConstantPilot {
+ public:
+  BlindPilot() : ConstantPilot(0.5) {}
+  bool uses_visual_features() const override { return false; }
+};
+
+class BlindRecorder : public Recorder {
+ public:
+  bool uses_visual_features() const override { return false; }
+};
+
+// The loop computes the paper's features only for whoever reads them; the flight groups always.
+TEST(Fly, ComputesTheVisualFeaturesOnlyWhenAPilotOrTheObserverReadsThem) {
+  auto flown = [](Pilot& pilot, Recorder& rec) {
+    FakeVehicle vehicle(6);
+    auto extractor = small_extractor();
+    fly(vehicle, extractor, pilot, nullptr, nullptr, &rec, {});
+    return rec;
+  };
+  BlindPilot blind;
+  BlindRecorder blind_rec;
+  const Recorder none = flown(blind, blind_rec);
+  // no visual feature computed: the flow stays zero, the command history is current
+  EXPECT_EQ(*std::max_element(none.flow_mean.begin(), none.flow_mean.end()), 0.0f);
+  EXPECT_NEAR(none.history[1], 0.5 * (1 - std::exp(-1.0)), 1e-6);
+
+  BlindPilot blind_again;
+  Recorder reading;  // an observer that reads them (a recording) has them
+  const Recorder seen = flown(blind_again, reading);
+  EXPECT_GT(*std::max_element(seen.flow_mean.begin(), seen.flow_mean.end()), 0.0f);
+  EXPECT_EQ(seen.history, none.history);
+
+  ConstantPilot sighted(0.5);  // as a pilot that reads them has them
+  BlindRecorder blind_rec_again;
+  EXPECT_GT(flown(sighted, blind_rec_again).flow_mean.back(), 0.0f);
+}
+
 }  // namespace
 }  // namespace forestpilot

@@ -20,7 +20,7 @@ SpineFeatures::SpineFeatures(FeatureExtractor& extractor)
       memory_(extractor.layout()),
       features_(static_cast<std::size_t>(extractor.layout().dim()), 0.0f) {}
 
-bool SpineFeatures::compute(const Observation& obs, double executed) {
+bool SpineFeatures::compute(const Observation& obs, double executed, bool visual) {
   const bool new_segment = !started_ || obs.segment != segment_;
   const double dt_s = new_segment ? 0.0 : std::max(0.0, obs.time_s - previous_time_s_);
   if (new_segment) {
@@ -35,10 +35,10 @@ bool SpineFeatures::compute(const Observation& obs, double executed) {
     flight_.update(executed, dt_s);
   }
   previous_time_s_ = obs.time_s;
-  extractor_.compute(obs.frame, features_);
+  if (visual) extractor_.compute(obs.frame, features_);
   flight_.observe_drift(obs.imu.lateral_velocity_mps, dt_s);
   flight_.write(obs, features_);
-  memory_.update(features_, dt_s);
+  if (visual) memory_.update(features_, dt_s);
   return new_segment;
 }
 
@@ -51,6 +51,11 @@ FlightSummary run_loop(Vehicle& vehicle, FeatureExtractor& extractor, Pilot& pil
   SpineFeatures spine(extractor);
   Rng mix_rng(options.mix_seed, "beta-mixing");
   const bool self_labelled = labeller == &pilot;
+  // the paper's 6099 features only for whoever reads them
+  const bool visual = pilot.uses_visual_features() ||
+                      (labeller && labeller->uses_visual_features()) ||
+                      (monitor && monitor->uses_visual_features()) ||
+                      (observer && observer->uses_visual_features());
 
   FlightSummary summary;
   Observation obs;
@@ -68,7 +73,7 @@ FlightSummary run_loop(Vehicle& vehicle, FeatureExtractor& extractor, Pilot& pil
     if (obs.time_s > options.max_time_s) break;
 
     // 2. the feature vector; at a new segment (start, respawn) the pilots forget
-    if (spine.compute(obs, executed)) {
+    if (spine.compute(obs, executed, visual)) {
       if (summary.steps > 0) ++summary.segments;
       pilot.reset();
       if (labeller && !self_labelled) labeller->reset();

@@ -6,8 +6,9 @@
 // fly() is the one control loop of forestpilot: the same code flies the simulator, a real drone or
 // a replayed recording (anything behind control/vehicle.hpp). Per step it
 //   1. takes the vehicle's observation (frame and navdata),
-//   2. computes the feature vector: visual groups (vision/feature_extractor.hpp) and the flight
-//      features (flight_features.hpp),
+//   2. computes the feature vector: the flight features (flight_features.hpp), and the visual
+//      groups (vision/feature_extractor.hpp) when the pilots, the monitor or the observer use
+//      them (a policy on the paper's features, a recording of them; not the expert on its own),
 //   3. asks the pilot in control for its command, and a labelling pilot (the expert, in DAgger)
 //      for what it would have done,
 //   4. lets a safety monitor take over when it judges a collision imminent (an intervention),
@@ -48,13 +49,16 @@ class SafetyMonitor {
   // should be done (the paper's safety pilot). False for the simulated expert, whose label comes
   // from the labelling pilot anyway.
   virtual bool takeover_is_label() const { return false; }
+  // True when should_take_over() or takeover_command() read the visual features (see
+  // Pilot::uses_visual_features).
+  virtual bool uses_visual_features() const { return true; }
 };
 
 // One control step, as the observer sees it.
 struct FlightStep {
   std::int64_t step = 0;
   const Observation& observation;
-  std::span<const float> features;     // the full vector of this frame
+  std::span<const float> features;     // the full vector of this frame (see PilotInput)
   double command = 0.0;                // executed lateral command
   double pilot_command = 0.0;          // what the pilot in control proposed
   std::optional<double> label;         // the labelling pilot's command, if there is one
@@ -71,6 +75,9 @@ class FlightObserver {
   virtual void on_step(const FlightStep& step) = 0;
   // Asked after every step: true ends the flight.
   virtual bool done() { return false; }
+  // True when on_step() reads the visual features (a recording that stores them; see
+  // Pilot::uses_visual_features). Asked once, before the first step.
+  virtual bool uses_visual_features() const { return true; }
 };
 
 struct FlightOptions {
@@ -111,9 +118,10 @@ class SpineFeatures {
  public:
   explicit SpineFeatures(FeatureExtractor& extractor);
   // Computes the features of `obs`; `executed` is the command the vehicle held since the previous
-  // observation (ignored at a new segment). Returns true when `obs` begins a new segment: pilots
+  // observation (ignored at a new segment). `visual` false computes the flight groups only (the
+  // visual groups and the memory stay zero). Returns true when `obs` begins a new segment: pilots
   // forget their per-flight memory then. Throws what the extractor throws (a NaN or wrong frame).
-  bool compute(const Observation& obs, double executed);
+  bool compute(const Observation& obs, double executed, bool visual = true);
   // The full vector of the last observation (layout().dim() values).
   std::span<const float> features() const { return features_; }
   const FeatureLayout& layout() const { return extractor_.layout(); }

@@ -14,9 +14,12 @@ namespace forestpilot {
 
 // What a pilot is shown at one control step.
 struct PilotInput {
-  const Observation& observation;   // the frame and navdata of this step
-  std::span<const float> features;  // the full feature vector of this frame (layout of the run)
-  double executed_command = 0.0;    // the command the vehicle executed at the previous step
+  const Observation& observation;  // the frame and navdata of this step
+  // The full feature vector of this frame (layout of the run). Its visual groups and memory are
+  // computed only when a pilot, the monitor or the observer of the flight uses them
+  // (uses_visual_features()); otherwise they are zero, and the flight groups alone are current.
+  std::span<const float> features;
+  double executed_command = 0.0;  // the command the vehicle executed at the previous step
 };
 
 class Pilot {
@@ -31,6 +34,12 @@ class Pilot {
 
   // Short name for logs and reports ("expert", "policy", "straight").
   virtual std::string name() const = 0;
+
+  // True when decide() reads the visual groups of PilotInput::features (the paper's 6099
+  // features: a linear or tree policy, the flow balance). A pilot that sees the frame, the flight
+  // features or the ground truth only (the expert, a person, a network on pixels) says false, and
+  // the loop spares the extractor for it.
+  virtual bool uses_visual_features() const { return true; }
 };
 
 }  // namespace forestpilot

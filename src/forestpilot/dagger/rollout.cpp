@@ -58,6 +58,9 @@ class RolloutObserver : public FlightObserver {
     if (extra_ && extra_->done()) return true;
     return rollout_done(spec_, vehicle_);
   }
+  bool uses_visual_features() const override {
+    return recording_.uses_visual_features() || (extra_ && extra_->uses_visual_features());
+  }
 
  private:
   const sim::SimVehicle& vehicle_;

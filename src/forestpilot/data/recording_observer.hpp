@@ -43,6 +43,8 @@ class RecordingObserver : public FlightObserver {
  public:
   RecordingObserver(SharedRecorder recorder, FlightTag tag, const FeatureLayout& layout);
   void on_step(const FlightStep& step) override;
+  // A recording stores the feature vectors; without a recorder nothing is read.
+  bool uses_visual_features() const override { return recorder_.recorder != nullptr; }
   // Writes the segment being buffered (the last one of the flight: call it when fly() returns).
   void flush();
 

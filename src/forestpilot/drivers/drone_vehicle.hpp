@@ -160,6 +160,7 @@ class EmulatorExpertPilot : public Pilot {
   explicit EmulatorExpertPilot(const DroneVehicle& drone) : drone_(drone) {}
   double decide(const PilotInput& input) override;
   std::string name() const override { return "expert"; }
+  bool uses_visual_features() const override { return false; }
 
  private:
   const DroneVehicle& drone_;

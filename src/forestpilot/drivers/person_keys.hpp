@@ -101,6 +101,7 @@ class PersonAtKeys : public SafetyMonitor {
   bool should_take_over(const PilotInput& input, double proposed) override;
   double takeover_command(const PilotInput& input) override;
   bool takeover_is_label() const override { return true; }
+  bool uses_visual_features() const override { return false; }
 
  private:
   mutable std::mutex mutex_;
@@ -126,6 +127,7 @@ class PersonPilot : public Pilot {
   PersonPilot& operator=(const PersonPilot&) = delete;
   double decide(const PilotInput& input) override;
   std::string name() const override { return "human"; }
+  bool uses_visual_features() const override { return false; }
 
  private:
   PersonAtKeys& person_;

@@ -150,6 +150,7 @@ class MetricsObserver : public FlightObserver {
  public:
   explicit MetricsObserver(const sim::SimVehicle& vehicle);
   void on_step(const FlightStep& step) override;
+  bool uses_visual_features() const override { return false; }
   // End of the flight (the vehicle may be gone by then): `distance_m` it flew autonomously.
   MetricsTotals finish(double distance_m) { return metrics_.finish(distance_m); }
   const std::vector<FailureType>& failure_types() const { return metrics_.failure_types(); }

@@ -139,6 +139,7 @@ class ExpertPilot : public Pilot {
   // vehicle's current position (call at the start of a flight and after every respawn).
   void reset() override;
   std::string name() const override { return "expert"; }
+  bool uses_visual_features() const override { return false; }
 
   // True when holding `proposed_command` for takeover_lookahead_s from the current true state
   // would bring the body within takeover_margin_m of an obstacle the expert knows (clearance

@@ -98,6 +98,8 @@ class ExpertFlightTeacher : public FlightTeacher, public Pilot, public SafetyMon
   }
   void reset() override { expert_.reset(); }
   std::string name() const override { return expert_.name(); }
+  // as labeller and as monitor: the ground truth, not the features
+  bool uses_visual_features() const override { return false; }
 
   // safety monitor
   bool should_take_over(const PilotInput&, double proposed) override {

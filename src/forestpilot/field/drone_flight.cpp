@@ -95,6 +95,9 @@ class DroneResultObserver : public FlightObserver {
     if (watcher_ && watcher_->done()) return true;
     return has_truth_ && distance_m_ >= goal_m_;
   }
+  bool uses_visual_features() const override {
+    return recording_.uses_visual_features() || (watcher_ && watcher_->uses_visual_features());
+  }
 
   void set_goal(double goal_m, bool has_truth) {
     goal_m_ = goal_m;

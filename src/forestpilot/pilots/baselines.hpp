@@ -14,6 +14,7 @@ class StraightPilot : public Pilot {
  public:
   double decide(const PilotInput&) override { return 0.0; }
   std::string name() const override { return "straight"; }
+  bool uses_visual_features() const override { return false; }
 };
 
 // The classic insect-inspired reactive controller: steer away from the side with more optical

@@ -35,6 +35,7 @@ class LiveView : public FlightObserver {
   // ---- FlightObserver ----
   void on_step(const FlightStep& step) override;
   bool done() override;
+  bool uses_visual_features() const override { return false; }  // the frame and the commands
 
   // ---- the page's side ----
   struct Step {
