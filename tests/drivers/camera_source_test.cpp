@@ -83,37 +83,37 @@ TEST(CameraSource, AMissingFileOrDeviceIsNamedWithTheFix) {
 }
 
 // A video file plays at its frame rate, as a live camera would, every frame in order, and then
-// stops (the drone's lost-video failsafe takes over).
+// stops (the drone's lost-video failsafe takes over). Polled as the vehicle does: a busy machine
+// may see only the latest of several frames, never one before its time.
 TEST(CameraSource, AVideoFilePlaysEveryFrameAtItsRateThenStops) {
   testing::TempDir dir("camera_file");
   const std::string path = dir.path("line.avi");
   constexpr int kFrames = 8;
-  ASSERT_TRUE(testing::write_test_video(path, kFrames, 20.0));
+  constexpr double kRateHz = 20.0;
+  ASSERT_TRUE(testing::write_test_video(path, kFrames, kRateHz));
   LinkClock clock;
   LatestFrame frames;
   auto camera = make_camera_source(parse_camera_url(path));
+  const double start_s = clock.now_s();
   camera->start(clock, frames);
   std::int64_t seen = -1;
   cv::Mat frame;
-  double first_s = -1, last_s = -1;
   const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(5);
   while (seen < kFrames - 1 && std::chrono::steady_clock::now() < until) {
     std::int64_t index = 0;
     double t = 0;
     if (frames.get(seen, frame, index, t)) {
-      EXPECT_EQ(index, seen + 1) << "a frame skipped";  // polled faster than 20 Hz
+      EXPECT_GT(index, seen);  // in order
       EXPECT_NEAR(frame.at<cv::Vec3b>(60, 80)[0], testing::test_video_colour(int(index))[0], 8);
-      if (first_s < 0) first_s = t;
-      last_s = t;
+      EXPECT_GE(t - start_s, index / kRateHz - 0.01) << "frame " << index << " before its time";
       seen = index;
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(2));
   }
   EXPECT_EQ(seen, kFrames - 1);
   EXPECT_EQ(frame.cols, 160);
-  EXPECT_GE(last_s - first_s, (kFrames - 1) / 20.0 - 0.02);  // at its rate, not at once
   std::this_thread::sleep_for(std::chrono::milliseconds(150));
-  EXPECT_EQ(camera->frames(), kFrames);  // and no more
+  EXPECT_EQ(camera->frames(), kFrames);  // every frame, and no more
 }
 
 }  // namespace
