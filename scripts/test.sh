@@ -19,8 +19,10 @@ cd "$(dirname "$0")/.."
 start=$(date +%s)
 rm -f build/ctest-junit.xml build-asan/ctest-junit.xml
 asan_build=""
+fuzz_run=""
 finish() {
   [ -z "$asan_build" ] || kill -- -"$asan_build" 2>/dev/null || true
+  [ -z "$fuzz_run" ] || kill -- -"$fuzz_run" 2>/dev/null || true
   python3 scripts/test_summary.py "$start" build build-asan
 }
 trap finish EXIT
@@ -34,27 +36,33 @@ sanitized_targets=()
 for layer in "${sanitized[@]}"; do sanitized_targets+=(--target "${layer}_tests"); done
 sanitized_labels="^($(IFS='|'; echo "${sanitized[*]}"))(-|$)"
 
-# Their sanitizer build, then a short run of every protocol fuzz target from its seed corpus
-# (scripts/fuzz.sh for the full one), in a process group of its own (set -m), so that a failure
-# anywhere stops all of it.
-mkdir -p build-asan
+# Their sanitizer build, and beside it a short run of every protocol fuzz target from its seed
+# corpus (scripts/fuzz.sh for the full one; its targets need nothing of the CMake build, and its
+# clang builds and runs take one core at a time: beside the Release tests they use what those
+# leave, after them they would leave a core idle). Each in a process group of its own (set -m),
+# so that a failure anywhere stops all of it.
+mkdir -p build-asan build-fuzz
 set -m
-{
-  nice -n 19 scripts/build.sh --sanitize "${sanitized_targets[@]}" &&
-    nice -n 19 scripts/fuzz.sh --runs 20000
-} >build-asan/build.log 2>&1 &
+nice -n 19 scripts/build.sh --sanitize "${sanitized_targets[@]}" >build-asan/build.log 2>&1 &
 asan_build=$!
+nice -n 19 scripts/fuzz.sh --runs 20000 >build-fuzz/run.log 2>&1 &
+fuzz_run=$!
 set +m
 scripts/ctest.sh build
 
-echo "== waiting for the sanitizer build and the fuzz run (build-asan/build.log)"
-if ! wait "$asan_build"; then
-  asan_build=""
-  tail -n 40 build-asan/build.log
-  echo "error: the sanitizer build or the fuzz run failed; the whole output is in build-asan/build.log" >&2
-  exit 1
-fi
+# waits for background job $2 (named $1, its output in $3); stops the command if it failed
+wait_for() {
+  if ! wait "$2"; then
+    tail -n 40 "$3"
+    echo "error: the $1 failed; the whole output is in $3" >&2
+    exit 1
+  fi
+  tail -n 8 "$3"
+}
+echo "== waiting for the fuzz run (build-fuzz/run.log) and the sanitizer build (build-asan/build.log)"
+wait_for "fuzz run" "$fuzz_run" build-fuzz/run.log
+fuzz_run=""
+wait_for "sanitizer build" "$asan_build" build-asan/build.log
 asan_build=""
-tail -n 8 build-asan/build.log
 echo "== the sanitizer build and the fuzz run are done ($(( $(date +%s) - start )) s since the start)"
 scripts/ctest.sh build-asan -L "$sanitized_labels"
