@@ -1,4 +1,6 @@
 # Benchmarks (Google Benchmark), one thread. Run: build/bench/<name> --benchmark_min_time=0.5
+# Built by the target `benchmarks` (scripts/build.sh builds it with `all`).
+add_custom_target(benchmarks)
 forestpilot_bench(features_bench SOURCES features_bench.cpp DEPS forestpilot::vision opencv_imgproc)
 forestpilot_bench(control_bench SOURCES control_bench.cpp
                   DEPS forestpilot::control forestpilot::learning opencv_imgproc)

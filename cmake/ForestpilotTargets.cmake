@@ -256,7 +256,10 @@ endfunction()
 # forestpilot_bench(<name> SOURCES ... DEPS ...): one Google Benchmark executable.
 function(forestpilot_bench name)
   cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
-  add_executable(${name} ${ARG_SOURCES})
+  # not in `all`: the target `benchmarks` builds them (scripts/build.sh does by default; the test
+  # command does not, and CI builds them after it, .ci/run)
+  add_executable(${name} EXCLUDE_FROM_ALL ${ARG_SOURCES})
+  add_dependencies(benchmarks ${name})
   target_link_libraries(${name} PRIVATE ${ARG_DEPS} benchmark::benchmark)
   forestpilot_warnings(${name})
   forestpilot_sanitize(${name})

@@ -1,10 +1,12 @@
 #!/usr/bin/env bash
 # Configures and builds forestpilot (Release) in build/, installing dependencies first.
-# Usage: scripts/build.sh [--sanitize] [--dir DIR] [--target TARGET]... [extra cmake args...]
+# Usage: scripts/build.sh [--sanitize] [--no-bench] [--dir DIR] [--target TARGET]... [extra cmake args...]
 #   --sanitize       the sanitizer build instead: AddressSanitizer, UndefinedBehaviorSanitizer and
 #                    assertions on, no benchmarks, in build-asan/ (scripts/sanitize.sh tests it)
 #   --dir DIR        build directory instead of build/ (or build-asan/)
-#   --target TARGET  build only TARGET and what it needs (repeatable); default: every target
+#   --no-bench       every target but the benchmarks (the test command's build)
+#   --target TARGET  build only TARGET and what it needs (repeatable); default: every target and
+#                    the benchmarks (bench/, the target `benchmarks`)
 # Compiles through ccache when it is installed (scripts/setup-debian.sh installs it). Its cache lives
 # outside the clone ($CCACHE_DIR, by default ~/.cache/ccache), and paths are taken relative to the
 # clone, so that a later clone at the same path on the same machine (CI's next run) reuses what an
@@ -13,13 +15,16 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 dir=""
 targets=()
+bench=yes
 config=(-DCMAKE_BUILD_TYPE=Release)
 while [ $# -gt 0 ]; do
   case "$1" in
     --sanitize)
       config=(-DCMAKE_BUILD_TYPE=Debug -DFORESTPILOT_SANITIZE=ON -DFORESTPILOT_BUILD_BENCH=OFF)
+      bench=no
       [ -n "$dir" ] || dir=build-asan
       shift ;;
+    --no-bench) bench=no; shift ;;
     --dir) dir="$2"; shift 2 ;;
     --target) targets+=(--target "$2"); shift 2 ;;
     *) break ;;
@@ -37,4 +42,5 @@ if command -v ccache >/dev/null 2>&1; then
   launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache)
 fi
 cmake -S . -B "$dir" -G Ninja "${config[@]}" -DFORESTPILOT_WERROR=ON "${launcher[@]}" "$@" >/dev/null
+[ ${#targets[@]} -gt 0 ] || [ "$bench" = no ] || targets=(--target all --target benchmarks)
 cmake --build "$dir" --parallel "$(nproc)" "${targets[@]}"

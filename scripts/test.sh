@@ -1,13 +1,14 @@
 #!/usr/bin/env bash
-# Builds forestpilot and runs every test (unit, integration, command line) with CTest in the
-# Release build (build/); then, under AddressSanitizer, UndefinedBehaviorSanitizer and assertions
-# (build-asan/), the tests of the layers whose code reads bytes from outside the program with
-# hand-written indexing: the drones' protocols and video (drivers), recordings on disk (data) and
-# the per-pixel kernels (vision); and a short fuzz run of the protocol parsers (clang, libFuzzer) in
-# build-fuzz/. Ends with its wall time and the ten slowest tests, whether it passed or not.
-# The whole suite under the sanitizers is scripts/sanitize.sh, which CI runs after this (.ci/run):
-# its build alone is 20 min of compiler time on 2 cores, which the 20 min of this command cannot
-# hold beside the Release build and tests.
+# Builds forestpilot (every target but the benchmarks, which CI builds after this) and runs every
+# test (unit, integration, command line) with CTest in the Release build (build/); then, under
+# AddressSanitizer, UndefinedBehaviorSanitizer and assertions (build-asan/), the tests of the
+# layers whose code reads bytes from outside the program with hand-written indexing: the drones'
+# protocols and video (drivers) and recordings on disk (data); and a short fuzz run of the protocol
+# parsers (clang, libFuzzer) in build-fuzz/. Ends with its wall time and the ten slowest tests,
+# whether it passed or not.
+# The whole suite under the sanitizers, the per-pixel kernels of vision among them, is
+# scripts/sanitize.sh, which CI runs after this (.ci/run): its build alone is 20 min of compiler
+# time on 2 cores, which the 20 min of this command cannot hold beside the Release build and tests.
 # Long statistical tests run at a short scale in Release and at a small one under the sanitizers;
 # the measurements that take minutes by nature are in scripts/measure.sh.
 # The sanitizer build compiles while the Release tests run, at the lowest priority (nice 19): the
@@ -27,11 +28,11 @@ finish() {
 }
 trap finish EXIT
 
-scripts/build.sh
+scripts/build.sh --no-bench  # .ci/run builds the benchmarks after this
 scripts/check-format.sh
 
 # The layers tested under the sanitizers here: their test programs, and their tests by label.
-sanitized=(drivers data vision)
+sanitized=(drivers data)
 sanitized_targets=()
 for layer in "${sanitized[@]}"; do sanitized_targets+=(--target "${layer}_tests"); done
 sanitized_labels="^($(IFS='|'; echo "${sanitized[*]}"))(-|$)"
