@@ -1,10 +1,12 @@
 // A MAVLink 2 autopilot, PX4 or ArduPilot, with the camera of its companion computer
-// (mavlink_protocol.hpp, rtp_h264.hpp):
+// (mavlink_protocol.hpp, mavlink_transport.hpp, camera_source.hpp):
 //   MAVLink  UDP: this computer receives on the state port (14540, PX4's port for offboard APIs)
 //            and sends to HOST:command port (14580) until the autopilot's first HEARTBEAT, then to
 //            the address that heartbeat came from, as a ground station answers (ArduPilot and
 //            mavlink-router send from a port of their choosing). forestpilot is an onboard
 //            computer (MAV_TYPE_ONBOARD_CONTROLLER, component 191) and sends its HEARTBEAT at 1 Hz.
+//            Or, for SCHEME+serial:///dev/ttyACM0?baud=N, the flight controller's serial line
+//            (mavlink_transport.hpp, serial_port.hpp): the same messages, as a byte stream.
 //   video    UDP port 5600 on this computer: H.264 over RTP (RFC 6184), as
 //            `gst-launch-1.0 v4l2src ! videoconvert ! x264enc tune=zerolatency ! rtph264pay !
 //            udpsink host=127.0.0.1 port=5600` sends it from the companion's camera; or the
