@@ -60,6 +60,8 @@ TEST(CameraUrl, BadAddressesNameWhatIsWrong) {
   EXPECT_NE(parse_error("/tmp/a.mp4?hfov=400").find("hfov '400' is not an angle"),
             std::string::npos);
   EXPECT_NE(parse_error("file://").find("--camera file://: empty"), std::string::npos);
+  EXPECT_NE(parse_error("v4l2:///dev/video0?width=640.5").find("width '640.5' is not a width"),
+            std::string::npos);
 }
 
 std::string start_error(const std::string& text) {

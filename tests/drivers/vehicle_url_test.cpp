@@ -7,6 +7,16 @@
 namespace forestpilot::drivers {
 namespace {
 
+// The error parsing `url` gives, or "no error".
+std::string message(const std::string& url) {
+  try {
+    parse_vehicle_url(url);
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "no error";
+}
+
 TEST(VehicleUrl, DefaultsAreTheDocumentedPorts) {
   const VehicleUrl a = parse_vehicle_url("ardrone2://192.168.1.1");
   EXPECT_EQ(a.scheme, "ardrone2");
@@ -40,14 +50,6 @@ TEST(VehicleUrl, EveryPortIsOverriddenTheSameWayForBothDrivers) {
 }
 
 TEST(VehicleUrl, BadAddressesNameWhatIsWrong) {
-  auto message = [](const std::string& url) {
-    try {
-      parse_vehicle_url(url);
-    } catch (const Error& e) {
-      return std::string(e.what());
-    }
-    return std::string("no error");
-  };
   EXPECT_NE(message("bebop://1.2.3.4").find("unknown drone 'bebop'"), std::string::npos);
   EXPECT_NE(message("tello://1.2.3.4:70000").find("not a port"), std::string::npos);
   EXPECT_NE(message("tello://1.2.3.4?video=x").find("video 'x'"), std::string::npos);
@@ -72,14 +74,6 @@ TEST(VehicleUrl, AKindWithASerialLinkTakesADeviceAndABaudRate) {
   EXPECT_EQ(parse_vehicle_url("px4+serial:///dev/ttyAMA0").baud, kDefaultBaud);
   EXPECT_FALSE(parse_vehicle_url("px4://127.0.0.1").is_serial());
 
-  auto message = [](const std::string& url) {
-    try {
-      parse_vehicle_url(url);
-    } catch (const Error& e) {
-      return std::string(e.what());
-    }
-    return std::string("no error");
-  };
   EXPECT_NE(message("tello+serial:///dev/ttyUSB0").find("the Tello has no serial link"),
             std::string::npos);
   EXPECT_NE(message("px4+serial://ttyACM0").find("no serial device"), std::string::npos);
@@ -88,6 +82,8 @@ TEST(VehicleUrl, AKindWithASerialLinkTakesADeviceAndABaudRate) {
   EXPECT_NE(message("px4+serial:///dev/ttyACM0?state=14540").find("the keys are baud"),
             std::string::npos);
   EXPECT_NE(message("px4://127.0.0.1?baud=57600").find("unknown key 'baud'"), std::string::npos);
+  EXPECT_NE(message("px4+serial:///dev/ttyACM0?baud=57600.5").find("'57600.5' is not a baud rate"),
+            std::string::npos);
 }
 
 }  // namespace

@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 #include <optional>
 #include <thread>
@@ -33,11 +34,9 @@ bool parse_camera_key(std::string_view key, std::string_view value, const std::s
     u.rate_hz =
         parse_url_number(value, key, 0, 1000, true, "a frame rate in (0, 1000] Hz", context);
   else if (key == "width")
-    u.width =
-        static_cast<int>(parse_url_number(value, key, 0, 8192, true, "a width in pixels", context));
+    u.width = parse_url_int(value, key, 1, 8192, "a width in pixels", context);
   else if (key == "height")
-    u.height = static_cast<int>(
-        parse_url_number(value, key, 0, 8192, true, "a height in pixels", context));
+    u.height = parse_url_int(value, key, 1, 8192, "a height in pixels", context);
   else
     return false;
   return true;
@@ -96,6 +95,13 @@ class RtpCamera : public CameraSource {
 
 // --------------------------------------------------------------------------------------------
 // OpenCV's VideoCapture: a V4L2 device, an RTSP stream, a video file
+
+// A captured frame as the vehicle wants it: 8-bit BGR (from a grey, BGRA or 16-bit camera).
+void to_bgr(cv::Mat& frame) {
+  if (frame.depth() == CV_16U) frame.convertTo(frame, CV_8U, 1.0 / 256.0);
+  if (frame.channels() == 1) cv::cvtColor(frame, frame, cv::COLOR_GRAY2BGR);
+  if (frame.channels() == 4) cv::cvtColor(frame, frame, cv::COLOR_BGRA2BGR);
+}
 
 class CaptureCamera : public CameraSource {
  public:
@@ -165,7 +171,7 @@ class CaptureCamera : public CameraSource {
       }
       if (is_file()) pace_until(start_s + static_cast<double>(frames_) * period_s_, clock);
       if (quit_) return;
-      if (frame.type() != CV_8UC3) frame.convertTo(frame, CV_8UC3);
+      to_bgr(frame);
       frames.put(frame, frames_, clock.now_s());
       ++frames_;
     }

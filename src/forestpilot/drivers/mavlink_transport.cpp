@@ -1,8 +1,5 @@
 #include "forestpilot/drivers/mavlink_transport.hpp"
 
-#include <mutex>
-#include <optional>
-
 #include "forestpilot/drivers/net.hpp"
 #include "forestpilot/drivers/serial_port.hpp"
 
@@ -18,27 +15,18 @@ class UdpTransport : public MavlinkTransport {
   std::size_t receive(std::span<std::uint8_t> buf, double timeout_s) override {
     return socket_.receive(buf, timeout_s, &last_from_).value_or(0);
   }
-  void send(std::span<const std::uint8_t> frame) override {
-    std::lock_guard lock(mutex_);
-    socket_.send_to(to_, frame);
-  }
-  void answer_last_sender() override {
-    std::lock_guard lock(mutex_);
-    to_ = last_from_;
-  }
+  void send(std::span<const std::uint8_t> frame) override { socket_.send_to(to_, frame); }
+  // on the receiving thread, right after the receive() that got the heartbeat
+  void answer_last_sender() override { to_ = last_from_; }
   bool whole_frames() const override { return true; }
   std::string receives_on() const override { return "UDP port " + std::to_string(listen_port_); }
-  std::string sends_to() const override {
-    std::lock_guard lock(mutex_);
-    return to_.str();
-  }
+  std::string sends_to() const override { return to_.str(); }
 
  private:
   int listen_port_;
   UdpSocket socket_;
-  Endpoint last_from_;  // the receiving thread's only
-  mutable std::mutex mutex_;
-  Endpoint to_;
+  Endpoint last_from_;  // written by receive(), read by answer_last_sender(): one thread
+  Endpoint to_;         // under the link's lock
 };
 
 class SerialTransport : public MavlinkTransport {
@@ -48,10 +36,7 @@ class SerialTransport : public MavlinkTransport {
   std::size_t receive(std::span<std::uint8_t> buf, double timeout_s) override {
     return line_.read(buf, timeout_s);
   }
-  void send(std::span<const std::uint8_t> frame) override {
-    std::lock_guard lock(mutex_);
-    line_.write(frame);
-  }
+  void send(std::span<const std::uint8_t> frame) override { line_.write(frame); }
   void answer_last_sender() override {}
   bool whole_frames() const override { return false; }
   std::string receives_on() const override {
@@ -63,7 +48,6 @@ class SerialTransport : public MavlinkTransport {
   std::string device_;
   int baud_;
   SerialPort line_;
-  std::mutex mutex_;  // writes from the command thread and the receiving thread
 };
 
 }  // namespace

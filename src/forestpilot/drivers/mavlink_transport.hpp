@@ -13,6 +13,8 @@
 
 namespace forestpilot::drivers {
 
+// Threads: receive() runs on the link's receiving thread; send(), answer_last_sender() and
+// sends_to() are called with the link's lock held (from either thread), never two at once.
 class MavlinkTransport {
  public:
   virtual ~MavlinkTransport() = default;

@@ -5,8 +5,8 @@
 //
 // Like the sockets of net.hpp: one owned descriptor (close-on-exec, non-blocking), every wait an
 // explicit timeout, opening throws forestpilot::Error naming the device, the reason and the fix,
-// traffic never throws. Not thread-safe: one reader; writes from several threads must be
-// serialised by the caller.
+// traffic never throws. One thread may read while another writes; writes from several threads
+// must be serialised by the caller.
 //
 //     SerialPort line = SerialPort::open("/dev/ttyACM0", 921600);
 //     line.write(frame);
@@ -14,6 +14,7 @@
 //     const std::size_t n = line.read(buf, 0.05);  // 0: nothing within 50 ms
 #pragma once
 
+#include <atomic>
 #include <cstddef>
 #include <cstdint>
 #include <span>
@@ -32,6 +33,12 @@ std::string standard_bauds();
 class SerialPort {
  public:
   SerialPort() = default;  // no line: writes return false, reads time out at once
+  SerialPort(SerialPort&& other) noexcept : fd_(std::move(other.fd_)), gone_(other.gone_.load()) {}
+  SerialPort& operator=(SerialPort&& other) noexcept {
+    fd_ = std::move(other.fd_);
+    gone_ = other.gone_.load();
+    return *this;
+  }
 
   // Opens `device` raw at `baud`. Throws forestpilot::Error for a baud that is not standard, a
   // device that is missing ("is the flight controller plugged in?"), not a terminal, or that this
@@ -53,7 +60,7 @@ class SerialPort {
   friend struct PseudoTerminal;
   explicit SerialPort(SocketFd fd) : fd_(std::move(fd)) {}
   SocketFd fd_;
-  bool gone_ = false;
+  std::atomic<bool> gone_{false};  // set by a read or a write that found the line gone
 };
 
 // A pseudo-terminal pair: the master side, which the emulator speaks on, and the path of the

@@ -28,6 +28,17 @@ double parse_url_number(std::string_view value, std::string_view key, double lo,
   return x;
 }
 
+int parse_url_int(std::string_view value, std::string_view key, int lo, int hi,
+                  std::string_view what, const std::string& context) {
+  int x = 0;
+  const auto* end = value.data() + value.size();
+  const auto r = std::from_chars(value.data(), end, x);
+  if (value.empty() || r.ec != std::errc() || r.ptr != end || x < lo || x > hi)
+    throw Error(context + ": " + std::string(key) + " '" + std::string(value) + "' is not " +
+                std::string(what) + " in " + std::to_string(lo) + "-" + std::to_string(hi));
+  return x;
+}
+
 std::vector<std::pair<std::string_view, std::string_view>> url_query_items(
     std::string_view query, const std::string& context, const std::string& hint) {
   std::vector<std::pair<std::string_view, std::string_view>> items;

@@ -20,6 +20,10 @@ int parse_url_port(std::string_view text, std::string_view what, const std::stri
 double parse_url_number(std::string_view value, std::string_view key, double lo, double hi,
                         bool hi_inclusive, std::string_view range, const std::string& context);
 
+// A whole number in [lo, hi]; `what` says what it is in words ("a width in pixels").
+int parse_url_int(std::string_view value, std::string_view key, int lo, int hi,
+                  std::string_view what, const std::string& context);
+
 // "a=1&b=2" as {{"a", "1"}, {"b", "2"}}; empty for an empty query.
 std::vector<std::pair<std::string_view, std::string_view>> url_query_items(
     std::string_view query, const std::string& context, const std::string& hint);

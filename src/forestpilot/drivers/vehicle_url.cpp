@@ -25,10 +25,10 @@ std::string example() {
 }
 
 int parse_baud(std::string_view value, const std::string& context) {
-  const double baud = parse_url_number(value, "baud", 0, 1e7, true, "a baud rate", context);
-  if (baud != std::floor(baud) || !is_standard_baud(static_cast<int>(baud)))
+  const int baud = parse_url_int(value, "baud", 1, 10'000'000, "a baud rate", context);
+  if (!is_standard_baud(baud))
     throw Error(context + ": baud " + std::string(value) + " is not one of " + standard_bauds());
-  return static_cast<int>(baud);
+  return baud;
 }
 
 // One KEY=VALUE of the query into `u`.
