@@ -141,9 +141,16 @@ class PyPolicy {
  public:
   explicit PyPolicy(std::shared_ptr<const Policy> p) : policy_(std::move(p)) {}
   const FeatureLayout& layout() const { return policy_->info().layout; }
-  py::object predict(const py::array& features) const {
+  // One command from a feature vector (and the frame, for a policy that sees it), or one per row
+  // of a batch of feature vectors (policies on the features alone).
+  py::object predict(const py::array& features, const std::optional<py::array>& frame) const {
     const int dim = layout().dim();
+    if (policy_->sees_frame() && !frame)
+      throw py::value_error("a policy of format '" + policy_->info().format +
+                            "' sees the camera frame: pass frame=HxWx3 uint8 BGR");
     if (features.ndim() == 2) {  // a batch: one command per row
+      if (policy_->sees_frame())
+        throw py::value_error("a policy that sees the frame takes one frame at a time");
       auto m = py::array_t<float, py::array::c_style | py::array::forcecast>::ensure(features);
       if (!m || m.shape(1) != dim)
         throw py::value_error("features must have " + std::to_string(dim) +
@@ -155,14 +162,15 @@ class PyPolicy {
       {
         py::gil_scoped_release release;  // predict() is thread-safe (learning/policy.hpp)
         for (py::ssize_t i = 0; i < rows; ++i)
-          y[i] =
-              policy_->predict(std::span<const float>(x + i * dim, static_cast<std::size_t>(dim)));
+          y[i] = policy_->predict(
+              {.features = std::span<const float>(x + i * dim, static_cast<std::size_t>(dim))});
       }
       return out;
     }
     const auto v = feature_vector(features, dim, "features");
-    return py::float_(
-        policy_->predict(std::span<const float>(v.data(), static_cast<std::size_t>(dim))));
+    PolicyInput input{.features = std::span<const float>(v.data(), static_cast<std::size_t>(dim))};
+    if (frame) input.frame = frame_view(*frame, "frame");
+    return py::float_(policy_->predict(input));
   }
   // (contributions per feature, offset): they sum to the unclipped command.
   py::tuple contributions(const py::array& features) const {
@@ -182,6 +190,7 @@ class PyPolicy {
     return c ? py::object(camera_dict(*c)) : py::object(py::none());
   }
   const PolicyInfo& info() const { return policy_->info(); }
+  const Policy& policy() const { return *policy_; }
 
  private:
   std::shared_ptr<const Policy> policy_;
@@ -632,8 +641,11 @@ PYBIND11_MODULE(_forestpilot, m) {
       .def_property_readonly("camera", &PyPolicy::camera)
       .def_property_readonly("format", [](const PyPolicy& p) { return p.info().format; })
       .def_property_readonly("path", [](const PyPolicy& p) { return p.info().source; })
-      .def("predict", &PyPolicy::predict, "features"_a,
-           "Lateral command in [-1, 1] (+ = left) of one feature vector, or one per row")
+      .def("predict", &PyPolicy::predict, "features"_a, "frame"_a = py::none(),
+           "Lateral command in [-1, 1] (+ = left) of one feature vector, or one per row; a "
+           "policy that sees the camera frame (sees_frame) also takes frame=HxWx3 uint8 BGR")
+      .def_property_readonly("sees_frame",
+                             [](const PyPolicy& p) { return p.policy().sees_frame(); })
       .def("contributions", &PyPolicy::contributions, "features"_a,
            "(per-feature shares, offset) of the unclipped command");
   m.def(

@@ -586,7 +586,7 @@ class MeanPolicy : public Policy {
               camera_from_json(j.at("camera"), path), path},
         command_(j.at("command").get<double>()) {}
   const PolicyInfo& info() const override { return info_; }
-  double predict(std::span<const float>) const override { return command_; }
+  double predict(const PolicyInput&) const override { return command_; }
 
  private:
   PolicyInfo info_;
@@ -616,7 +616,7 @@ TEST(Dagger, ASecondLearnerPlugsInThroughTheRegistries) {
   EXPECT_EQ(row[0], 1.0);
   const auto p1 = load_policy(s.iterations[0].model_path);
   std::vector<float> x(o.rollout.features.layout().dim(), 0.0f);
-  EXPECT_NEAR(row[1], p1->predict(x), 1e-12);
+  EXPECT_NEAR(row[1], p1->predict({.features = x}), 1e-12);
   // evaluation takes it like any other pilot
   EvaluationOptions eo;
   eo.distance_m = 5.0;

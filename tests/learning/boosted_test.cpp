@@ -153,7 +153,7 @@ TEST(BoostedLearner, ItsFileFliesThroughLoadPolicyAsTheModelPredicts) {
   double sse = 0.0;
   int n = 0;
   data.for_each([&](int, std::span<const float> x, double y) {
-    const double u = policy->predict(x);
+    const double u = policy->predict({.features = x});
     EXPECT_DOUBLE_EQ(u, std::clamp(fit.model.predict_raw(x), -1.0, 1.0));
     sse += (u - y) * (u - y);
     ++n;

@@ -122,7 +122,7 @@ TEST(PolicyRegistry, LoadsByFormatAndNamesTheKnownFormats) {
   struct Constant : Policy {
     PolicyInfo info_{"forest-tree-ensemble", 1, FeatureLayout::paper(5, 3), kTrained, ""};
     const PolicyInfo& info() const override { return info_; }
-    double predict(std::span<const float>) const override { return -0.25; }
+    double predict(const PolicyInput&) const override { return -0.25; }
   };
   register_policy_format("forest-tree-ensemble", [](const nlohmann::json&, const std::string&) {
     return std::make_shared<const Constant>();

@@ -35,6 +35,17 @@ void split(std::string_view line, std::vector<std::string_view>& out) {
   }
 }
 
+// The stored camera frame of `sample`, decoded to 8-bit BGR.
+cv::Mat stored_frame(const RecordingReader& reader, const Sample& sample) {
+  cv::Mat frame = reader.frame_image(sample.segment_id, sample.frame_index);
+  if (frame.empty())
+    throw Error(reader.path() + ": segment " + std::to_string(sample.segment_id) + ", frame " +
+                std::to_string(sample.frame_index) +
+                " has no stored camera frame, which a policy on pixels needs; record with "
+                "--frames jpeg (dagger's default) or png");
+  return frame;
+}
+
 }  // namespace
 
 RecordingDataset::RecordingDataset(std::vector<std::string> paths, SampleFilter filter)
@@ -96,6 +107,13 @@ void RecordingDataset::for_each(const Visit& visit) const {
         filter_, [&](const Sample& s) { visit(index_[r].at(s.flight_id), s.features, s.label); });
 }
 
+void RecordingDataset::for_each_frame(const FrameVisit& visit) const {
+  for (std::size_t r = 0; r < readers_.size(); ++r)
+    readers_[r]->for_each_sample(filter_, [&](const Sample& s) {
+      visit(index_[r].at(s.flight_id), s.features, s.label, stored_frame(*readers_[r], s));
+    });
+}
+
 void RecordingDataset::for_each_in(int first, int last, const Visit& visit) const {
   // each file's flights of the range, read by flight id
   for (std::size_t r = 0; r < readers_.size(); ++r) {
@@ -143,7 +161,9 @@ PolicyEvaluation evaluate_policy(const Policy& policy, const std::vector<std::st
                   "'; evaluate on recordings of the policy's layout");
     out.flights += static_cast<int>(reader.flights(labelled).size());
     out.samples += reader.for_each_sample(labelled, [&](const Sample& s) {
-      const double clipped = policy.predict(s.features);
+      PolicyInput input{.features = s.features};
+      if (policy.sees_frame()) input.frame = stored_frame(reader, s);
+      const double clipped = policy.predict(input);
       sse += (clipped - s.label) * (clipped - s.label);
       if (linear) {
         const double raw = linear->predict_raw(s.features);

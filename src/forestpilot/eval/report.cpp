@@ -203,7 +203,7 @@ cv::Mat contribution_by_strength(const Policy& policy, const FeatureAttribution&
   std::int64_t n = 0;
   for (const auto& file : recording_files(db))  // one file, or the shards of an MPI job
     RecordingReader(file).for_each_sample({}, [&](const Sample& s) {
-      const double u = policy.predict(s.features);
+      const double u = policy.predict({.features = s.features});
       const int b = u < -0.5 ? 0 : u < -0.25 ? 1 : u < 0 ? 2 : u < 0.25 ? 3 : u < 0.5 ? 4 : 5;
       const auto c = window_contributions(attribution, layout, s.features);
       for (int gi = 0; gi < groups; ++gi) {

@@ -27,6 +27,13 @@ void Dataset::for_each_in(int first, int last, const Visit& visit) const {
   });
 }
 
+void Dataset::for_each_frame(const FrameVisit&) const {
+  const auto files = sources();
+  throw Error((files.empty() ? std::string("the data") : files.front()) +
+              ": keeps no camera frames, which a learner on pixels needs; train on recordings "
+              "flown with --frames jpeg (dagger's default) or png");
+}
+
 nlohmann::json to_json(const FitSummary& f) {
   auto number = [](double v) { return std::isnan(v) ? nlohmann::json() : nlohmann::json(v); };
   return {{"learner", f.learner},

@@ -15,6 +15,7 @@
 #include <limits>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <opencv2/core/mat.hpp>
 #include <optional>
 #include <span>
 #include <string>
@@ -45,6 +46,12 @@ class Dataset {
   // one at a time, learning/flight_chain.hpp). By default for_each() with the others skipped, a
   // whole pass per call; a source that can seek overrides it.
   virtual void for_each_in(int first, int last, const Visit& visit) const;
+  // Streams every labelled sample as for_each() does, with its camera frame decoded to 8-bit BGR
+  // at the camera's size: what a learner on pixels reads. By default an Error that says the
+  // source keeps no frames; recordings with stored frames override it.
+  using FrameVisit = std::function<void(int flight, std::span<const float> features, double label,
+                                        const cv::Mat& frame)>;
+  virtual void for_each_frame(const FrameVisit& visit) const;
 };
 
 struct FitSummary {

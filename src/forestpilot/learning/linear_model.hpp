@@ -80,7 +80,8 @@ class LinearPolicy : public Policy, public FeatureAttribution {
   // w'^T x + b', unclipped; x has layout().dim() values. Allocates nothing.
   double predict_raw(std::span<const float> features) const;
   // The lateral command: clamp(w'^T x + b', -1, 1) (NaN input gives 0, see clamp_command).
-  double predict(std::span<const float> features) const override;
+  double predict(std::span<const float> features) const;
+  double predict(const PolicyInput& input) const override { return predict(input.features); }
 
   const PolicyInfo& info() const override { return info_; }
   const FeatureAttribution* attribution() const override { return this; }

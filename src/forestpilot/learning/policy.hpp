@@ -8,13 +8,19 @@
 // (linear_model.hpp) is registered from the start, a new learner registers its own format.
 //
 //     std::shared_ptr<const Policy> p = load_policy("runs/park/policy-3.json");
-//     double u = p->predict(features);                  // [-1, 1], allocates nothing
-//     if (auto* a = p->attribution()) a->contributions(features, out);  // linear models only
+//     double u = p->predict({.frame = bgr, .features = x});  // [-1, 1]
+//     if (auto* a = p->attribution()) a->contributions(x, out);  // linear models only
+//
+// A policy reads the feature vector (the linear model, the trees), the camera frame (a network on
+// pixels, deep/), or both; uses_visual_features() and sees_frame() say which, so that the control
+// loop computes the 6099 features only for a policy that reads them, and a data source decodes
+// stored frames only for one that sees them.
 #pragma once
 
 #include <functional>
 #include <memory>
 #include <nlohmann/json_fwd.hpp>
+#include <opencv2/core/mat.hpp>
 #include <optional>
 #include <span>
 #include <string>
@@ -44,13 +50,27 @@ class FeatureAttribution {
   virtual double offset() const = 0;
 };
 
+// What a policy is shown at one control step.
+struct PolicyInput {
+  // The camera frame: 8-bit BGR at the size of the policy's camera (info().camera). A policy that
+  // does not see it (sees_frame() false) ignores it, and it may be empty.
+  cv::Mat frame{};
+  // The feature vector, of info().layout. Its visual groups are current only when the caller
+  // computed them: the control loop does for a policy that uses_visual_features().
+  std::span<const float> features{};
+};
+
 class Policy {
  public:
   virtual ~Policy() = default;
   virtual const PolicyInfo& info() const = 0;
-  // Lateral command in [-1, 1] for one feature vector of info().layout (positive = left). Safe to
-  // call from several threads at once; allocates nothing.
-  virtual double predict(std::span<const float> features) const = 0;
+  // Lateral command in [-1, 1] for one control step (positive = left). Safe to call from several
+  // threads at once. A policy on features allocates nothing.
+  virtual double predict(const PolicyInput& input) const = 0;
+  // True when predict() reads the visual groups of the features (the paper's 6099).
+  virtual bool uses_visual_features() const { return true; }
+  // True when predict() reads the camera frame.
+  virtual bool sees_frame() const { return false; }
   // Per-feature contributions, when the format offers them; null otherwise.
   virtual const FeatureAttribution* attribution() const { return nullptr; }
 };

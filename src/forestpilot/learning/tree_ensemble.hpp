@@ -67,7 +67,8 @@ class TreeEnsemblePolicy : public Policy {
   explicit TreeEnsemblePolicy(TreeEnsemble model, std::string source = "");
   const PolicyInfo& info() const override { return info_; }
   // clamp(base + sum of leaves, -1, 1); allocates nothing.
-  double predict(std::span<const float> features) const override;
+  double predict(std::span<const float> features) const;
+  double predict(const PolicyInput& input) const override { return predict(input.features); }
   const TreeEnsemble& model() const { return model_; }
 
  private:

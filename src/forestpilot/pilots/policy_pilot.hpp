@@ -1,6 +1,7 @@
-// A learned policy as a pilot: the policy sees the feature vector only, whatever its format
-// (learning/policy.hpp). A policy flies only the feature layout and the camera it was trained
-// with: flow features are in pixels per frame, so another camera is a silently wrong policy.
+// A learned policy as a pilot, whatever its format (learning/policy.hpp): it sees the frame and
+// the feature vector, and the loop computes the visual features only for a policy that reads them.
+// A policy flies only the feature layout and the camera it was trained with: flow features are in
+// pixels per frame, so another camera is a silently wrong policy.
 #pragma once
 
 #include <memory>
@@ -32,8 +33,11 @@ class PolicyPilot : public Pilot {
   // Throws as check_policy() does; the caller tells the user what check_policy() returns.
   PolicyPilot(std::shared_ptr<const Policy> policy, const FeatureLayout& layout,
               const CameraSpec& camera, bool allow_camera_mismatch, std::string name = "policy");
-  double decide(const PilotInput& input) override { return policy_->predict(input.features); }
+  double decide(const PilotInput& input) override {
+    return policy_->predict({.frame = input.observation.frame, .features = input.features});
+  }
   std::string name() const override { return name_; }
+  bool uses_visual_features() const override { return policy_->uses_visual_features(); }
   const Policy& policy() const { return *policy_; }
 
  private:
