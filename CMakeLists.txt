@@ -40,6 +40,7 @@ configure_file(cmake/version.hpp.in ${PROJECT_BINARY_DIR}/include/forestpilot/co
 add_subdirectory(src/forestpilot/core)
 add_subdirectory(src/forestpilot/vision)
 add_subdirectory(src/forestpilot/learning)
+add_subdirectory(src/forestpilot/deep)
 add_subdirectory(src/forestpilot/control)
 add_subdirectory(src/forestpilot/pilots)
 add_subdirectory(src/forestpilot/drivers)

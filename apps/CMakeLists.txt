@@ -19,6 +19,7 @@ target_link_libraries(forestpilot PRIVATE
   forestpilot::control
   forestpilot::drivers
   forestpilot::pilots
+  forestpilot::deep
   forestpilot::dagger
   forestpilot::eval
   forestpilot::cluster

@@ -12,6 +12,7 @@
 #include "forestpilot/cluster/mpi_team.hpp"
 #include "forestpilot/core/error.hpp"
 #include "forestpilot/core/version.hpp"
+#include "forestpilot/deep/cnn.hpp"
 
 namespace {
 
@@ -60,6 +61,7 @@ int main(int argc, char** argv) {
                                  "evaluate, reproduce and train share their work over ranks)");
     }
     if (!team.leader()) std::freopen("/dev/null", "w", stdout);
+    forestpilot::register_deep_learning();  // --learner cnn, forestpilot-cnn policy files
   } catch (const forestpilot::Error& e) {
     return fail(2, "error: ", e.what());
   }

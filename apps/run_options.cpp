@@ -154,8 +154,9 @@ std::optional<double> parse_lambda(const std::string& text) {
 
 void LearnerArgs::add_to(CLI::App& cmd) {
   cmd.add_option("--learner", learner,
-                 "The learner: ridge (the paper's grouped ridge regression) or boosted "
-                 "(gradient-boosted trees, docs/learners.md)")
+                 "The learner: ridge (the paper's grouped ridge regression), boosted "
+                 "(gradient-boosted trees) or cnn (a convolutional network on the camera frame, "
+                 "docs/learners.md)")
       ->capture_default_str();
   cmd.add_option("--learner-options", options,
                  "The learner's options as a JSON object, e.g. '{\"rounds\": 200}' for boosted")

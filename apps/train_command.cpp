@@ -1,5 +1,6 @@
 // forestpilot train --data a.db [b.db ...] --out model.json [--lambda auto|VALUE]
 // forestpilot train --data a.db --out trees.json --learner boosted [--learner-options JSON]
+// forestpilot train --data a.db --out cnn.pt --learner cnn [--learner-options JSON]
 // forestpilot train --csv features.csv --out model.json [--grid 15x7]
 //
 // Grouped ridge regression (docs/spec/learning.md) on recorded or CSV feature vectors, streamed
@@ -139,7 +140,9 @@ void add_train_command(CLI::App& app) {
   cmd->add_option("--csv", args->csv,
                   "CSV of feature vectors instead: header 'radon[0],...,[flight,]label'")
       ->check(CLI::ExistingFile);
-  cmd->add_option("--out", args->out, "Model file to write (JSON)")->required();
+  cmd->add_option("--out", args->out,
+                  "Model file to write (JSON; a TorchScript archive, .pt, for --learner cnn)")
+      ->required();
   args->learner.add_to(*cmd);
   cmd->add_option("--grid", args->grid,
                   "Window grid NXxNY: the CSV's (default 15x7), or a check of the recordings'");

@@ -40,7 +40,7 @@ set(CPACK_COMPONENT_DEVELOPMENT_DESCRIPTION
  Static libraries, headers and the CMake package: find_package(forestpilot) gives
  forestpilot::forestpilot and one forestpilot::<layer> target per layer.")
 set(CPACK_DEBIAN_DEVELOPMENT_PACKAGE_DEPENDS
-    "forestpilot (= ${PROJECT_VERSION}), cmake, pkg-config, libopencv-dev, libopencv-contrib-dev, libeigen3-dev, libopenblas-dev, libsqlite3-dev, libyaml-cpp-dev, nlohmann-json3-dev, libspdlog-dev, libboost-dev, libavcodec-dev, libavutil-dev, libswscale-dev, libcpp-httplib-dev, libopenmpi-dev, libxgboost-dev")
+    "forestpilot (= ${PROJECT_VERSION}), cmake, pkg-config, libopencv-dev, libopencv-contrib-dev, libeigen3-dev, libopenblas-dev, libsqlite3-dev, libyaml-cpp-dev, nlohmann-json3-dev, libspdlog-dev, libboost-dev, libavcodec-dev, libavutil-dev, libswscale-dev, libcpp-httplib-dev, libopenmpi-dev, libxgboost-dev, libtorch-dev")
 
 set(CPACK_DEBIAN_PYTHON_PACKAGE_NAME python3-forestpilot)
 set(CPACK_DEBIAN_PYTHON_PACKAGE_SECTION python)

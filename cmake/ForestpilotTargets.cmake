@@ -142,12 +142,14 @@ function(forestpilot_precompile target)
   target_precompile_headers(${target} REUSE_FROM ${host})
 endfunction()
 
-# forestpilot_layer(<name> SOURCES ... [PUBLIC_DEPS ...] [PRIVATE_DEPS ...] [OPTIONS ...]):
+# forestpilot_layer(<name> SOURCES ... [PUBLIC_DEPS ...] [PRIVATE_DEPS ...] [OPTIONS ...] [NO_PCH]):
 # one static library per layer, aliased as forestpilot::<name>, and installed as that target of the
 # CMake package (cmake/forestpilotConfig.cmake.in: find_package(forestpilot)). Position-independent,
-# so that a shared library or a Python module can link it.
+# so that a shared library or a Python module can link it. NO_PCH: without the shared precompiled
+# header, for a layer whose dependencies define macros of their own on the command line (LibTorch's
+# -D_GLIBCXX_USE_CXX11_ABI), which GCC refuses a precompiled header made without.
 function(forestpilot_layer name)
-  cmake_parse_arguments(ARG "" "" "SOURCES;PUBLIC_DEPS;PRIVATE_DEPS;OPTIONS" ${ARGN})
+  cmake_parse_arguments(ARG "NO_PCH" "" "SOURCES;PUBLIC_DEPS;PRIVATE_DEPS;OPTIONS" ${ARGN})
   add_library(forestpilot_${name} STATIC ${ARG_SOURCES})
   if(ARG_OPTIONS)  # compile options of this layer alone
     target_compile_options(forestpilot_${name} PRIVATE ${ARG_OPTIONS})
@@ -172,7 +174,9 @@ function(forestpilot_layer name)
       break()
     endif()
   endforeach()
-  forestpilot_precompile(forestpilot_${name} ${ARG_PUBLIC_DEPS} ${ARG_PRIVATE_DEPS})
+  if(NOT ARG_NO_PCH)
+    forestpilot_precompile(forestpilot_${name} ${ARG_PUBLIC_DEPS} ${ARG_PRIVATE_DEPS})
+  endif()
   install(TARGETS forestpilot_${name} EXPORT forestpilotTargets
           ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} COMPONENT development)
   set_property(GLOBAL APPEND PROPERTY FORESTPILOT_LAYERS forestpilot_${name})

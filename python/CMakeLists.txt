@@ -13,7 +13,7 @@ set(package_dir ${PROJECT_BINARY_DIR}/python/forestpilot)
 pybind11_add_module(forestpilot_python MODULE NO_EXTRAS module.cpp)  # no LTO: as the libraries
 set_target_properties(forestpilot_python PROPERTIES OUTPUT_NAME _forestpilot
                       LIBRARY_OUTPUT_DIRECTORY ${package_dir})
-target_link_libraries(forestpilot_python PRIVATE forestpilot::dagger forestpilot::data
+target_link_libraries(forestpilot_python PRIVATE forestpilot::dagger forestpilot::deep forestpilot::data
                       forestpilot::experts forestpilot::sim forestpilot::vision)
 forestpilot_warnings(forestpilot_python)
 

@@ -32,6 +32,7 @@
 #include "forestpilot/dagger/rollout.hpp"
 #include "forestpilot/data/datasets.hpp"
 #include "forestpilot/data/recording.hpp"
+#include "forestpilot/deep/cnn.hpp"
 #include "forestpilot/experts/expert_pilot.hpp"
 #include "forestpilot/experts/expert_teacher.hpp"
 #include "forestpilot/learning/policy.hpp"
@@ -579,6 +580,7 @@ PYBIND11_MODULE(_forestpilot, m) {
   m.doc() = "forestpilot: monocular reactive flight for small drones (Ross et al., ICRA 2013)";
   m.attr("__version__") = std::string(kVersion);
   py::register_exception<Error>(m, "Error", PyExc_RuntimeError);
+  register_deep_learning();  // the learner "cnn" and forestpilot-cnn policy files
 
   py::class_<FeatureLayout>(m, "FeatureLayout",
                             "Where each value of a feature vector comes from (spec/features.md)")

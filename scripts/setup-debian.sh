@@ -17,6 +17,7 @@ packages=(
   pybind11-dev python3-dev python3-numpy python3-pytest python3-matplotlib
   libopenmpi-dev openmpi-bin
   libxgboost-dev
+  libtorch-dev python3-torch
 )
 
 missing=()

@@ -2,6 +2,7 @@
 add_subdirectory(core)
 add_subdirectory(vision)
 add_subdirectory(learning)
+add_subdirectory(deep)
 add_subdirectory(control)
 add_subdirectory(pilots)
 add_subdirectory(drivers)

@@ -27,8 +27,10 @@ std::string validation_recording(const std::string& out_dir) {
 
 namespace {
 
-std::string policy_path(const std::string& dir, int n) {
-  return (fs::path(dir) / ("policy-" + std::to_string(n) + ".json")).string();
+// policy-N with the extension of the run's learner's files (.json; .pt for a TorchScript archive)
+std::string policy_path(const DaggerOptions& options, int n) {
+  const std::string extension = options.learner ? options.learner->policy_extension() : ".json";
+  return (fs::path(options.out_dir) / ("policy-" + std::to_string(n) + extension)).string();
 }
 
 const Team& team_of(const DaggerOptions& options) {
@@ -514,7 +516,7 @@ std::string label_stage(Run& run, int it, IterationSummary& s, const std::string
 // Stage 3, train: pi_it on the labelled frames of `dbs` (iterations 1..it), unless trained before.
 void train_stage(Run& run, int it, IterationSummary& s, const std::vector<std::string>& dbs,
                  const std::string& what, const Stopwatch& watch) {
-  s.model_path = policy_path(run.options.out_dir, it);
+  s.model_path = policy_path(run.options, it);
   if (run.entry(it).contains("train") && fs::exists(s.model_path)) {
     s.training = fit_summary_from_json(run.entry(it)["train"]);
     if (run.say) run.say(what + ": done before, resumed");
@@ -701,7 +703,7 @@ DaggerSummary run_behaviour_cloning(const DaggerOptions& given, std::int64_t fra
   s.results = fly_and_record(world, specs, options, 0.0, db, progress, "behaviour cloning");
   add_results(s, s.results);
   s.labelled = label_coverage(db, options).labelled;
-  s.model_path = policy_path(options.out_dir, 1);
+  s.model_path = policy_path(options, 1);
   s.training = train({db}, options, s.model_path, progress);
   s.seconds = total.elapsed();
 

@@ -70,6 +70,8 @@ class Learner {
   virtual std::string name() const = 0;
   // The learner and its options: what must not change when a DAgger run is resumed.
   virtual nlohmann::json fingerprint() const = 0;
+  // The extension of the files it writes (DAgger names them policy-N and this).
+  virtual std::string policy_extension() const { return ".json"; }
   // Fits a policy to `data` and writes it to `policy_path`. Throws forestpilot::Error when `data`
   // has no labelled sample, or on what the data source reports. On a team of several ranks
   // (an MPI job) every rank calls fit() with the same data and may do part of the work; rank 0

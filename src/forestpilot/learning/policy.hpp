@@ -50,6 +50,17 @@ class FeatureAttribution {
   virtual double offset() const = 0;
 };
 
+struct PolicyInput;
+
+// A capability of policies on pixels: where in the frame the command comes from. The report shows
+// it over the frame beside the command lines.
+class FrameSaliency {
+ public:
+  virtual ~FrameSaliency() = default;
+  // |d command / d pixel| for one step, at the frame's size (CV_32F, one channel).
+  virtual cv::Mat saliency(const PolicyInput& input) const = 0;
+};
+
 // What a policy is shown at one control step.
 struct PolicyInput {
   // The camera frame: 8-bit BGR at the size of the policy's camera (info().camera). A policy that
@@ -73,6 +84,8 @@ class Policy {
   virtual bool sees_frame() const { return false; }
   // Per-feature contributions, when the format offers them; null otherwise.
   virtual const FeatureAttribution* attribution() const { return nullptr; }
+  // Gradient saliency over the frame, when the format offers it; null otherwise.
+  virtual const FrameSaliency* frame_saliency() const { return nullptr; }
 };
 
 // Makes a policy from a parsed policy file of its format; `path` names the file in errors.
@@ -81,6 +94,12 @@ using PolicyLoader = std::function<std::shared_ptr<const Policy>(const nlohmann:
 
 // Registers (or replaces) the loader of `format`. Thread-safe.
 void register_policy_format(const std::string& format, PolicyLoader loader);
+
+// A policy file that is not JSON but an archive (a TorchScript zip) starts with `magic`; `header`
+// reads its JSON header (which names the format, as a JSON file does), and load_policy() hands
+// header and path to the format's loader. Registers (or replaces) the reader of `magic`.
+using PolicyArchiveReader = std::function<nlohmann::json(const std::string& path)>;
+void register_policy_archive(const std::string& magic, PolicyArchiveReader header);
 // The formats load_policy() knows, sorted.
 std::vector<std::string> policy_formats();
 
@@ -89,8 +108,9 @@ std::vector<std::string> policy_formats();
 void write_policy_file(const std::string& path, const nlohmann::json& file, int indent = -1);
 
 // Loads a policy file through the loader of its format. Errors (forestpilot::Error, naming the
-// file and what to do): missing file, not JSON, no or unknown format (naming the known ones), and
-// what the loader finds (wrong sizes, non-finite numbers, unsupported version).
+// file and what to do): missing file, not JSON nor a registered archive, no or unknown format
+// (naming the known ones), and what the loader finds (wrong sizes, non-finite numbers, unsupported
+// version).
 std::shared_ptr<const Policy> load_policy(const std::string& path);
 
 }  // namespace forestpilot

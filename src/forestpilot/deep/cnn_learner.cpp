@@ -1,0 +1,476 @@
+#include <ATen/Parallel.h>
+#include <torch/csrc/jit/runtime/graph_executor.h>
+#include <torch/optim/adam.h>
+#include <torch/script.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <limits>
+#include <mutex>
+#include <numeric>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "forestpilot/core/error.hpp"
+#include "forestpilot/core/stopwatch.hpp"
+#include "forestpilot/core/types.hpp"
+#include "forestpilot/deep/cnn.hpp"
+#include "forestpilot/deep/network.hpp"
+#include "forestpilot/learning/linear_model.hpp"
+
+namespace forestpilot {
+namespace {
+
+std::string number_text(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.4g", v);
+  return buf;
+}
+
+// The labelled frames as the network sees them, decoded and resized once.
+struct Frames {
+  int channels = 1, height = 0, width = 0, flight_inputs = 0;
+  std::vector<unsigned char> pixels;  // per sample: height x width x channels
+  std::vector<float> flight;          // per sample: flight_inputs values
+  std::vector<float> label;
+  std::vector<std::int64_t> train, heldout;  // sample indices
+
+  std::size_t image_size() const {
+    return static_cast<std::size_t>(channels) * static_cast<std::size_t>(height) *
+           static_cast<std::size_t>(width);
+  }
+  std::int64_t size() const { return static_cast<std::int64_t>(label.size()); }
+  cv::Mat image(std::int64_t i) const {  // a view, no copy
+    return cv::Mat(height, width, channels == 1 ? CV_8UC1 : CV_8UC3,
+                   const_cast<unsigned char*>(pixels.data()) + image_size() * std::size_t(i));
+  }
+};
+
+Frames read_frames(const Dataset& data, const deep::NetworkSpec& spec, const HeldoutSplit& split,
+                   std::int64_t total, const ProgressFn& progress) {
+  Frames f;
+  f.channels = spec.channels;
+  f.height = spec.height;
+  f.width = spec.width;
+  f.flight_inputs = spec.flight_inputs();
+  f.pixels.reserve(f.image_size() * static_cast<std::size_t>(total));
+  f.flight.reserve(static_cast<std::size_t>(f.flight_inputs * total));
+  f.label.reserve(static_cast<std::size_t>(total));
+  const std::optional<CameraSpec> camera = data.camera();
+  std::vector<std::int64_t> seen(data.flights().size(), 0);
+  cv::Mat small;
+  data.for_each_frame([&](int flight, std::span<const float> features, double label,
+                          const cv::Mat& frame) {
+    if (camera && (frame.cols != camera->width || frame.rows != camera->height))
+      throw Error(data.sources().front() + ": a stored frame is " + std::to_string(frame.cols) +
+                  "x" + std::to_string(frame.rows) + ", the recording's camera " + camera->str() +
+                  "; record the frames at the camera's size");
+    deep::resize_for_network(frame, spec, small);
+    f.pixels.insert(f.pixels.end(), small.data, small.data + f.image_size());
+    const std::size_t at = f.flight.size();
+    f.flight.resize(at + static_cast<std::size_t>(f.flight_inputs));
+    deep::flight_inputs(spec, features, f.flight.data() + at);
+    const std::int64_t index = f.size();
+    f.label.push_back(static_cast<float>(label));
+    const auto fi = static_cast<std::size_t>(flight);
+    (split.heldout(flight, seen[fi]++) ? f.heldout : f.train).push_back(index);
+    if (progress && (index + 1) % 5000 == 0)
+      progress("decoded " + std::to_string(index + 1) + " of " + std::to_string(total) + " frames");
+  });
+  return f;
+}
+
+// Per-channel mean and deviation of the training frames' pixels, and per input of their flight
+// features (a constant input gets deviation 1).
+struct Normalization {
+  std::vector<float> pixel_mean, pixel_scale, flight_mean, flight_scale;
+};
+
+Normalization normalization_of(const Frames& f) {
+  Normalization n;
+  const std::vector<std::int64_t>& rows = f.train.empty() ? f.heldout : f.train;
+  std::vector<double> s(static_cast<std::size_t>(f.channels)), ss(s.size());
+  const std::size_t pixels = static_cast<std::size_t>(f.height) * f.width;
+  for (std::int64_t i : rows) {
+    const unsigned char* p = f.pixels.data() + f.image_size() * static_cast<std::size_t>(i);
+    for (std::size_t k = 0; k < pixels * s.size(); ++k) {
+      const double v = p[k];
+      s[k % s.size()] += v;
+      ss[k % s.size()] += v * v;
+    }
+  }
+  const double np = static_cast<double>(rows.size() * pixels);
+  auto finish = [](double sum, double sum2, double count, std::vector<float>& mean,
+                   std::vector<float>& scale) {
+    const double m = count > 0 ? sum / count : 0.0;
+    const double var = count > 0 ? std::max(0.0, sum2 / count - m * m) : 0.0;
+    mean.push_back(static_cast<float>(m));
+    scale.push_back(static_cast<float>(var > 1e-12 ? std::sqrt(var) : 1.0));
+  };
+  for (std::size_t k = 0; k < s.size(); ++k) finish(s[k], ss[k], np, n.pixel_mean, n.pixel_scale);
+  for (int j = 0; j < f.flight_inputs; ++j) {
+    double fs = 0.0, fss = 0.0;
+    for (std::int64_t i : rows) {
+      const double v = f.flight[static_cast<std::size_t>(i * f.flight_inputs + j)];
+      fs += v;
+      fss += v * v;
+    }
+    finish(fs, fss, static_cast<double>(rows.size()), n.flight_mean, n.flight_scale);
+  }
+  return n;
+}
+
+// One augmented training sample (options' augmentation), written into the batch's slots.
+void augment(const Frames& f, std::int64_t i, const CnnOptions& o, Rng& rng, cv::Mat& image,
+             float* flight, float& label) {
+  f.image(i).copyTo(image);
+  std::copy_n(f.flight.data() + i * f.flight_inputs, f.flight_inputs, flight);
+  label = f.label[static_cast<std::size_t>(i)];
+  if (rng.bernoulli(o.jpeg)) {
+    std::vector<unsigned char> buf;
+    const int quality = 30 + static_cast<int>(rng.below(61));
+    cv::imencode(".jpg", image, buf, {cv::IMWRITE_JPEG_QUALITY, quality});
+    image = cv::imdecode(buf, f.channels == 1 ? cv::IMREAD_GRAYSCALE : cv::IMREAD_COLOR);
+  }
+  if (rng.bernoulli(o.blur)) cv::GaussianBlur(image, image, cv::Size(0, 0), rng.uniform(0.5, 1.5));
+  if (rng.bernoulli(o.mirror)) {
+    cv::flip(image, image, 1);
+    label = -label;
+    for (int j = 0; j < f.flight_inputs; ++j) flight[j] = -flight[j];
+  }
+  const double gain = rng.uniform(1.0 - o.contrast, 1.0 + o.contrast);
+  const double light = rng.uniform(-o.brightness, o.brightness) * 255.0;
+  if (gain != 1.0 || light != 0.0) {
+    const double mean = cv::mean(image)[0];
+    image.convertTo(image, -1, gain, (1.0 - gain) * mean + light);
+  }
+}
+
+struct Batch {
+  torch::Tensor image, flight, label;
+};
+
+// Rows [first, last) of `rows`: augmented (training) or as recorded.
+Batch make_batch(const Frames& f, const std::vector<std::int64_t>& rows, std::size_t first,
+                 std::size_t last, const CnnOptions* augmentation, Rng& rng) {
+  const auto n = static_cast<std::int64_t>(last - first);
+  std::vector<cv::Mat> images(static_cast<std::size_t>(n));
+  Batch b;
+  b.flight = torch::empty({n, f.flight_inputs}, torch::kFloat32);
+  b.label = torch::empty({n}, torch::kFloat32);
+  float* flight = b.flight.data_ptr<float>();
+  float* label = b.label.data_ptr<float>();
+  for (std::int64_t k = 0; k < n; ++k) {
+    const std::int64_t i = rows[first + static_cast<std::size_t>(k)];
+    const auto slot = static_cast<std::size_t>(k);
+    if (augmentation) {
+      augment(f, i, *augmentation, rng, images[slot], flight + k * f.flight_inputs, label[k]);
+    } else {
+      images[slot] = f.image(i);
+      std::copy_n(f.flight.data() + i * f.flight_inputs, f.flight_inputs,
+                  flight + k * f.flight_inputs);
+      label[k] = f.label[static_cast<std::size_t>(i)];
+    }
+  }
+  b.image = deep::image_tensor(images, f.channels);
+  return b;
+}
+
+// Mean squared error of the clipped commands on `rows`, as recorded.
+double mse_on(torch::jit::Module& net, const Frames& f, const std::vector<std::int64_t>& rows) {
+  if (rows.empty()) return std::numeric_limits<double>::quiet_NaN();
+  torch::NoGradGuard no_grad;
+  Rng unused(0);
+  double sse = 0.0;
+  for (std::size_t first = 0; first < rows.size(); first += 256) {
+    const std::size_t last = std::min(rows.size(), first + 256);
+    const Batch b = make_batch(f, rows, first, last, nullptr, unused);
+    const torch::Tensor u = deep::run_network(net, b.image, b.flight).clamp(-1.0, 1.0);
+    sse += (u - b.label).pow(2).sum().item<double>();
+  }
+  return sse / static_cast<double>(rows.size());
+}
+
+void shuffle(std::vector<std::int64_t>& rows, Rng& rng) {
+  for (std::size_t i = rows.size(); i > 1; --i)
+    std::swap(rows[i - 1], rows[static_cast<std::size_t>(rng.below(i))]);
+}
+
+struct Trained {
+  torch::jit::Module net;
+  int epochs_run = 0, best_epoch = 0;
+  double heldout_mse = std::numeric_limits<double>::quiet_NaN();
+  double train_mse = std::numeric_limits<double>::quiet_NaN();
+  nlohmann::json curve = nlohmann::json::array();  // per epoch: [epoch, loss, held-out MSE]
+};
+
+Trained train_network(const Frames& f, const deep::NetworkSpec& spec, const CnnOptions& o,
+                      const ProgressFn& progress) {
+  Rng init(o.seed, "cnn-weights");
+  const Normalization n = normalization_of(f);
+  Trained t;
+  t.net =
+      deep::make_network(spec, init, n.pixel_mean, n.pixel_scale, n.flight_mean, n.flight_scale);
+  t.net.train();
+  std::vector<torch::Tensor> params = deep::parameters_of(t.net);
+  torch::optim::Adam adam(params,
+                          torch::optim::AdamOptions(o.learning_rate).weight_decay(o.weight_decay));
+  std::vector<torch::Tensor> best;
+  double best_mse = std::numeric_limits<double>::infinity();
+  std::vector<std::int64_t> order = f.train.empty() ? f.heldout : f.train;
+  Rng rng(o.seed, "cnn-training");
+  for (int epoch = 1; epoch <= o.epochs; ++epoch) {
+    const Stopwatch clock;
+    shuffle(order, rng);
+    double loss_sum = 0.0;
+    for (std::size_t first = 0; first < order.size(); first += static_cast<std::size_t>(o.batch)) {
+      const std::size_t last = std::min(order.size(), first + static_cast<std::size_t>(o.batch));
+      const Batch b = make_batch(f, order, first, last, &o, rng);
+      adam.zero_grad();
+      const torch::Tensor loss =
+          (deep::run_network(t.net, b.image, b.flight) - b.label).pow(2).mean();
+      loss.backward();
+      adam.step();
+      loss_sum += loss.item<double>() * static_cast<double>(last - first);
+    }
+    const double loss = loss_sum / static_cast<double>(order.size());
+    const double heldout = mse_on(t.net, f, f.heldout);
+    t.curve.push_back(
+        {epoch, loss, std::isnan(heldout) ? nlohmann::json() : nlohmann::json(heldout)});
+    t.epochs_run = epoch;
+    const bool better = std::isnan(heldout) || heldout < best_mse;
+    if (better) {
+      best_mse = std::isnan(heldout) ? best_mse : heldout;
+      t.best_epoch = epoch;
+      torch::NoGradGuard no_grad;
+      best.clear();
+      for (const auto& p : params) best.push_back(p.detach().clone());
+    }
+    if (progress)
+      progress("epoch " + std::to_string(epoch) + "/" + std::to_string(o.epochs) +
+               ": augmented training loss " + number_text(loss) + ", held-out MSE " +
+               number_text(heldout) + (better ? " (best)" : "") + ", " +
+               number_text(clock.elapsed()) + " s");
+    if (!std::isnan(heldout) && o.patience > 0 && epoch - t.best_epoch >= o.patience) break;
+  }
+  {
+    torch::NoGradGuard no_grad;
+    for (std::size_t i = 0; i < params.size(); ++i) params[i].copy_(best[i]);
+  }
+  t.net.eval();
+  t.heldout_mse = std::isfinite(best_mse) ? best_mse : std::numeric_limits<double>::quiet_NaN();
+  t.train_mse = mse_on(t.net, f, f.train.empty() ? f.heldout : f.train);
+  return t;
+}
+
+nlohmann::json normalization_json(const torch::jit::Module& net) {
+  nlohmann::json j = nlohmann::json::object();
+  for (const auto& b : net.named_buffers()) {
+    const torch::Tensor t = b.value.contiguous();
+    j[b.name] = std::vector<float>(t.data_ptr<float>(), t.data_ptr<float>() + t.numel());
+  }
+  return j;
+}
+
+void save_network(torch::jit::Module& net, const nlohmann::json& header, const std::string& path) {
+  // written beside the file, then renamed over it: a failed write leaves the old file
+  const std::string partial = path + ".partial";
+  try {
+    torch::jit::ExtraFilesMap extra{{kCnnHeaderFile, header.dump(2)}};
+    net.save(partial, extra);
+  } catch (const c10::Error& e) {
+    std::string what = e.what();
+    what.resize(std::min(what.size(), what.find('\n')));
+    throw Error(path + ": cannot write the policy file (" + what +
+                "); check the directory exists and has room");
+  }
+  std::error_code ec;
+  std::filesystem::rename(partial, path, ec);
+  if (ec) throw Error(path + ": cannot write the policy file (" + ec.message() + ")");
+}
+
+}  // namespace
+
+CnnOptions CnnOptions::from_json(const nlohmann::json& j) {
+  CnnOptions o;
+  if (!j.is_object()) throw Error("learner cnn: options must be a JSON object");
+  auto number = [&](const std::string& key, const nlohmann::json& v, double lo, double hi) {
+    if (!v.is_number() || !(v.get<double>() >= lo && v.get<double>() <= hi))
+      throw Error("learner cnn: option " + key + " must be a number in [" + number_text(lo) + ", " +
+                  number_text(hi) + "] (got " + v.dump() + ")");
+    return v.get<double>();
+  };
+  auto integer = [&](const std::string& key, const nlohmann::json& v, int lo, int hi) {
+    const double x = number(key, v, lo, hi);
+    if (x != std::floor(x)) throw Error("learner cnn: option " + key + " must be an integer");
+    return static_cast<int>(x);
+  };
+  auto boolean = [&](const std::string& key, const nlohmann::json& v) {
+    if (!v.is_boolean()) throw Error("learner cnn: option " + key + " must be true or false");
+    return v.get<bool>();
+  };
+  for (const auto& [key, v] : j.items()) {
+    if (key == "width")
+      o.width = integer(key, v, 16, 1024);
+    else if (key == "height")
+      o.height = integer(key, v, 16, 1024);
+    else if (key == "colour")
+      o.colour = boolean(key, v);
+    else if (key == "channels")
+      o.channels = integer(key, v, 1, 256);
+    else if (key == "flight_features")
+      o.flight_features = boolean(key, v);
+    else if (key == "epochs")
+      o.epochs = integer(key, v, 1, 10000);
+    else if (key == "patience")
+      o.patience = integer(key, v, 0, 10000);
+    else if (key == "batch")
+      o.batch = integer(key, v, 1, 65536);
+    else if (key == "learning_rate")
+      o.learning_rate = number(key, v, 1e-7, 1.0);
+    else if (key == "weight_decay")
+      o.weight_decay = number(key, v, 0.0, 1.0);
+    else if (key == "mirror")
+      o.mirror = number(key, v, 0.0, 1.0);
+    else if (key == "brightness")
+      o.brightness = number(key, v, 0.0, 1.0);
+    else if (key == "contrast")
+      o.contrast = number(key, v, 0.0, 1.0);
+    else if (key == "blur")
+      o.blur = number(key, v, 0.0, 1.0);
+    else if (key == "jpeg")
+      o.jpeg = number(key, v, 0.0, 1.0);
+    else if (key == "seed")
+      o.seed = static_cast<std::uint64_t>(integer(key, v, 0, 1 << 30));
+    else if (key == "threads")
+      o.threads = integer(key, v, 1, 256);
+    else if (key == "heldout_fraction")
+      o.heldout_fraction = number(key, v, 0.01, 0.5);
+    else
+      throw Error("learner cnn: unknown option '" + key +
+                  "' (it takes: width, height, colour, channels, flight_features, epochs, "
+                  "patience, batch, learning_rate, weight_decay, mirror, brightness, contrast, "
+                  "blur, jpeg, seed, threads, heldout_fraction)");
+  }
+  return o;
+}
+
+nlohmann::json CnnOptions::to_json() const {
+  return {{"width", width},
+          {"height", height},
+          {"colour", colour},
+          {"channels", channels},
+          {"flight_features", flight_features},
+          {"epochs", epochs},
+          {"patience", patience},
+          {"batch", batch},
+          {"learning_rate", learning_rate},
+          {"weight_decay", weight_decay},
+          {"mirror", mirror},
+          {"brightness", brightness},
+          {"contrast", contrast},
+          {"blur", blur},
+          {"jpeg", jpeg},
+          {"seed", seed},
+          {"threads", threads},
+          {"heldout_fraction", heldout_fraction}};
+}
+
+CnnLearner::CnnLearner(CnnOptions options) : options_(std::move(options)) {}
+
+nlohmann::json CnnLearner::fingerprint() const {
+  nlohmann::json j = options_.to_json();
+  j["learner"] = name();
+  return j;
+}
+
+FitSummary CnnLearner::fit(const Dataset& data, const std::string& policy_path,
+                           const ProgressFn& progress, const Team& team) const {
+  std::optional<FitSummary> leader_summary;
+  if (team.leader()) {
+    const CnnOptions& o = options_;
+    const deep::TorchThreads threads(o.threads);
+    const std::vector<FlightInfo> flights = data.flights();
+    std::int64_t total = 0;
+    for (const auto& f : flights) total += f.frames;
+    if (total == 0) throw Error("the data hold no labelled frame; label the frames first");
+    if (progress)
+      progress(std::to_string(total) + " labelled frames in " + std::to_string(flights.size()) +
+               " flight(s)");
+    deep::NetworkSpec spec;
+    spec.width = o.width;
+    spec.height = o.height;
+    spec.channels = o.colour ? 3 : 1;
+    spec.base = o.channels;
+    spec.read_flight_groups(data.layout(),
+                            o.flight_features ? deep::kFlightGroups : std::vector<std::string>{});
+    const HeldoutSplit split(flights, o.heldout_fraction, o.single_flight_blocks);
+    const Frames frames = read_frames(data, spec, split, total, progress);
+    if (frames.size() == 0) throw Error("the data hold no labelled frame; label the frames first");
+    Trained t = train_network(frames, spec, o, progress);
+
+    TrainingProvenance p;
+    p.sources = data.sources();
+    p.iterations = data.iterations();
+    p.samples = frames.size();
+    p.heldout_samples = static_cast<std::int64_t>(frames.heldout.size());
+    p.flights = static_cast<int>(flights.size());
+    p.heldout_flights = split.heldout_units();
+    p.split_rule = split.rule();
+    p.lambda_rule = "epochs: the best of " + std::to_string(t.epochs_run) + " by held-out error (" +
+                    std::to_string(t.best_epoch) + ")";
+    p.heldout_mse = t.heldout_mse;
+    p.train_mse = t.train_mse;
+    const std::optional<CameraSpec> camera = data.camera();
+    const nlohmann::json header = {
+        {"format", kCnnFormat},
+        {"version", kCnnVersion},
+        {"layout", data.layout().to_json()},
+        {"camera", camera ? camera_to_json(*camera) : nlohmann::json()},
+        {"input", spec.input_json()},
+        {"architecture", spec.architecture_json()},
+        {"normalization", normalization_json(t.net)},
+        {"digest", deep::digest_of(t.net)},
+        {"learner", o.to_json()},
+        {"epochs", {{"run", t.epochs_run}, {"best", t.best_epoch}, {"curve", t.curve}}},
+        {"training", provenance_to_json(p)}};
+    save_network(t.net, header, policy_path);
+
+    FitSummary s;
+    s.learner = name();
+    s.policy_path = policy_path;
+    s.samples = frames.size();
+    s.heldout_mse = t.heldout_mse;
+    s.train_mse = t.train_mse;
+    s.details = {{"epochs_run", t.epochs_run},
+                 {"best_epoch", t.best_epoch},
+                 {"curve", t.curve},
+                 {"split_rule", split.rule()},
+                 {"options", o.to_json()}};
+    s.brief = "cnn: " + spec.architecture_json().at("name").get<std::string>() + " on " +
+              std::to_string(o.width) + "x" + std::to_string(o.height) +
+              (o.colour ? " colour" : " grey") + " frames, epoch " + std::to_string(t.best_epoch) +
+              " of " + std::to_string(t.epochs_run) + " on " + std::to_string(frames.size()) +
+              " samples; held-out MSE " + number_text(t.heldout_mse) + ", training MSE " +
+              number_text(t.train_mse);
+    leader_summary = std::move(s);
+  }
+  return broadcast_fit_summary(team, leader_summary ? &*leader_summary : nullptr);
+}
+
+void register_deep_learning() {
+  static std::once_flag once;
+  std::call_once(once, [] {
+    // a control step's network runs on its own thread, one core (CnnPolicy::predict)
+    at::set_num_threads(1);
+    torch::jit::setGraphExecutorOptimize(false);  // the same arithmetic on every call
+    deep::register_cnn_format();
+    register_learner("cnn", [](const nlohmann::json& options) -> std::unique_ptr<Learner> {
+      return std::make_unique<CnnLearner>(CnnOptions::from_json(options));
+    });
+  });
+}
+
+}  // namespace forestpilot

@@ -1,0 +1,256 @@
+#include "forestpilot/deep/network.hpp"
+
+#include <ATen/Parallel.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <opencv2/imgproc.hpp>
+#include <sstream>
+
+#include "forestpilot/core/error.hpp"
+
+namespace forestpilot::deep {
+namespace {
+
+constexpr const char* kArchitecture = "resnet8";
+
+// The size after a convolution or pool of stride 2 that keeps "same" padding.
+int halved(int n) {
+  return (n - 1) / 2 + 1;
+}
+
+// forward() in TorchScript: the stem, three residual blocks, the head.
+std::string forward_source() {
+  std::ostringstream s;
+  s << "def forward(self, image: Tensor, flight: Tensor) -> Tensor:\n"
+       "    x = (image - self.pixel_mean) / self.pixel_scale\n"
+       "    x = torch.conv2d(x, self.stem_w, self.stem_b, [2, 2], [2, 2])\n"
+       "    x = torch.max_pool2d(x, [3, 3], [2, 2], [1, 1])\n";
+  for (int b = 1; b <= 3; ++b) {
+    const std::string p = "self.b" + std::to_string(b) + "_";
+    s << "    y = torch.conv2d(torch.relu(x), " << p << "w1, " << p << "b1, [2, 2], [1, 1])\n"
+      << "    y = torch.conv2d(torch.relu(y), " << p << "w2, " << p << "b2, [1, 1], [1, 1])\n"
+      << "    x = torch.conv2d(x, " << p << "ws, " << p << "bs, [2, 2], [0, 0]) + y\n";
+  }
+  s << "    x = torch.flatten(torch.relu(x), 1)\n"
+       "    f = (flight - self.flight_mean) / self.flight_scale\n"
+       "    h = torch.relu(torch.matmul(torch.cat([x, f], 1), self.fc1_w.t()) + self.fc1_b)\n"
+       "    return (torch.matmul(h, self.fc2_w.t()) + self.fc2_b).squeeze(1)\n";
+  return s.str();
+}
+
+torch::Tensor tensor_of(const std::vector<float>& values, std::vector<std::int64_t> shape) {
+  return torch::from_blob(const_cast<float*>(values.data()), shape, torch::kFloat32).clone();
+}
+
+// He-normal weights of `shape` (fan-in = all but the first dimension), times `gain`.
+torch::Tensor weights(Rng& rng, std::vector<std::int64_t> shape, double gain) {
+  std::int64_t n = 1, fan_in = 1;
+  for (std::size_t i = 0; i < shape.size(); ++i) {
+    n *= shape[i];
+    if (i > 0) fan_in *= shape[i];
+  }
+  const double sd = gain * std::sqrt(2.0 / static_cast<double>(fan_in));
+  std::vector<float> v(static_cast<std::size_t>(n));
+  for (float& x : v) x = static_cast<float>(rng.normal(0.0, sd));
+  return tensor_of(v, std::move(shape));
+}
+
+void add_parameter(torch::jit::Module& m, const std::string& name, torch::Tensor t) {
+  m.register_parameter(name, t.requires_grad_(true), false);
+}
+
+void add_constant(torch::jit::Module& m, const std::string& name, const std::vector<float>& v,
+                  std::vector<std::int64_t> shape) {
+  m.register_buffer(name, tensor_of(v, std::move(shape)));
+}
+
+int positive_int(const nlohmann::json& j, const char* key, const std::string& path) {
+  if (!j.contains(key) || !j.at(key).is_number_integer() || j.at(key).get<int>() <= 0)
+    throw Error(path + ": the header's \"" + key +
+                "\" is missing or not a positive integer; the file is not a forestpilot-cnn "
+                "policy of this version, train it again");
+  return j.at(key).get<int>();
+}
+
+}  // namespace
+
+void NetworkSpec::read_flight_groups(const FeatureLayout& layout,
+                                     const std::vector<std::string>& groups) {
+  flight_groups = groups;
+  flight_offsets.clear();
+  for (const auto& name : groups) {
+    const int g = layout.find_group(name);
+    if (g < 0 || layout.groups()[static_cast<std::size_t>(g)].per_window)
+      throw Error("the network reads the flight group '" + name + "', which the feature layout '" +
+                  layout.describe() +
+                  "' lacks; train with it or with {\"flight_features\": false}");
+    const int at = layout.offset(g), size = layout.group_total(g);
+    for (int i = 0; i < size; ++i) flight_offsets.push_back(at + i);
+  }
+}
+
+nlohmann::json NetworkSpec::input_json() const {
+  return {{"width", width},
+          {"height", height},
+          {"channels", channels},
+          {"resize", "area"},
+          {"pixels", channels == 1 ? "grey 0-255" : "BGR 0-255"},
+          {"flight_groups", flight_groups}};
+}
+
+nlohmann::json NetworkSpec::architecture_json() const {
+  return {{"name", kArchitecture}, {"base", base}, {"hidden", hidden}};
+}
+
+NetworkSpec NetworkSpec::from_header(const nlohmann::json& header, const FeatureLayout& layout,
+                                     const std::string& path) {
+  if (!header.contains("input") || !header.at("input").is_object() ||
+      !header.contains("architecture") || !header.at("architecture").is_object())
+    throw Error(path + ": the header lacks \"input\" or \"architecture\"; train it again");
+  const nlohmann::json& in = header.at("input");
+  const nlohmann::json& arch = header.at("architecture");
+  if (arch.value("name", std::string()) != kArchitecture)
+    throw Error(path + ": architecture '" + arch.value("name", std::string()) +
+                "' is not one this forestpilot builds (" + kArchitecture + ")");
+  NetworkSpec s;
+  s.width = positive_int(in, "width", path);
+  s.height = positive_int(in, "height", path);
+  s.channels = positive_int(in, "channels", path);
+  if (s.channels != 1 && s.channels != 3)
+    throw Error(path + ": the input has " + std::to_string(s.channels) +
+                " channels; a forestpilot-cnn policy takes 1 (grey) or 3 (BGR)");
+  s.base = positive_int(arch, "base", path);
+  s.hidden = positive_int(arch, "hidden", path);
+  std::vector<std::string> groups;
+  if (in.contains("flight_groups")) {
+    if (!in.at("flight_groups").is_array())
+      throw Error(path + ": the input's \"flight_groups\" is not a list of group names");
+    for (const auto& g : in.at("flight_groups")) {
+      if (!g.is_string()) throw Error(path + ": a flight group is not a name");
+      groups.push_back(g.get<std::string>());
+    }
+  }
+  try {
+    s.read_flight_groups(layout, groups);
+  } catch (const Error& e) {
+    throw Error(path + ": " + e.what());
+  }
+  return s;
+}
+
+void resize_for_network(const cv::Mat& bgr, const NetworkSpec& spec, cv::Mat& out) {
+  cv::Mat colour;
+  if (spec.channels == 1 && bgr.channels() == 3)
+    cv::cvtColor(bgr, colour, cv::COLOR_BGR2GRAY);
+  else if (spec.channels == 3 && bgr.channels() == 1)
+    cv::cvtColor(bgr, colour, cv::COLOR_GRAY2BGR);
+  else
+    colour = bgr;
+  cv::resize(colour, out, cv::Size(spec.width, spec.height), 0, 0, cv::INTER_AREA);
+}
+
+void flight_inputs(const NetworkSpec& spec, std::span<const float> features, float* out) {
+  for (std::size_t i = 0; i < spec.flight_offsets.size(); ++i) {
+    const auto at = static_cast<std::size_t>(spec.flight_offsets[i]);
+    out[i] = at < features.size() ? features[at] : 0.0f;
+  }
+}
+
+torch::jit::Module make_network(const NetworkSpec& spec, Rng& rng,
+                                const std::vector<float>& pixel_mean,
+                                const std::vector<float>& pixel_scale,
+                                const std::vector<float>& flight_mean,
+                                const std::vector<float>& flight_scale) {
+  torch::jit::Module m("ForestpilotCnn");
+  const std::int64_t c = spec.channels, f = spec.flight_inputs();
+  add_constant(m, "pixel_mean", pixel_mean, {1, c, 1, 1});
+  add_constant(m, "pixel_scale", pixel_scale, {1, c, 1, 1});
+  add_constant(m, "flight_mean", flight_mean, {1, f});
+  add_constant(m, "flight_scale", flight_scale, {1, f});
+  const std::int64_t w = spec.base;
+  add_parameter(m, "stem_w", weights(rng, {w, c, 5, 5}, 1.0));
+  add_parameter(m, "stem_b", torch::zeros({w}));
+  const std::int64_t widths[4] = {w, w, 2 * w, 4 * w};
+  for (int b = 1; b <= 3; ++b) {
+    // "b1_w1": block 1's first convolution (std::string::append: GCC 12 warns falsely on +)
+    auto name = [b](const char* what) {
+      return std::string("b").append(std::to_string(b)).append("_").append(what);
+    };
+    const std::int64_t in = widths[b - 1], out = widths[b];
+    add_parameter(m, name("w1"), weights(rng, {out, in, 3, 3}, 1.0));
+    add_parameter(m, name("b1"), torch::zeros({out}));
+    add_parameter(m, name("w2"), weights(rng, {out, out, 3, 3}, 0.1));
+    add_parameter(m, name("b2"), torch::zeros({out}));
+    add_parameter(m, name("ws"), weights(rng, {out, in, 1, 1}, 1.0));
+    add_parameter(m, name("bs"), torch::zeros({out}));
+  }
+  int h = spec.height, wd = spec.width;
+  for (int i = 0; i < 5; ++i) {
+    h = halved(h);
+    wd = halved(wd);
+  }
+  const std::int64_t flat = widths[3] * h * wd;
+  add_parameter(m, "fc1_w", weights(rng, {spec.hidden, flat + f}, 1.0));
+  add_parameter(m, "fc1_b", torch::zeros({spec.hidden}));
+  add_parameter(m, "fc2_w", weights(rng, {1, spec.hidden}, 0.05));
+  add_parameter(m, "fc2_b", torch::zeros({1}));
+  m.define(forward_source());
+  return m;
+}
+
+std::vector<torch::Tensor> parameters_of(const torch::jit::Module& module) {
+  std::vector<torch::Tensor> out;
+  for (const auto& p : module.parameters()) out.push_back(p);
+  return out;
+}
+
+std::string digest_of(const torch::jit::Module& module) {
+  std::uint64_t h = 1469598103934665603ull;
+  auto add = [&h](const torch::Tensor& t) {
+    const torch::Tensor c = t.detach().contiguous();
+    const auto* bytes = static_cast<const unsigned char*>(c.data_ptr());
+    for (std::size_t i = 0; i < c.nbytes(); ++i) h = (h ^ bytes[i]) * 1099511628211ull;
+  };
+  for (const auto& p : module.parameters()) add(p);
+  for (const auto& b : module.buffers()) add(b);
+  char hex[17];
+  std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(h));
+  return hex;
+}
+
+torch::Tensor run_network(torch::jit::Module& module, const torch::Tensor& image,
+                          const torch::Tensor& flight) {
+  return module.forward({image, flight}).toTensor();
+}
+
+torch::Tensor image_tensor(const std::vector<cv::Mat>& images, int channels) {
+  const int n = static_cast<int>(images.size());
+  const int h = images.front().rows, w = images.front().cols;
+  torch::Tensor t = torch::empty({n, channels, h, w}, torch::kFloat32);
+  float* out = t.data_ptr<float>();
+  const std::size_t plane = static_cast<std::size_t>(h) * static_cast<std::size_t>(w);
+  for (int i = 0; i < n; ++i) {
+    const cv::Mat& im = images[static_cast<std::size_t>(i)];
+    float* dst = out + static_cast<std::size_t>(i) * plane * static_cast<std::size_t>(channels);
+    for (int y = 0; y < h; ++y) {
+      const unsigned char* row = im.ptr<unsigned char>(y);
+      for (int x = 0; x < w; ++x)
+        for (int k = 0; k < channels; ++k)
+          dst[static_cast<std::size_t>(k) * plane + static_cast<std::size_t>(y * w + x)] =
+              static_cast<float>(row[x * channels + k]);
+    }
+  }
+  return t;
+}
+
+TorchThreads::TorchThreads(int threads) : previous_(at::get_num_threads()) {
+  if (threads != previous_) at::set_num_threads(threads);
+}
+
+TorchThreads::~TorchThreads() {
+  if (at::get_num_threads() != previous_) at::set_num_threads(previous_);
+}
+
+}  // namespace forestpilot::deep

@@ -1,0 +1,87 @@
+// Inside the deep layer only (it includes torch): the network as a TorchScript module, what it
+// reads from a step, and the architecture's description in the policy file's header.
+#pragma once
+
+#include <torch/script.h>
+
+#include <nlohmann/json.hpp>
+#include <opencv2/core/mat.hpp>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "forestpilot/core/rng.hpp"
+#include "forestpilot/vision/layout.hpp"
+
+namespace forestpilot::deep {
+
+// The flight groups a network may read, in this order (all signed lateral quantities, so that the
+// mirrored frame negates them).
+inline const std::vector<std::string> kFlightGroups = {"command_history", "drift", "yaw_deviation"};
+
+// What the network reads and how it is built; the header's "input" and "architecture".
+struct NetworkSpec {
+  int width = 128, height = 72;            // input (px)
+  int channels = 1;                        // 1: grey, 3: BGR
+  int base = 16;                           // the stem's and first block's width
+  int hidden = 64;                         // the layer before the command
+  std::vector<std::string> flight_groups;  // of the layout, in kFlightGroups' order
+  std::vector<int> flight_offsets;         // feature index of each value read (layout order)
+
+  int flight_inputs() const { return static_cast<int>(flight_offsets.size()); }
+  // The offsets of `groups` in `layout`; throws forestpilot::Error naming a group it lacks.
+  void read_flight_groups(const FeatureLayout& layout, const std::vector<std::string>& groups);
+  nlohmann::json input_json() const;
+  nlohmann::json architecture_json() const;
+  // From a header; `path` names the file in errors (forestpilot::Error).
+  static NetworkSpec from_header(const nlohmann::json& header, const FeatureLayout& layout,
+                                 const std::string& path);
+};
+
+// The frame as the network sees it: resized (area) to the input size, grey or BGR, 8-bit.
+void resize_for_network(const cv::Mat& bgr, const NetworkSpec& spec, cv::Mat& out);
+// The flight features the network reads, from a feature vector.
+void flight_inputs(const NetworkSpec& spec, std::span<const float> features, float* out);
+
+// A new network, its weights drawn from `rng` (He-normal, the residual branches' last convolution
+// and the output scaled down so that a fresh network is near the identity and near zero), its
+// normalization constants given (per channel; per flight input).
+torch::jit::Module make_network(const NetworkSpec& spec, Rng& rng,
+                                const std::vector<float>& pixel_mean,
+                                const std::vector<float>& pixel_scale,
+                                const std::vector<float>& flight_mean,
+                                const std::vector<float>& flight_scale);
+
+// The module's parameters (weights and biases), in registration order.
+std::vector<torch::Tensor> parameters_of(const torch::jit::Module& module);
+
+// A digest (64-bit FNV-1a, hex) of every parameter's and constant's values in order: the header
+// records it, and a loaded network must match it (torch reads an archive's records without
+// checking their CRC, so a flipped byte in the weights would load silently).
+std::string digest_of(const torch::jit::Module& module);
+
+// image: N x C x H x W float (0-255), flight: N x F float -> N commands, unclipped.
+torch::Tensor run_network(torch::jit::Module& module, const torch::Tensor& image,
+                          const torch::Tensor& flight);
+
+// A batch's image tensor from 8-bit H x W x C images (HWC to CHW).
+torch::Tensor image_tensor(const std::vector<cv::Mat>& images, int channels);
+
+// Registers the policy format "forestpilot-cnn" and its archive with load_policy()
+// (register_deep_learning() calls it).
+void register_cnn_format();
+
+// Runs torch on this thread with `threads` intra-op threads until destroyed, then restores the
+// previous count (torch's setting is per thread under OpenMP).
+class TorchThreads {
+ public:
+  explicit TorchThreads(int threads);
+  ~TorchThreads();
+  TorchThreads(const TorchThreads&) = delete;
+  TorchThreads& operator=(const TorchThreads&) = delete;
+
+ private:
+  int previous_;
+};
+
+}  // namespace forestpilot::deep

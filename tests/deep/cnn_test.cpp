@@ -1,0 +1,265 @@
+// The learner on pixels on frames where the answer is in the image: a dark trunk at a random
+// place on a textured background, and the label is the command that steers away from it. Only a
+// network that sees where the trunk is (not a mean, not the flight features) fits it.
+#include "forestpilot/deep/cnn.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <opencv2/imgproc.hpp>
+
+#include "../support/temp_dir.hpp"
+#include "forestpilot/core/error.hpp"
+#include "forestpilot/core/rng.hpp"
+
+namespace forestpilot {
+namespace {
+
+using testing::TempDir;
+
+constexpr int kWidth = 96, kHeight = 54;
+
+// Flights of frames with one trunk each at x; label = -0.8 (centre - x) / half width: a trunk left
+// of the centre steers right (negative), one to the right steers left. The features are zero.
+class TrunkFrames : public Dataset {
+ public:
+  TrunkFrames(int flights, int frames_per_flight, std::uint64_t seed)
+      : layout_(FeatureLayout::paper()), flights_(flights), per_flight_(frames_per_flight) {
+    Rng rng(seed, "trunk-frames");
+    for (int i = 0; i < flights * frames_per_flight; ++i) {
+      Sample s;
+      s.trunk_x = rng.uniform(8.0, kWidth - 8.0);
+      s.frame = trunk_frame(s.trunk_x, rng);
+      s.label = -0.8 * (kWidth / 2.0 - s.trunk_x) / (kWidth / 2.0);
+      samples_.push_back(std::move(s));
+    }
+  }
+  static cv::Mat trunk_frame(double x, Rng& rng) {
+    cv::Mat f(kHeight, kWidth, CV_8UC3);
+    for (int r = 0; r < kHeight; ++r)
+      for (int c = 0; c < kWidth; ++c) {
+        const auto v = static_cast<unsigned char>(150 + rng.below(60));
+        f.at<cv::Vec3b>(r, c) = {v, static_cast<unsigned char>(v + 10), v};
+      }
+    const int left = static_cast<int>(x) - 5;
+    cv::rectangle(f, cv::Rect(left, 0, 10, kHeight), cv::Scalar(40, 50, 45), cv::FILLED);
+    return f;
+  }
+  const FeatureLayout& layout() const override { return layout_; }
+  std::optional<CameraSpec> camera() const override {
+    return CameraSpec{kWidth, kHeight, 30.0, 90.0};
+  }
+  std::vector<FlightInfo> flights() const override {
+    std::vector<FlightInfo> out;
+    for (int f = 0; f < flights_; ++f) out.push_back({"trunks#" + std::to_string(f), per_flight_});
+    return out;
+  }
+  std::vector<std::string> sources() const override { return {"trunks"}; }
+  std::vector<int> iterations() const override { return {1}; }
+  void for_each(const Visit& visit) const override {
+    for_each_frame(
+        [&](int f, std::span<const float> x, double y, const cv::Mat&) { visit(f, x, y); });
+  }
+  void for_each_frame(const FrameVisit& visit) const override {
+    std::vector<float> x(static_cast<std::size_t>(layout_.dim()), 0.0f);
+    for (std::size_t i = 0; i < samples_.size(); ++i)
+      visit(static_cast<int>(i) / per_flight_, x, samples_[i].label, samples_[i].frame);
+  }
+  struct Sample {
+    double trunk_x = 0.0, label = 0.0;
+    cv::Mat frame;
+  };
+  const std::vector<Sample>& samples() const { return samples_; }
+
+ private:
+  FeatureLayout layout_;
+  int flights_, per_flight_;
+  std::vector<Sample> samples_;
+};
+
+// Small and quick: a 48 x 27 grey input, a narrow network, few epochs.
+CnnOptions quick() {
+  CnnOptions o;
+  o.width = 48;
+  o.height = 27;
+  o.channels = 8;
+  o.epochs = 12;
+  o.patience = 0;
+  o.batch = 32;
+  o.learning_rate = 3e-3;
+  o.threads = 1;
+  return o;
+}
+
+class Cnn : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() { register_deep_learning(); }
+};
+
+double label_variance(const TrunkFrames& d) {
+  double s = 0.0, ss = 0.0;
+  for (const auto& x : d.samples()) {
+    s += x.label;
+    ss += x.label * x.label;
+  }
+  const double n = static_cast<double>(d.samples().size());
+  return ss / n - (s / n) * (s / n);
+}
+
+TEST_F(Cnn, LearnsWhereTheTrunkIsFromThePixelsAndFliesFromTheFileAsTrained) {
+  TempDir dir("cnn_learns");
+  const TrunkFrames data(10, 40, 1);
+  const std::string path = dir.path("policy.pt");
+  const FitSummary s = CnnLearner(quick()).fit(data, path);
+  EXPECT_EQ(s.learner, "cnn");
+  EXPECT_EQ(s.samples, 400);
+  // the held-out flights' error is a small part of the labels' variance
+  ASSERT_TRUE(std::isfinite(s.heldout_mse));
+  EXPECT_LT(s.heldout_mse, 0.25 * label_variance(data)) << s.brief;
+
+  const auto policy = load_policy(path);
+  EXPECT_EQ(policy->info().format, kCnnFormat);
+  EXPECT_TRUE(policy->sees_frame());
+  EXPECT_FALSE(policy->uses_visual_features());
+  ASSERT_TRUE(policy->info().camera.has_value());
+  EXPECT_EQ(policy->info().camera->width, kWidth);
+  // the file predicts what the trainer measured: its error over all frames is the average of the
+  // training and held-out flights' errors
+  std::vector<float> x(static_cast<std::size_t>(FeatureLayout::paper().dim()), 0.0f);
+  double sse = 0.0;
+  for (const auto& f : data.samples()) {
+    const double u = policy->predict({.frame = f.frame, .features = x});
+    sse += (u - f.label) * (u - f.label);
+  }
+  const double mse = sse / static_cast<double>(data.samples().size());
+  EXPECT_GE(mse, std::min(s.train_mse, s.heldout_mse) - 1e-6);
+  EXPECT_LE(mse, std::max(s.train_mse, s.heldout_mse) + 1e-6);
+  // new frames it never saw: it steers away from the trunk
+  const TrunkFrames unseen(1, 40, 99);
+  int right_side = 0;
+  for (const auto& f : unseen.samples()) {
+    const double u = policy->predict({.frame = f.frame, .features = x});
+    EXPECT_GE(u, -1.0);
+    EXPECT_LE(u, 1.0);
+    if (std::abs(f.label) > 0.2 && (u > 0) == (f.label > 0)) ++right_side;
+    if (std::abs(f.label) <= 0.2) ++right_side;
+  }
+  EXPECT_GE(right_side, 36) << "of 40";
+}
+
+TEST_F(Cnn, TheSameSeedAndThreadsWriteTheSameFileByteForByte) {
+  TempDir a("cnn_same_a"), b("cnn_same_b");
+  const TrunkFrames data(4, 20, 2);
+  CnnOptions o = quick();
+  o.epochs = 2;
+  o.threads = 2;
+  CnnLearner(o).fit(data, a.path("policy.pt"));
+  CnnLearner(o).fit(data, b.path("policy.pt"));
+  const std::string first = testing::read_bytes(a.path("policy.pt"));
+  ASSERT_GT(first.size(), 1000u);
+  EXPECT_TRUE(first == testing::read_bytes(b.path("policy.pt")));
+  o.seed = 1;
+  CnnLearner(o).fit(data, b.path("policy.pt"));
+  EXPECT_FALSE(first == testing::read_bytes(b.path("policy.pt")));
+}
+
+TEST_F(Cnn, SaliencyIsStrongestAroundTheTrunk) {
+  TempDir dir("cnn_saliency");
+  const TrunkFrames data(10, 40, 3);
+  CnnLearner(quick()).fit(data, dir.path("policy.pt"));
+  const auto policy = load_policy(dir.path("policy.pt"));
+  const FrameSaliency* saliency = policy->frame_saliency();
+  ASSERT_NE(saliency, nullptr);
+  Rng rng(5);
+  std::vector<float> x(static_cast<std::size_t>(FeatureLayout::paper().dim()), 0.0f);
+  int near = 0;
+  for (const double trunk : {20.0, 48.0, 76.0}) {
+    const cv::Mat frame = TrunkFrames::trunk_frame(trunk, rng);
+    const cv::Mat map = saliency->saliency({.frame = frame, .features = x});
+    ASSERT_EQ(map.size(), frame.size());
+    ASSERT_EQ(map.type(), CV_32F);
+    cv::Mat columns;
+    cv::reduce(map, columns, 0, cv::REDUCE_SUM);
+    // the share of the saliency within 16 px of the trunk's centre (a third of the frame)
+    const double all = cv::sum(columns)[0];
+    const double around =
+        cv::sum(columns.colRange(static_cast<int>(trunk) - 16, static_cast<int>(trunk) + 16))[0];
+    if (around > 0.45 * all) ++near;
+  }
+  EXPECT_GE(near, 2);
+}
+
+TEST_F(Cnn, CorruptTruncatedOrForeignFilesAreOneLineErrorsNamingTheFile) {
+  TempDir dir("cnn_corrupt");
+  const TrunkFrames data(3, 10, 4);
+  CnnOptions o = quick();
+  o.epochs = 1;
+  const std::string good = dir.path("policy.pt");
+  CnnLearner(o).fit(data, good);
+  const std::string bytes = testing::read_bytes(good);
+  auto expect_error = [](const std::string& path, const std::string& part) {
+    try {
+      load_policy(path);
+      ADD_FAILURE() << path << " loaded";
+    } catch (const Error& e) {
+      const std::string what = e.what();
+      EXPECT_NE(what.find(path), std::string::npos) << what;
+      EXPECT_NE(what.find(part), std::string::npos) << what;
+      EXPECT_EQ(what.find('\n'), std::string::npos) << what;
+    }
+  };
+  const std::string truncated = dir.path("truncated.pt");
+  testing::write_text(truncated, bytes.substr(0, bytes.size() / 2));
+  expect_error(truncated, "truncated or corrupt");
+  std::string flipped = bytes;
+  for (std::size_t i = bytes.size() / 3; i < bytes.size() / 3 + 64; ++i) flipped[i] ^= 0x5a;
+  const std::string corrupt = dir.path("corrupt.pt");
+  testing::write_text(corrupt, flipped);
+  expect_error(corrupt, "train the policy again");
+  const std::string empty = dir.path("empty.pt");
+  testing::write_text(empty, "PK\x03\x04");
+  expect_error(empty, "truncated or corrupt");
+}
+
+TEST_F(Cnn, OptionsAreCheckedByName) {
+  EXPECT_EQ(make_learner("cnn")->name(), "cnn");
+  const auto fp = make_learner("cnn", {{"width", 64}, {"height", 36}})->fingerprint();
+  EXPECT_EQ(fp.at("width"), 64);
+  EXPECT_EQ(fp.at("learner"), "cnn");
+  auto message = [](const nlohmann::json& o) {
+    try {
+      make_learner("cnn", o);
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  EXPECT_NE(message({{"widht", 64}}).find("unknown option 'widht'"), std::string::npos);
+  EXPECT_NE(message({{"epochs", 0}}).find("epochs must be a number in [1"), std::string::npos);
+  EXPECT_NE(message({{"colour", 1}}).find("colour must be true or false"), std::string::npos);
+  EXPECT_NE(message({{"batch", 2.5}}).find("batch must be an integer"), std::string::npos);
+}
+
+// A source without stored frames (a CSV, a recording flown with --frames none) says so.
+class FeaturesOnly : public TrunkFrames {
+ public:
+  using TrunkFrames::TrunkFrames;
+  void for_each_frame(const FrameVisit& visit) const override { Dataset::for_each_frame(visit); }
+};
+
+TEST_F(Cnn, DataWithoutStoredFramesIsAnErrorThatSaysHowToRecordThem) {
+  TempDir dir("cnn_no_frames");
+  const FeaturesOnly data(2, 5, 1);
+  try {
+    CnnLearner(quick()).fit(data, dir.path("policy.pt"));
+    FAIL() << "trained without frames";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("--frames jpeg"), std::string::npos) << e.what();
+  }
+  EXPECT_FALSE(std::filesystem::exists(dir.path("policy.pt")));
+}
+
+}  // namespace
+}  // namespace forestpilot
