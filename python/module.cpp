@@ -192,6 +192,23 @@ class PyPolicy {
   }
   const PolicyInfo& info() const { return policy_->info(); }
   const Policy& policy() const { return *policy_; }
+  // A CNN policy's network input for one step: (image C x H x W float32, flight float32), what
+  // the TorchScript module's forward() takes with a batch dimension added.
+  py::tuple network_input(const py::array& features, const py::array& frame) const {
+    const auto* cnn = dynamic_cast<const CnnPolicy*>(policy_.get());
+    if (!cnn)
+      throw py::value_error("a policy of format '" + info().format +
+                            "' has no network input (forestpilot-cnn policies do)");
+    const auto v = feature_vector(features, layout().dim(), "features");
+    const CnnInput in = cnn->network_input(
+        {.frame = frame_view(frame, "frame"),
+         .features = std::span<const float>(v.data(), static_cast<std::size_t>(layout().dim()))});
+    py::array_t<float> image({in.channels, in.height, in.width});
+    std::copy(in.image.begin(), in.image.end(), image.mutable_data());
+    py::array_t<float> flight(static_cast<py::ssize_t>(in.flight.size()));
+    std::copy(in.flight.begin(), in.flight.end(), flight.mutable_data());
+    return py::make_tuple(image, flight);
+  }
 
  private:
   std::shared_ptr<const Policy> policy_;
@@ -648,6 +665,9 @@ PYBIND11_MODULE(_forestpilot, m) {
            "policy that sees the camera frame (sees_frame) also takes frame=HxWx3 uint8 BGR")
       .def_property_readonly("sees_frame",
                              [](const PyPolicy& p) { return p.policy().sees_frame(); })
+      .def("network_input", &PyPolicy::network_input, "features"_a, "frame"_a,
+           "forestpilot-cnn: (image CxHxW float32 0-255, flight float32), as the TorchScript "
+           "module's forward(image[None], flight[None]) takes them")
       .def("contributions", &PyPolicy::contributions, "features"_a,
            "(per-feature shares, offset) of the unclipped command");
   m.def(

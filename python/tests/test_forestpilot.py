@@ -157,6 +157,47 @@ def test_training_writes_the_command_lines_model(work, tmp_path):
         fp.train([str(tmp_path / "nothing.db")], str(tmp_path / "p.json"))
 
 
+def test_a_cnn_policy_is_torchscript_that_torch_loads_and_predicts_the_same_commands(work, tmp_path):
+    import torch  # Debian's python3-torch, installed by scripts/setup-debian.sh
+
+    path = tmp_path / "cnn.pt"
+    options = {"epochs": 2, "width": 48, "height": 27, "channels": 8, "threads": 1}
+    cli("train", "--data", work / "expert.db", "--out", path, "--learner", "cnn",
+        "--learner-options", json.dumps(options), "--quiet")
+    policy = fp.load_policy(str(path))
+    assert policy.format == "forestpilot-cnn" and policy.sees_frame
+    assert policy.camera["width"] == 320
+    rec = fp.Recording(work / "expert.db")
+    net = torch.jit.load(str(path))
+    compared = 0
+    for batch in rec.batches():
+        for i in range(0, len(batch["features"]), 7):
+            frame = rec.frame_image(batch["segment_id"], int(batch["frame_index"][i]))
+            features = batch["features"][i]
+            image, inputs = policy.network_input(features, frame)
+            assert image.shape == (1, 27, 48) and inputs.shape == (9,)
+            with torch.no_grad():
+                theirs = net(torch.from_numpy(image)[None], torch.from_numpy(inputs)[None])
+            ours = policy.predict(features, frame=frame)
+            assert ours == pytest.approx(float(np.clip(theirs.item(), -1, 1)), abs=1e-5)
+            compared += 1
+    assert compared > 10
+    with pytest.raises(ValueError, match="pass frame="):
+        policy.predict(features)
+    # forestpilot's header is the archive's extra file; a network that does not take the input
+    # it states is a one-line error naming the file
+    extra = {"forestpilot.json": ""}
+    torch.jit.load(str(path), _extra_files=extra)
+    header = json.loads(extra["forestpilot.json"])
+    assert header["format"] == "forestpilot-cnn" and header["version"] == 1
+    assert header["input"]["width"] == 48 and header["architecture"]["name"] == "resnet8"
+    header["input"]["width"] = 96
+    torch.jit.save(net, str(tmp_path / "mismatched.pt"),
+                   _extra_files={"forestpilot.json": json.dumps(header)})
+    with pytest.raises(fp.Error, match=r"mismatched\.pt: .*input the network was not built for"):
+        fp.load_policy(str(tmp_path / "mismatched.pt"))
+
+
 def test_a_recording_reads_one_segment_at_a_time(work):
     rec = fp.Recording(work / "policy.db")
     assert rec.world == "park" and rec.seed == 8 and rec.camera["rate_hz"] == 15

@@ -28,6 +28,13 @@ std::string first_line(const std::exception& e) {
   return s;
 }
 
+// "1x72x128 + 9": channels, height, width and flight inputs
+std::string shape_text(const std::vector<std::int64_t>& s) {
+  if (s.size() != 4) return "none";
+  return std::to_string(s[0]) + "x" + std::to_string(s[1]) + "x" + std::to_string(s[2]) + " + " +
+         std::to_string(s[3]);
+}
+
 // Torch under this thread runs single-threaded (once per thread).
 void one_torch_thread() {
   thread_local const bool set = [] {
@@ -92,6 +99,12 @@ CnnPolicy::CnnPolicy(const nlohmann::json& header, const std::string& path)
   try {
     net_->module = torch::jit::load(path);
     net_->module.eval();
+    const std::vector<std::int64_t> shape{s.channels, s.height, s.width, s.flight_inputs()};
+    if (deep::input_shape_of(net_->module) != shape)
+      throw Error(path + ": the header states an input the network was not built for (" +
+                  shape_text(shape) + " against the network's " +
+                  shape_text(deep::input_shape_of(net_->module)) +
+                  "); the file is mismatched, train the policy again");
     if (deep::digest_of(net_->module) != header.value("digest", std::string()))
       throw Error(path +
                   ": the network's weights do not match the header's digest; the file is "

@@ -165,6 +165,9 @@ torch::jit::Module make_network(const NetworkSpec& spec, Rng& rng,
                                 const std::vector<float>& flight_scale) {
   torch::jit::Module m("ForestpilotCnn");
   const std::int64_t c = spec.channels, f = spec.flight_inputs();
+  // what it takes, in the module itself: a loader checks the header against it
+  m.register_attribute("input_shape", c10::ListType::ofInts(),
+                       std::vector<std::int64_t>{c, spec.height, spec.width, f});
   add_constant(m, "pixel_mean", pixel_mean, {1, c, 1, 1});
   add_constant(m, "pixel_scale", pixel_scale, {1, c, 1, 1});
   add_constant(m, "flight_mean", flight_mean, {1, f});
@@ -198,6 +201,11 @@ torch::jit::Module make_network(const NetworkSpec& spec, Rng& rng,
   add_parameter(m, "fc2_b", torch::zeros({1}));
   m.define(forward_source());
   return m;
+}
+
+std::vector<std::int64_t> input_shape_of(const torch::jit::Module& module) {
+  if (!module.hasattr("input_shape")) return {};
+  return module.attr("input_shape").toIntVector();
 }
 
 std::vector<torch::Tensor> parameters_of(const torch::jit::Module& module) {

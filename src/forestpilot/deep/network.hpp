@@ -43,6 +43,10 @@ void resize_for_network(const cv::Mat& bgr, const NetworkSpec& spec, cv::Mat& ou
 // The flight features the network reads, from a feature vector.
 void flight_inputs(const NetworkSpec& spec, std::span<const float> features, float* out);
 
+// The input the network was built for, [channels, height, width, flight inputs] (its attribute
+// "input_shape"); empty when it has none.
+std::vector<std::int64_t> input_shape_of(const torch::jit::Module& module);
+
 // A new network, its weights drawn from `rng` (He-normal, the residual branches' last convolution
 // and the output scaled down so that a fresh network is near the identity and near zero), its
 // normalization constants given (per channel; per flight input).
