@@ -318,6 +318,7 @@ DaggerOptions dagger_options(const DaggerArgs& a, drivers::PersonAtKeys* person)
       {"label_source", "--label-source"},
       {"label_fraction", "--label-fraction"},
       {"threads", "--threads"},
+      {"learner", "--learner"},
       {"out_dir", "--out"}};
   if (const Validity v = o.is_valid(); !v) throw option_error(v.invalid(), kOptions, "dagger");
   return o;

@@ -168,6 +168,7 @@ struct ReproduceArgs {
   std::uint64_t seed = 1;
   int threads = 2;
   std::vector<std::string> experiments;
+  LearnerArgs learner;
 };
 
 void run_reproduce(const ReproduceArgs& a) {
@@ -179,6 +180,8 @@ void run_reproduce(const ReproduceArgs& a) {
   o.threads = a.threads;
   o.team = &process_team();
   if (!a.experiments.empty()) o.experiments = a.experiments;
+  if (a.learner.learner != "ridge" || a.learner.options != "{}" || a.learner.lambda != "auto")
+    o.learner = a.learner.make();
   static constexpr OptionOfField kOptions[] = {
       {"experiments", "--experiments"}, {"threads", "--threads"}, {"out_dir", "--out"}};
   if (const Validity v = o.is_valid(); !v) throw option_error(v.invalid(), kOptions, "reproduce");
@@ -238,6 +241,7 @@ void add_reproduce_command(CLI::App& app) {
                   "Subset: arena, park, dense, features; or beyond (the extensions beyond the "
                   "paper, docs/beyond.md)")
       ->delimiter(',');
+  a->learner.add_to(*cmd);
   cmd->callback([a] { run_reproduce(*a); });
 }
 

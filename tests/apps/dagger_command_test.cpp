@@ -196,6 +196,35 @@ TEST_F(DaggerCommand, DaggerTrainsAndFliesTheBoostedLearnersTrees) {
   EXPECT_NE(other.output.find("other options"), std::string::npos) << other.output;
 }
 
+TEST_F(DaggerCommand, DaggerTrainsAndFliesTheCnnOnTheStoredFramesAndEvaluateTakesItsFile) {
+  const std::string run = " --iterations 2 --distance-per-iteration 10 --flights 2 --learner cnn" +
+                          std::string(" --out ") + path("run");
+  const std::string options =
+      " --learner-options '{\"epochs\":2,\"width\":32,\"height\":24,\"channels\":4}'";
+  const auto r = run_forestpilot("dagger" + small() + run + options);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("policy-1.pt on 103 frames (cnn)"), std::string::npos) << r.output;
+  EXPECT_TRUE(std::regex_search(r.output, std::regex(R"(\n\s+2  policy-1\s)"))) << r.output;
+  const auto e = run_forestpilot("evaluate" + small() + " --policy " + path("run/policy-2.pt") +
+                                 " --seeds 3 --distance 5");
+  EXPECT_EQ(e.exit_code, 0) << e.output;
+  EXPECT_NE(e.output.find("policy-2"), std::string::npos) << e.output;
+  // a truncated file is a one-line error with exit status 2
+  const std::string bytes = testing::read_bytes(path("run/policy-2.pt"));
+  testing::write_text(path("truncated.pt"), bytes.substr(0, bytes.size() / 3));
+  const auto t = run_forestpilot("evaluate" + small() + " --policy " + path("truncated.pt") +
+                                 " --seeds 3 --distance 5");
+  EXPECT_EQ(t.exit_code, 2) << t.output;
+  EXPECT_NE(t.output.find("truncated.pt: not a readable TorchScript archive"), std::string::npos)
+      << t.output;
+  // the learner on pixels needs the frames in the recording
+  const auto none = run_forestpilot("dagger" + small() + " --learner cnn --frames none --out " +
+                                    path("no-frames"));
+  EXPECT_EQ(none.exit_code, 2) << none.output;
+  EXPECT_NE(none.output.find("--learner cnn trains on the camera frames"), std::string::npos)
+      << none.output;
+}
+
 TEST_F(DaggerCommand, DaggerRejectsBadLearnerOptions) {
   const auto expect_error = [&](const std::string& args, const std::string& words) {
     const auto r = run_forestpilot("dagger" + small() + args + " --out " + path("run"));

@@ -103,10 +103,11 @@ TEST(Beyond, TinyRunTestsEveryArmOnTheSameLinesAndWritesWhatItReturns) {
   o.test_lines = 2;
   o.grid_x = 2;
   o.grid_y = 1;
+  o.cnn_options = {{"epochs", 2}, {"width", 32}, {"height", 24}, {"channels", 4}};
   o.out_dir = dir.path("run");
   std::vector<std::string> lines;
   const BeyondReport r = run_beyond(o, [&](std::string_view l) { lines.emplace_back(l); });
-  ASSERT_EQ(r.arms.size(), 7u);
+  ASSERT_EQ(r.arms.size(), 8u);
   EXPECT_EQ(r.arms.front().arm.name, "paper");
   EXPECT_EQ(r.arms.back().arm.name, "combined");
   EXPECT_FALSE(lines.empty());
@@ -131,6 +132,7 @@ TEST(Beyond, TinyRunTestsEveryArmOnTheSameLinesAndWritesWhatItReturns) {
     ASSERT_TRUE(info.camera.has_value());
     EXPECT_EQ(info.camera->views, arm.arm.view.on() ? 3 : 1);
     EXPECT_EQ(info.format == "forestpilot-tree-ensemble", arm.arm.learner == "boosted");
+    EXPECT_EQ(info.format == "forestpilot-cnn", arm.arm.learner == "cnn");
   }
 
   // evaluation.json holds what run_beyond returned

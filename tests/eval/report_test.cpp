@@ -107,6 +107,18 @@ TEST(Report, CommandLinesAreDrawnWhereTheCommandsPoint) {
   EXPECT_EQ(img.at<cv::Vec3b>(60, 150), cv::Vec3b(0, 0, 0));
 }
 
+TEST(Report, SaliencyIsBrightWhereTheCommandDependsOnThePixels) {
+  const cv::Mat frame(90, 160, CV_8UC3, cv::Scalar(100, 100, 100));
+  cv::Mat map(90, 160, CV_32F, cv::Scalar(1e-4));
+  map(cv::Rect(20, 30, 12, 12)).setTo(0.5);  // the network looks here
+  const cv::Mat img = draw_saliency(frame, map);
+  ASSERT_EQ(img.size(), frame.size());
+  ASSERT_EQ(img.type(), CV_8UC3);
+  const cv::Vec3b hot = img.at<cv::Vec3b>(36, 26), cold = img.at<cv::Vec3b>(36, 120);
+  EXPECT_GT(hot[2] + hot[1], cold[2] + cold[1] + 150);  // yellow-white against near black
+  EXPECT_EQ(frame.at<cv::Vec3b>(36, 26), cv::Vec3b(100, 100, 100));  // the input is untouched
+}
+
 std::string slurp(const std::string& path) {
   std::ifstream in(path);
   std::stringstream ss;

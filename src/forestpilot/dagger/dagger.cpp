@@ -263,6 +263,10 @@ Validity DaggerOptions::is_valid() const {
     return Invalid{"label_fraction", "must be in (0, 1]"};
   if (const Validity v = rollout.is_valid(); !v) return v.within("rollout");
   if (const Validity v = recording.is_valid(); !v) return v.within("recording");
+  if (learner && learner->reads_frames() && recording.frames == FrameEncoding::none)
+    return Invalid{"learner", learner->name() +
+                                  " trains on the camera frames, which the recording must keep "
+                                  "(--frames jpeg, the default, or png)"};
   if (team && team->size() > 1 && runner)
     return Invalid{"team", "must be one process when a drone flies: start the run without mpirun"};
   const Teacher& teacher = rollout_teacher(rollout);

@@ -122,6 +122,7 @@ class CnnLearner : public Learner {
   std::string name() const override { return "cnn"; }
   nlohmann::json fingerprint() const override;
   std::string policy_extension() const override { return ".pt"; }  // TorchScript's
+  bool reads_frames() const override { return true; }
   using Learner::fit;
   // Errors (forestpilot::Error): no labelled frame, data without stored frames, a frame of
   // another size than the data's camera.

@@ -378,7 +378,9 @@ nlohmann::json CnnOptions::to_json() const {
           {"heldout_fraction", heldout_fraction}};
 }
 
-CnnLearner::CnnLearner(CnnOptions options) : options_(std::move(options)) {}
+CnnLearner::CnnLearner(CnnOptions options) : options_(std::move(options)) {
+  register_deep_learning();  // so that load_policy() reads the files it writes
+}
 
 nlohmann::json CnnLearner::fingerprint() const {
   nlohmann::json j = options_.to_json();

@@ -8,6 +8,7 @@ forestpilot_layer(eval
     plots.cpp
   PUBLIC_DEPS
     forestpilot::dagger
+    forestpilot::deep
     nlohmann_json::nlohmann_json
   PRIVATE_DEPS
     Boost::headers

@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "forestpilot/core/error.hpp"
+#include "forestpilot/deep/cnn.hpp"
 #include "forestpilot/learning/learner.hpp"
 #include "forestpilot/pilots/pilot_factory.hpp"
 
@@ -46,6 +47,11 @@ void add_boosted(BeyondArm& arm) {
   arm.learner = "boosted";
   arm.learner_options = {{"max_bin", 64}};
   arm.flags += " --learner boosted --learner-options '{\"max_bin\":64}'";
+}
+void add_cnn(BeyondArm& arm) {
+  arm.learner = "cnn";
+  arm.flags += " --learner cnn";
+  arm.combinable = false;
 }
 void add_latency(BeyondArm& arm) {
   arm.features.lookahead_s = kLookahead_s;
@@ -87,6 +93,8 @@ std::vector<BeyondArm> beyond_arms(int grid_x, int grid_y) {
   add_boosted(arms.back());
   arms.push_back(base_arm("latency", grid_x, grid_y));
   add_latency(arms.back());
+  arms.push_back(base_arm("cnn", grid_x, grid_y));
+  add_cnn(arms.back());
   for (auto& a : arms) trim_flags(a);
   return arms;
 }
@@ -137,7 +145,9 @@ BeyondResult run_arm(const BeyondArm& arm, const BeyondOptions& options,
   d.threads = options.threads;
   d.rollout.features = arm.features;
   d.learner = make_learner(arm.learner, arm.learner_options);
-  d.recording.frames = FrameEncoding::none;  // nobody relabels these runs
+  // nobody relabels these runs: frames only for a learner that trains on them
+  d.recording = DaggerOptions::default_recording();
+  if (!d.learner->reads_frames()) d.recording.frames = FrameEncoding::none;
   d.out_dir = (dir / "dagger").string();
   d.team = options.team;
   d.resume = fs::exists(dir / "dagger" / "state.json");
@@ -192,12 +202,18 @@ nlohmann::json to_json(const BeyondResult& r) {
 BeyondReport run_beyond(const BeyondOptions& options,
                         const std::function<void(std::string_view)>& progress) {
   if (const Validity v = options.is_valid(); !v) throw Error("beyond options: " + v.message());
+  register_deep_learning();  // the cnn arm's learner and policy files
   BeyondReport report;
-  for (const BeyondArm& arm : beyond_arms(options.grid_x, options.grid_y))
+  for (BeyondArm arm : beyond_arms(options.grid_x, options.grid_y)) {
+    if (arm.learner == "cnn" && !options.cnn_options.empty()) {
+      arm.learner_options.update(options.cnn_options);
+      arm.flags.append(" --learner-options '").append(arm.learner_options.dump()).append("'");
+    }
     report.arms.push_back(run_arm(arm, options, progress));
+  }
   const double paper = report.arms.front().test.totals.distance_per_failure();
   for (std::size_t i = 1; i < report.arms.size(); ++i)
-    if (report.arms[i].test.totals.distance_per_failure() > paper)
+    if (report.arms[i].arm.combinable && report.arms[i].test.totals.distance_per_failure() > paper)
       report.helped.push_back(report.arms[i].arm.name);
   report.arms.push_back(
       run_arm(combined_arm(report.helped, options.grid_x, options.grid_y), options, progress));

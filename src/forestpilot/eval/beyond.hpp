@@ -8,8 +8,10 @@
 //   wide                a 150 deg camera of 3 views side by side
 //   boosted             gradient-boosted trees instead of ridge
 //   latency             + the flight features extrapolated over the 0.1 s latency
-//   combined            the extensions that beat the paper alone, together (all of them when
-//                       none did; the report says which)
+//   cnn                 a convolutional network on the camera frame instead of the features
+//                       (deep/cnn.hpp); it does not combine with the feature extensions
+//   combined            the feature extensions that beat the paper alone, together (all of them
+//                       when none did; the report says which)
 //
 // Each arm is a DAgger run in OUT/beyond/ARM and its last policy flown on the test lines; the
 // report shows distance per failure with its 95% interval, with and without the FOV and
@@ -34,6 +36,7 @@ struct BeyondArm {
   sim::WideView view;
   std::string learner = "ridge";
   nlohmann::json learner_options = nlohmann::json::object();
+  bool combinable = true;  // a part of the combined arm when it beats the paper alone
 };
 
 // The arms alone (paper first), on a grid of grid_x x grid_y windows.
@@ -60,6 +63,9 @@ struct BeyondOptions {
   int test_lines = 20;
   int grid_x = 15, grid_y = 7;
   int threads = 2;
+  // the cnn arm's learner options (CnnOptions::from_json): its defaults unless given (the tests
+  // train a smaller network)
+  nlohmann::json cnn_options = nlohmann::json::object();
   std::string out_dir;
   const Team* team = nullptr;
   Validity is_valid() const;

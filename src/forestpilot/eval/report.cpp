@@ -48,6 +48,16 @@ cv::Mat draw_command_lines(const cv::Mat& frame, double policy, double expert) {
   return img;
 }
 
+cv::Mat draw_saliency(const cv::Mat& frame, const cv::Mat& saliency) {
+  double top = 0.0;
+  cv::minMaxLoc(saliency, nullptr, &top);
+  cv::Mat scaled, heat, img;
+  saliency.convertTo(scaled, CV_8U, 255.0 / std::max(top, 1e-12));
+  cv::applyColorMap(scaled, heat, cv::COLORMAP_INFERNO);
+  cv::addWeighted(frame, 0.45, heat, 0.55, 0.0, img);
+  return img;
+}
+
 cv::Mat draw_contributions(const cv::Mat& frame, const FeatureLayout& layout,
                            const std::vector<double>& contributions, int group, double scale_px) {
   cv::Mat img = frame.clone();
@@ -498,6 +508,23 @@ void write_contributions_figure(std::ostream& md, const fs::path& out, const std
         "window (arrow to the left = towards a left command), and the group's total.*\n\n";
 }
 
+// For a policy on pixels: its gradient saliency over each grabbed frame, with the command lines.
+void write_saliency_figure(std::ostream& md, const fs::path& out, const std::string& tag,
+                           const FrameSaliency& saliency, const std::vector<Grab>& grabs) {
+  std::vector<cv::Mat> frames;
+  std::vector<std::string> captions;
+  for (const auto& g : grabs) {
+    const cv::Mat map = saliency.saliency({.frame = g.frame, .features = g.features});
+    frames.push_back(draw_command_lines(draw_saliency(g.frame, map), g.policy, g.expert));
+    captions.push_back("policy " + num(g.policy, 2) + "  expert " + num(g.expert, 2));
+  }
+  save(out / "figures" / ("saliency_" + tag + ".png"), plots::hstack(frames, captions, 200));
+  md << "![Saliency](figures/saliency_" << tag
+     << ".png)\n\n*Where the network looks: the gradient of its command with respect to each "
+        "pixel (bright = the command depends most on it), over the frames above, with the "
+        "policy's (white) and the expert's (red) command lines.*\n\n";
+}
+
 // The last DAgger iteration's recording, or empty when it was not kept.
 std::string last_recording(const ExperimentResult& ex) {
   const fs::path last_db =
@@ -534,7 +561,9 @@ void write_policy_figures(std::ostream& md, const fs::path& out, const Reproduce
     const FeatureAttribution* attribution = policy->attribution();
     const auto grabs = grab_policy_frames(result, world, policy);
     if (!grabs.empty()) write_frames_figure(md, out, ex.name, grabs);
-    if (!attribution) {
+    if (const FrameSaliency* saliency = policy->frame_saliency(); saliency && !grabs.empty()) {
+      write_saliency_figure(md, out, ex.name, *saliency, grabs);
+    } else if (!attribution) {
       md << "*The policy's format (" << policy->info().format
          << ") offers no per-feature contributions: no contribution figures.*\n\n";
     } else if (!grabs.empty()) {

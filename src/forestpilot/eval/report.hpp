@@ -27,6 +27,11 @@ std::vector<double> window_contributions(const FeatureAttribution& attribution,
 // line at the centre means 0, at the left edge +1 (full left).
 cv::Mat draw_command_lines(const cv::Mat& frame, double policy, double expert);
 
+// A policy on pixels' saliency (FrameSaliency: |d command / d pixel|, CV_32F at the frame's size)
+// over the frame as heat: dark where the command does not depend on the pixel, bright yellow where
+// it depends most (scaled to the map's largest value).
+cv::Mat draw_saliency(const cv::Mat& frame, const cv::Mat& saliency);
+
 // Arrows of one group's (or all groups', group = -1) contributions at the window centres.
 cv::Mat draw_contributions(const cv::Mat& frame, const FeatureLayout& layout,
                            const std::vector<double>& contributions, int group, double scale_px);

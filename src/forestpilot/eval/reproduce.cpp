@@ -109,6 +109,7 @@ ExperimentResult run_experiment(const std::string& name, const std::string& worl
   d.rollout.features.grid_y = scale.grid_y;
   d.out_dir = (dir / "dagger").string();
   d.team = options.team;
+  d.learner = options.learner;
   d.resume = fs::exists(dir / "dagger" / "state.json");
   ex.dagger = run_dagger(d, [&](std::string_view l) { say(std::string(l)); });
   if (!ex.dagger.pending.empty()) throw Error(name + ": " + ex.dagger.pending);

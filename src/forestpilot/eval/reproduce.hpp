@@ -60,6 +60,9 @@ struct ReproduceOptions {
   std::uint64_t seed = 1;
   int threads = 2;
   std::vector<std::string> experiments = {"arena", "park", "dense", "features"};
+  // DAgger's and behaviour cloning's train stage: null = the paper's grouped ridge regression
+  // (the feature ablation always fits ridge)
+  std::shared_ptr<const Learner> learner;
   // The processes of the run (core/team.hpp): null = this one. Every rank calls reproduce();
   // rank 0 writes the report.
   const Team* team = nullptr;

@@ -72,6 +72,9 @@ class Learner {
   virtual nlohmann::json fingerprint() const = 0;
   // The extension of the files it writes (DAgger names them policy-N and this).
   virtual std::string policy_extension() const { return ".json"; }
+  // True when it trains on the stored camera frames (Dataset::for_each_frame), not only on the
+  // feature vectors: DAgger then requires recordings that keep them.
+  virtual bool reads_frames() const { return false; }
   // Fits a policy to `data` and writes it to `policy_path`. Throws forestpilot::Error when `data`
   // has no labelled sample, or on what the data source reports. On a team of several ranks
   // (an MPI job) every rank calls fit() with the same data and may do part of the work; rank 0

@@ -1,0 +1,101 @@
+// One control step of a CNN policy on one core: the flight features of a 640x360 frame (the spine
+// without the visual groups, which the network does not read), the frame resized to the
+// network's input and the network's command (CnnPolicy::predict). The network is the default
+// architecture at the default input (CnnOptions{}), trained for one epoch on a few frames: its
+// cost does not depend on its weights.
+//
+//   build/bench/deep_bench --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
+#include <benchmark/benchmark.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <opencv2/core.hpp>
+#include <vector>
+
+#include "bench_frames.hpp"
+#include "forestpilot/control/controller.hpp"
+#include "forestpilot/deep/cnn.hpp"
+
+namespace {
+
+using namespace forestpilot;
+
+// A few labelled frames for the one-epoch fit that makes the network.
+class BenchFrames : public Dataset {
+ public:
+  explicit BenchFrames(std::vector<cv::Mat> frames)
+      : layout_(FeatureLayout::paper()), frames_(std::move(frames)) {}
+  const FeatureLayout& layout() const override { return layout_; }
+  std::optional<CameraSpec> camera() const override {
+    return CameraSpec{frames_[0].cols, frames_[0].rows, 30.0, 93.0};
+  }
+  std::vector<FlightInfo> flights() const override {
+    return {{"bench#1", static_cast<std::int64_t>(frames_.size())}};
+  }
+  std::vector<std::string> sources() const override { return {"bench"}; }
+  std::vector<int> iterations() const override { return {1}; }
+  void for_each(const Visit& visit) const override {
+    for_each_frame(
+        [&](int f, std::span<const float> x, double y, const cv::Mat&) { visit(f, x, y); });
+  }
+  void for_each_frame(const FrameVisit& visit) const override {
+    const std::vector<float> x(static_cast<std::size_t>(layout_.dim()), 0.0f);
+    for (std::size_t i = 0; i < frames_.size(); ++i)
+      visit(0, x, 0.1 * static_cast<double>(i % 5) - 0.2, frames_[i]);
+  }
+
+ private:
+  FeatureLayout layout_;
+  std::vector<cv::Mat> frames_;
+};
+
+std::shared_ptr<const Policy> default_network(int width, int height) {
+  register_deep_learning();
+  const auto frames = bench::shifted_frames(width, height, 20);
+  const std::string path = (std::filesystem::temp_directory_path() /
+                            ("forestpilot_deep_bench_" + std::to_string(::getpid()) + ".pt"))
+                               .string();
+  CnnOptions o;
+  o.epochs = 1;
+  o.threads = 1;
+  CnnLearner(o).fit(BenchFrames(frames), path);
+  auto policy = load_policy(path);
+  std::filesystem::remove(path);
+  return policy;
+}
+
+void BM_CnnControlStep(benchmark::State& state) {
+  cv::setNumThreads(1);
+  const int width = static_cast<int>(state.range(0)), height = static_cast<int>(state.range(1));
+  const auto policy = default_network(width, height);
+  FeatureExtractor extractor;
+  SpineFeatures spine(extractor);
+  const auto f = bench::shifted_frames(width, height, 4);
+  Observation obs;
+  std::int64_t i = 0;
+  double command = 0.0;
+  for (auto _ : state) {
+    obs.frame = f[static_cast<std::size_t>(i % 4)];
+    obs.time_s = 0.1 * static_cast<double>(i);
+    obs.imu.lateral_velocity_mps = 0.01 * static_cast<double>(i % 50);
+    spine.compute(obs, command, policy->uses_visual_features());
+    command = policy->predict({.frame = obs.frame, .features = spine.features()});
+    benchmark::DoNotOptimize(command);
+    ++i;
+  }
+}
+BENCHMARK(BM_CnnControlStep)->Args({640, 360})->Unit(benchmark::kMicrosecond);
+
+// The network's gradient saliency of one frame (the report's figure), for scale.
+void BM_CnnSaliency(benchmark::State& state) {
+  const auto policy = default_network(640, 360);
+  const auto f = bench::shifted_frames(640, 360, 1);
+  const std::vector<float> x(static_cast<std::size_t>(policy->info().layout.dim()), 0.0f);
+  for (auto _ : state)
+    benchmark::DoNotOptimize(policy->frame_saliency()->saliency({.frame = f[0], .features = x}));
+}
+BENCHMARK(BM_CnnSaliency)->Unit(benchmark::kMicrosecond);
+
+}  // namespace
+
+BENCHMARK_MAIN();
