@@ -521,7 +521,25 @@ py::dict summary_dict(const std::string& out, const TrainingSummary& s) {
 
 py::dict train(const std::vector<std::string>& recordings, const std::string& out,
                std::optional<double> lambda, const std::string& label_source,
-               const std::vector<int>& iterations) {
+               const std::vector<int>& iterations, const std::string& learner,
+               const py::object& learner_options) {
+  if (learner != "ridge") {  // any other learner through its registry, as `forestpilot train`
+    if (lambda) throw py::value_error("lambda_ is ridge's; pass learner_options for " + learner);
+    const nlohmann::json options = nlohmann::json::parse(
+        py::module_::import("json").attr("dumps")(learner_options).cast<std::string>());
+    const std::unique_ptr<Learner> l = make_learner(learner, options);
+    SampleFilter filter;
+    filter.iterations = iterations;
+    filter.label_source = label_source;
+    FitSummary s;
+    {
+      py::gil_scoped_release release;
+      s = l->fit(RecordingDataset(recordings, filter), out);
+    }
+    return py::dict("path"_a = out, "samples"_a = s.samples, "learner"_a = s.learner,
+                    "heldout_mse"_a = s.heldout_mse, "train_mse"_a = s.train_mse,
+                    "summary"_a = s.brief);
+  }
   TrainerOptions options;
   options.lambda = lambda;
   if (const Validity v = options.is_valid(); !v) throw Error("train: " + v.message());
@@ -674,9 +692,11 @@ PYBIND11_MODULE(_forestpilot, m) {
       "load_policy", [](const std::string& path) { return PyPolicy(load_policy(path)); }, "path"_a);
 
   m.def("train", &train, "recordings"_a, "out"_a, "lambda_"_a = py::none(),
-        "label_source"_a = "expert", "iterations"_a = std::vector<int>{},
-        "Grouped ridge regression on the labelled frames of recordings (as `forestpilot train`); "
-        "writes the policy file `out`; lambda_=None chooses it on held-out flights");
+        "label_source"_a = "expert", "iterations"_a = std::vector<int>{}, "learner"_a = "ridge",
+        "learner_options"_a = py::dict(),
+        "Trains on the labelled frames of recordings (as `forestpilot train`) and writes the "
+        "policy file `out`: grouped ridge regression (lambda_=None chooses it on held-out "
+        "flights), or learner='boosted' or 'cnn' with learner_options as a dict");
 
   m.def("fit", &fit, "features"_a, "labels"_a, "flights"_a, "out"_a,
         "layout"_a = FeatureLayout::paper(), "lambda_"_a = py::none(), "camera"_a = py::none(),

@@ -164,6 +164,13 @@ def test_a_cnn_policy_is_torchscript_that_torch_loads_and_predicts_the_same_comm
     options = {"epochs": 2, "width": 48, "height": 27, "channels": 8, "threads": 1}
     cli("train", "--data", work / "expert.db", "--out", path, "--learner", "cnn",
         "--learner-options", json.dumps(options), "--quiet")
+    # the module trains the same file, byte for byte (torch names the archive's folder after the
+    # file, so the same name in another directory)
+    (tmp_path / "py").mkdir()
+    summary = fp.train([str(work / "expert.db")], str(tmp_path / "py" / "cnn.pt"), learner="cnn",
+                       learner_options=options)
+    assert summary["learner"] == "cnn" and summary["samples"] > 100
+    assert (tmp_path / "py" / "cnn.pt").read_bytes() == path.read_bytes()
     policy = fp.load_policy(str(path))
     assert policy.format == "forestpilot-cnn" and policy.sees_frame
     assert policy.camera["width"] == 320
