@@ -8,6 +8,7 @@
 #include <set>
 #include <string>
 
+#include "forestpilot/core/camera.hpp"
 #include "forestpilot/core/error.hpp"
 
 namespace forestpilot::sim {
@@ -280,6 +281,84 @@ TEST(WorldFile, ShippedExampleWorldsLoad) {
     EXPECT_NO_THROW(World::from_yaml_file(path, 1)) << path;
   }
   EXPECT_THROW(World::from_yaml_file("/nonexistent/world.yaml", 1), Error);
+}
+
+// The unseen forests (docs/worlds.md): a policy trained in dense flies them unchanged (dense's
+// camera, flight, control and vehicle), and each differs from dense in its stated way.
+TEST(WorldFile, UnseenForestsKeepDenseCameraAndFlightAndDifferInTheirWay) {
+  const auto load = [](const char* name) {
+    return World::from_yaml_file(std::string(FORESTPILOT_SOURCE_DIR) + "/worlds/" + name, 1);
+  };
+  const World dense = World::from_preset("dense", 1);
+  const WorldParams& d = dense.params();
+  const auto trees = [](const WorldParams& p, bool thin) {
+    double sum = 0.0;
+    for (const auto& q : p.populations)
+      if (q.kind == ObstacleKind::tree && (q.radius_max_m < kThinTreeRadius_m) == thin)
+        sum += q.density_per_m2;
+    return sum;
+  };
+  const auto density = [](const WorldParams& p, ObstacleKind kind) {
+    double sum = 0.0;
+    for (const auto& q : p.populations)
+      if (q.kind == kind) sum += q.density_per_m2;
+    return sum;
+  };
+  const World birches = load("unseen-birches.yaml");
+  const World old_growth = load("unseen-old-growth.yaml");
+  const World noisy = load("unseen-noisy-camera.yaml");
+  for (const World* w : {&birches, &old_growth, &noisy}) {
+    const WorldParams& p = w->params();
+    SCOPED_TRACE(p.name);
+    EXPECT_EQ(p.camera.width, d.camera.width);
+    EXPECT_EQ(p.camera.height, d.camera.height);
+    EXPECT_DOUBLE_EQ(p.camera.hfov_deg, d.camera.hfov_deg);
+    EXPECT_DOUBLE_EQ(p.camera.rate_hz, d.camera.rate_hz);
+    EXPECT_EQ(p.camera.views, d.camera.views);
+    EXPECT_TRUE(same_camera(p.camera.spec(), d.camera.spec()));
+    EXPECT_DOUBLE_EQ(p.vehicle.forward_speed_mps, d.vehicle.forward_speed_mps);
+    EXPECT_DOUBLE_EQ(p.vehicle.altitude_m, d.vehicle.altitude_m);
+    EXPECT_DOUBLE_EQ(p.vehicle.max_lateral_speed_mps, d.vehicle.max_lateral_speed_mps);
+    EXPECT_DOUBLE_EQ(p.vehicle.max_lateral_accel_mps2, d.vehicle.max_lateral_accel_mps2);
+    EXPECT_DOUBLE_EQ(p.vehicle.latency_s, d.vehicle.latency_s);
+    EXPECT_DOUBLE_EQ(p.vehicle.body_radius_m, d.vehicle.body_radius_m);
+    EXPECT_DOUBLE_EQ(p.control_rate_hz, d.control_rate_hz);
+    EXPECT_FALSE(p.arena);
+  }
+  // birches: many thin trunks of 0.02-0.06 m, fewer large trees, park colours, bright, open
+  const WorldParams& b = birches.params();
+  for (const auto& q : b.populations)
+    if (q.kind == ObstacleKind::tree && q.radius_max_m < kThinTreeRadius_m) {
+      EXPECT_DOUBLE_EQ(q.radius_min_m, 0.02);
+      EXPECT_DOUBLE_EQ(q.radius_max_m, 0.06);
+    }
+  EXPECT_GT(trees(b, true), 2.0 * trees(d, true));
+  EXPECT_LT(trees(b, false), 0.5 * trees(d, false));
+  EXPECT_FLOAT_EQ(b.appearance.ground_a[1], make_appearance("park", 1).ground_a[1]);
+  EXPECT_GT(b.appearance.ambient, 0.55);  // dense: 0.35-0.55
+  EXPECT_LT(b.appearance.canopy_coverage, 0.55);
+  // old growth: fewer, thick (0.3-0.6 m) trunks, more branches and leaves, dark, hazy, closed
+  const WorldParams& o = old_growth.params();
+  for (const auto& q : o.populations)
+    if (q.kind == ObstacleKind::tree && q.radius_max_m >= kThinTreeRadius_m) {
+      EXPECT_DOUBLE_EQ(q.radius_min_m, 0.3);
+      EXPECT_DOUBLE_EQ(q.radius_max_m, 0.6);
+    }
+  EXPECT_LT(trees(o, false), 0.5 * trees(d, false));
+  EXPECT_GT(density(o, ObstacleKind::branch), density(d, ObstacleKind::branch));
+  EXPECT_GT(density(o, ObstacleKind::foliage), density(d, ObstacleKind::foliage));
+  EXPECT_LT(o.appearance.ambient, 0.35);
+  EXPECT_LT(o.appearance.haze_distance_m, 28.0);  // dense: 28-45 m
+  EXPECT_GT(o.appearance.canopy_coverage, 0.85);
+  // noisy camera: dense's mix on other tiles, park colours, strong noise and JPEG artifacts
+  const WorldParams& n = noisy.params();
+  EXPECT_DOUBLE_EQ(n.camera.noise_stddev, 8.0);
+  EXPECT_DOUBLE_EQ(d.camera.noise_stddev, 2.5);
+  EXPECT_EQ(n.camera.jpeg_quality, 40);
+  EXPECT_EQ(d.camera.jpeg_quality, 0);
+  EXPECT_NE(n.tile_size_m, d.tile_size_m);
+  EXPECT_NEAR(trees(n, false) + trees(n, true), trees(d, false) + trees(d, true), 0.01);
+  EXPECT_FLOAT_EQ(n.appearance.ground_a[1], make_appearance("park", 1).ground_a[1]);
 }
 
 }  // namespace
