@@ -29,7 +29,7 @@ const BeyondArm& arm_named(const std::vector<BeyondArm>& arms, const std::string
 
 TEST(Beyond, EachArmChangesOneThingAgainstThePaper) {
   const auto arms = beyond_arms(15, 7);
-  ASSERT_EQ(arms.size(), 6u);
+  ASSERT_EQ(arms.size(), 7u);
   const BeyondArm& paper = arms.front();
   EXPECT_EQ(paper.name, "paper");
   EXPECT_TRUE(paper.flags.empty());
@@ -57,6 +57,12 @@ TEST(Beyond, EachArmChangesOneThingAgainstThePaper) {
   EXPECT_EQ(arm_named(arms, "boosted").learner, "boosted");
   EXPECT_EQ(arm_named(arms, "boosted").features.layout(), paper.features.layout());
   EXPECT_TRUE(arm_named(arms, "latency").features.layout().has_group("ahead_drift_0.1s"));
+  // the network on pixels: the paper's layout (its flight features), not part of the combination
+  const BeyondArm& cnn = arm_named(arms, "cnn");
+  EXPECT_EQ(cnn.learner, "cnn");
+  EXPECT_EQ(cnn.flags, "--learner cnn");
+  EXPECT_EQ(cnn.features.layout(), paper.features.layout());
+  EXPECT_FALSE(cnn.combinable);
   for (const auto& a : arms)
     EXPECT_TRUE(a.features.is_valid()) << a.name << ": " << a.features.is_valid().message();
 }

@@ -96,8 +96,8 @@ class CnnPolicy : public Policy, public FrameSaliency {
 
   const PolicyInfo& info() const override { return info_; }
   // clamp(network(frame, flight features)); throws forestpilot::Error on an empty frame. Runs on
-  // the calling thread alone (torch's intra-op threads set to 1 there), so the command does not
-  // depend on how many rollouts fly at once.
+  // the calling thread alone: the first command (or load) on a thread sets torch's intra-op threads
+  // of that thread to 1, so the command does not depend on how many rollouts fly at once.
   double predict(const PolicyInput& input) const override;
   bool uses_visual_features() const override { return false; }
   bool sees_frame() const override { return true; }

@@ -1,5 +1,3 @@
-#include <ATen/Parallel.h>
-#include <torch/csrc/jit/runtime/graph_executor.h>
 #include <torch/optim/adam.h>
 #include <torch/script.h>
 
@@ -465,9 +463,6 @@ FitSummary CnnLearner::fit(const Dataset& data, const std::string& policy_path,
 void register_deep_learning() {
   static std::once_flag once;
   std::call_once(once, [] {
-    // a control step's network runs on its own thread, one core (CnnPolicy::predict)
-    at::set_num_threads(1);
-    torch::jit::setGraphExecutorOptimize(false);  // the same arithmetic on every call
     deep::register_cnn_format();
     register_learner("cnn", [](const nlohmann::json& options) -> std::unique_ptr<Learner> {
       return std::make_unique<CnnLearner>(CnnOptions::from_json(options));

@@ -1,6 +1,7 @@
 #include "forestpilot/deep/network.hpp"
 
 #include <ATen/Parallel.h>
+#include <torch/csrc/jit/runtime/graph_executor.h>
 
 #include <algorithm>
 #include <cmath>
@@ -74,38 +75,9 @@ int positive_int(const nlohmann::json& j, const char* key, const std::string& pa
   return j.at(key).get<int>();
 }
 
-}  // namespace
-
-void NetworkSpec::read_flight_groups(const FeatureLayout& layout,
-                                     const std::vector<std::string>& groups) {
-  flight_groups = groups;
-  flight_offsets.clear();
-  for (const auto& name : groups) {
-    const int g = layout.find_group(name);
-    if (g < 0 || layout.groups()[static_cast<std::size_t>(g)].per_window)
-      throw Error("the network reads the flight group '" + name + "', which the feature layout '" +
-                  layout.describe() +
-                  "' lacks; train with it or with {\"flight_features\": false}");
-    const int at = layout.offset(g), size = layout.group_total(g);
-    for (int i = 0; i < size; ++i) flight_offsets.push_back(at + i);
-  }
-}
-
-nlohmann::json NetworkSpec::input_json() const {
-  return {{"width", width},
-          {"height", height},
-          {"channels", channels},
-          {"resize", "area"},
-          {"pixels", channels == 1 ? "grey 0-255" : "BGR 0-255"},
-          {"flight_groups", flight_groups}};
-}
-
-nlohmann::json NetworkSpec::architecture_json() const {
-  return {{"name", kArchitecture}, {"base", base}, {"hidden", hidden}};
-}
-
-NetworkSpec NetworkSpec::from_header(const nlohmann::json& header, const FeatureLayout& layout,
-                                     const std::string& path) {
+// The spec a header states (NetworkSpec::from_header without its catch of JSON errors).
+NetworkSpec spec_of_header(const nlohmann::json& header, const FeatureLayout& layout,
+                           const std::string& path) {
   if (!header.contains("input") || !header.at("input").is_object() ||
       !header.contains("architecture") || !header.at("architecture").is_object())
     throw Error(path + ": the header lacks \"input\" or \"architecture\"; train it again");
@@ -138,6 +110,46 @@ NetworkSpec NetworkSpec::from_header(const nlohmann::json& header, const Feature
     throw Error(path + ": " + e.what());
   }
   return s;
+}
+
+}  // namespace
+
+void NetworkSpec::read_flight_groups(const FeatureLayout& layout,
+                                     const std::vector<std::string>& groups) {
+  flight_groups = groups;
+  flight_offsets.clear();
+  for (const auto& name : groups) {
+    const int g = layout.find_group(name);
+    if (g < 0 || layout.groups()[static_cast<std::size_t>(g)].per_window)
+      throw Error("the network reads the flight group '" + name + "', which the feature layout '" +
+                  layout.describe() +
+                  "' lacks; train with it or with {\"flight_features\": false}");
+    const int at = layout.offset(g), size = layout.group_total(g);
+    for (int i = 0; i < size; ++i) flight_offsets.push_back(at + i);
+  }
+}
+
+nlohmann::json NetworkSpec::input_json() const {
+  return {{"width", width},
+          {"height", height},
+          {"channels", channels},
+          {"resize", "area"},
+          {"pixels", channels == 1 ? "grey 0-255" : "BGR 0-255"},
+          {"flight_groups", flight_groups}};
+}
+
+nlohmann::json NetworkSpec::architecture_json() const {
+  return {{"name", kArchitecture}, {"base", base}, {"hidden", hidden}};
+}
+
+NetworkSpec NetworkSpec::from_header(const nlohmann::json& header, const FeatureLayout& layout,
+                                     const std::string& path) {
+  try {
+    return spec_of_header(header, layout, path);
+  } catch (const nlohmann::json::exception& e) {
+    throw Error(path + ": malformed input or architecture in the header (" + e.what() +
+                "); train the policy again");
+  }
 }
 
 void resize_for_network(const cv::Mat& bgr, const NetworkSpec& spec, cv::Mat& out) {
@@ -230,6 +242,9 @@ std::string digest_of(const torch::jit::Module& module) {
 
 torch::Tensor run_network(torch::jit::Module& module, const torch::Tensor& image,
                           const torch::Tensor& flight) {
+  // TorchScript's graph optimizer off on this thread for this call (the setting is per thread):
+  // the same arithmetic on every call and every thread, and the caller's own setting untouched
+  const torch::jit::GraphOptimizerEnabledGuard plain(false);
   return module.forward({image, flight}).toTensor();
 }
 
