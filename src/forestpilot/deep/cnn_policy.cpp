@@ -141,13 +141,7 @@ CnnInput CnnPolicy::network_input(const PolicyInput& input) const {
   in.height = s.height;
   in.width = s.width;
   in.image.resize(static_cast<std::size_t>(s.channels) * s.height * s.width);
-  const std::size_t plane = static_cast<std::size_t>(s.height) * s.width;
-  for (int y = 0; y < s.height; ++y) {
-    const unsigned char* row = small.ptr<unsigned char>(y);
-    for (int x = 0; x < s.width; ++x)
-      for (int k = 0; k < s.channels; ++k)
-        in.image[k * plane + static_cast<std::size_t>(y) * s.width + x] = row[x * s.channels + k];
-  }
+  deep::to_chw(small, s.channels, in.image.data());
   in.flight.resize(static_cast<std::size_t>(s.flight_inputs()));
   deep::flight_inputs(s, input.features, in.flight.data());
   return in;

@@ -252,20 +252,24 @@ torch::Tensor image_tensor(const std::vector<cv::Mat>& images, int channels) {
   const int n = static_cast<int>(images.size());
   const int h = images.front().rows, w = images.front().cols;
   torch::Tensor t = torch::empty({n, channels, h, w}, torch::kFloat32);
-  float* out = t.data_ptr<float>();
-  const std::size_t plane = static_cast<std::size_t>(h) * static_cast<std::size_t>(w);
-  for (int i = 0; i < n; ++i) {
-    const cv::Mat& im = images[static_cast<std::size_t>(i)];
-    float* dst = out + static_cast<std::size_t>(i) * plane * static_cast<std::size_t>(channels);
-    for (int y = 0; y < h; ++y) {
-      const unsigned char* row = im.ptr<unsigned char>(y);
-      for (int x = 0; x < w; ++x)
-        for (int k = 0; k < channels; ++k)
-          dst[static_cast<std::size_t>(k) * plane + static_cast<std::size_t>(y * w + x)] =
-              static_cast<float>(row[x * channels + k]);
-    }
-  }
+  const std::size_t size = static_cast<std::size_t>(h) * static_cast<std::size_t>(w) *
+                           static_cast<std::size_t>(channels);
+  for (int i = 0; i < n; ++i)
+    to_chw(images[static_cast<std::size_t>(i)], channels,
+           t.data_ptr<float>() + static_cast<std::size_t>(i) * size);
   return t;
+}
+
+void to_chw(const cv::Mat& image, int channels, float* out) {
+  const int h = image.rows, w = image.cols;
+  const std::size_t plane = static_cast<std::size_t>(h) * static_cast<std::size_t>(w);
+  for (int y = 0; y < h; ++y) {
+    const unsigned char* row = image.ptr<unsigned char>(y);
+    for (int x = 0; x < w; ++x)
+      for (int k = 0; k < channels; ++k)
+        out[static_cast<std::size_t>(k) * plane + static_cast<std::size_t>(y * w + x)] =
+            static_cast<float>(row[x * channels + k]);
+  }
 }
 
 TorchThreads::TorchThreads(int threads) : previous_(at::get_num_threads()) {

@@ -68,7 +68,10 @@ std::string digest_of(const torch::jit::Module& module);
 torch::Tensor run_network(torch::jit::Module& module, const torch::Tensor& image,
                           const torch::Tensor& flight);
 
-// A batch's image tensor from 8-bit H x W x C images (HWC to CHW).
+// One 8-bit H x W x C image as the network's C x H x W floats (0-255), into `out`.
+void to_chw(const cv::Mat& image, int channels, float* out);
+
+// A batch's image tensor from 8-bit H x W x C images (to_chw each).
 torch::Tensor image_tensor(const std::vector<cv::Mat>& images, int channels);
 
 // Registers the policy format "forestpilot-cnn" and its archive with load_policy()
