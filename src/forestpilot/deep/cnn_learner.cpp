@@ -293,65 +293,51 @@ void save_network(torch::jit::Module& net, const nlohmann::json& header, const s
 
 CnnOptions CnnOptions::from_json(const nlohmann::json& j) {
   CnnOptions o;
-  if (!j.is_object()) throw Error("learner cnn: options must be a JSON object");
-  auto number = [&](const std::string& key, const nlohmann::json& v, double lo, double hi) {
-    if (!v.is_number() || !(v.get<double>() >= lo && v.get<double>() <= hi))
-      throw Error("learner cnn: option " + key + " must be a number in [" + number_text(lo) + ", " +
-                  number_text(hi) + "] (got " + v.dump() + ")");
-    return v.get<double>();
-  };
-  auto integer = [&](const std::string& key, const nlohmann::json& v, int lo, int hi) {
-    const double x = number(key, v, lo, hi);
-    if (x != std::floor(x)) throw Error("learner cnn: option " + key + " must be an integer");
-    return static_cast<int>(x);
-  };
-  auto boolean = [&](const std::string& key, const nlohmann::json& v) {
-    if (!v.is_boolean()) throw Error("learner cnn: option " + key + " must be true or false");
-    return v.get<bool>();
-  };
-  for (const auto& [key, v] : j.items()) {
+  const char* known =
+      "width, height, colour, channels, flight_features, epochs, patience, batch, learning_rate, "
+      "weight_decay, mirror, brightness, contrast, blur, jpeg, seed, threads, heldout_fraction";
+  read_learner_options("cnn", j, known, [&](const LearnerOption& v) {
+    const std::string& key = v.key();
     if (key == "width")
-      o.width = integer(key, v, 16, 1024);
+      o.width = v.integer(16, 1024);
     else if (key == "height")
-      o.height = integer(key, v, 16, 1024);
+      o.height = v.integer(16, 1024);
     else if (key == "colour")
-      o.colour = boolean(key, v);
+      o.colour = v.boolean();
     else if (key == "channels")
-      o.channels = integer(key, v, 1, 256);
+      o.channels = v.integer(1, 256);
     else if (key == "flight_features")
-      o.flight_features = boolean(key, v);
+      o.flight_features = v.boolean();
     else if (key == "epochs")
-      o.epochs = integer(key, v, 1, 10000);
+      o.epochs = v.integer(1, 10000);
     else if (key == "patience")
-      o.patience = integer(key, v, 0, 10000);
+      o.patience = v.integer(0, 10000);
     else if (key == "batch")
-      o.batch = integer(key, v, 1, 65536);
+      o.batch = v.integer(1, 65536);
     else if (key == "learning_rate")
-      o.learning_rate = number(key, v, 1e-7, 1.0);
+      o.learning_rate = v.number(1e-7, 1.0);
     else if (key == "weight_decay")
-      o.weight_decay = number(key, v, 0.0, 1.0);
+      o.weight_decay = v.number(0.0, 1.0);
     else if (key == "mirror")
-      o.mirror = number(key, v, 0.0, 1.0);
+      o.mirror = v.number(0.0, 1.0);
     else if (key == "brightness")
-      o.brightness = number(key, v, 0.0, 1.0);
+      o.brightness = v.number(0.0, 1.0);
     else if (key == "contrast")
-      o.contrast = number(key, v, 0.0, 1.0);
+      o.contrast = v.number(0.0, 1.0);
     else if (key == "blur")
-      o.blur = number(key, v, 0.0, 1.0);
+      o.blur = v.number(0.0, 1.0);
     else if (key == "jpeg")
-      o.jpeg = number(key, v, 0.0, 1.0);
+      o.jpeg = v.number(0.0, 1.0);
     else if (key == "seed")
-      o.seed = static_cast<std::uint64_t>(integer(key, v, 0, 1 << 30));
+      o.seed = static_cast<std::uint64_t>(v.integer(0, 1 << 30));
     else if (key == "threads")
-      o.threads = integer(key, v, 1, 256);
+      o.threads = v.integer(1, 256);
     else if (key == "heldout_fraction")
-      o.heldout_fraction = number(key, v, 0.01, 0.5);
+      o.heldout_fraction = v.number(0.01, 0.5);
     else
-      throw Error("learner cnn: unknown option '" + key +
-                  "' (it takes: width, height, colour, channels, flight_features, epochs, "
-                  "patience, batch, learning_rate, weight_decay, mirror, brightness, contrast, "
-                  "blur, jpeg, seed, threads, heldout_fraction)");
-  }
+      return false;
+    return true;
+  });
   return o;
 }
 

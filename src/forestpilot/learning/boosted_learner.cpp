@@ -250,48 +250,39 @@ std::vector<RegressionTree> trees_from_xgboost_json(std::string_view model) {
 
 BoostedOptions BoostedOptions::from_json(const nlohmann::json& j) {
   BoostedOptions o;
-  if (!j.is_object()) throw Error("learner boosted: options must be a JSON object");
-  auto number = [&](const std::string& key, const nlohmann::json& v, double lo, double hi) {
-    if (!v.is_number() || !(v.get<double>() >= lo && v.get<double>() <= hi))
-      throw Error("learner boosted: option " + key + " must be a number in [" + shortest(lo) +
-                  ", " + shortest(hi) + "] (got " + v.dump() + ")");
-    return v.get<double>();
-  };
-  auto integer = [&](const std::string& key, const nlohmann::json& v, int lo, int hi) {
-    const double x = number(key, v, lo, hi);
-    if (x != std::floor(x)) throw Error("learner boosted: option " + key + " must be an integer");
-    return static_cast<int>(x);
-  };
-  for (const auto& [key, v] : j.items()) {
+  const char* known =
+      "rounds, depth, eta, subsample, colsample, min_child_weight, l2, max_bin, seed, patience, "
+      "threads, heldout_fraction";
+  read_learner_options("boosted", j, known, [&](const LearnerOption& v) {
+    const std::string& key = v.key();
     if (key == "rounds")
-      o.rounds = integer(key, v, 1, 100000);
+      o.rounds = v.integer(1, 100000);
     else if (key == "depth")
-      o.depth = integer(key, v, 1, 16);
+      o.depth = v.integer(1, 16);
     else if (key == "eta")
-      o.eta = number(key, v, 1e-6, 1.0);
+      o.eta = v.number(1e-6, 1.0);
     else if (key == "subsample")
-      o.subsample = number(key, v, 1e-3, 1.0);
+      o.subsample = v.number(1e-3, 1.0);
     else if (key == "colsample")
-      o.colsample = number(key, v, 1e-3, 1.0);
+      o.colsample = v.number(1e-3, 1.0);
     else if (key == "min_child_weight")
-      o.min_child_weight = number(key, v, 0.0, 1e9);
+      o.min_child_weight = v.number(0.0, 1e9);
     else if (key == "l2")
-      o.l2 = number(key, v, 0.0, 1e9);
+      o.l2 = v.number(0.0, 1e9);
     else if (key == "max_bin")
-      o.max_bin = integer(key, v, 2, 65536);
+      o.max_bin = v.integer(2, 65536);
     else if (key == "seed")
-      o.seed = static_cast<std::uint64_t>(integer(key, v, 0, 1 << 30));
+      o.seed = static_cast<std::uint64_t>(v.integer(0, 1 << 30));
     else if (key == "patience")
-      o.patience = integer(key, v, 0, 100000);
+      o.patience = v.integer(0, 100000);
     else if (key == "threads")
-      o.threads = integer(key, v, 1, 256);
+      o.threads = v.integer(1, 256);
     else if (key == "heldout_fraction")
-      o.heldout_fraction = number(key, v, 0.01, 0.5);
+      o.heldout_fraction = v.number(0.01, 0.5);
     else
-      throw Error("learner boosted: unknown option '" + key +
-                  "' (it takes: rounds, depth, eta, subsample, colsample, min_child_weight, l2, "
-                  "max_bin, seed, patience, threads, heldout_fraction)");
-  }
+      return false;
+    return true;
+  });
   return o;
 }
 

@@ -1,6 +1,8 @@
 #include "forestpilot/learning/learner.hpp"
 
 #include <cmath>
+#include <cstdio>
+#include <limits>
 #include <map>
 #include <mutex>
 
@@ -134,15 +136,18 @@ namespace {
 
 std::unique_ptr<Learner> make_ridge(const nlohmann::json& options) {
   TrainerOptions o;
-  for (const auto& [key, value] : options.items()) {
-    if (key != "lambda")
-      throw Error("learner ridge: unknown option '" + key + "' (it takes: lambda)");
-    if (value.is_null()) continue;
-    if (!value.is_number() || !(value.get<double>() >= 0))
-      throw Error("learner ridge: option lambda must be a number >= 0 (got " + value.dump() + ")");
-    o.lambda = value.get<double>();
-  }
+  read_learner_options("ridge", options, "lambda", [&](const LearnerOption& v) {
+    if (v.key() != "lambda") return false;
+    if (!v.value().is_null()) o.lambda = v.number(0.0, std::numeric_limits<double>::max());
+    return true;
+  });
   return std::make_unique<RidgeLearner>(o);
+}
+
+std::string option_number_text(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.6g", v);
+  return buf;
 }
 
 struct LearnerRegistry {
@@ -160,6 +165,64 @@ LearnerRegistry& learners() {
 }
 
 }  // namespace
+
+double LearnerOption::number(double lo, double hi) const {
+  if (!value_.is_number() || !(value_.get<double>() >= lo && value_.get<double>() <= hi)) {
+    std::string message = "learner ";
+    message.append(learner_).append(": option ").append(key_).append(" must be a number ");
+    if (hi == std::numeric_limits<double>::max())
+      message.append(">= ").append(option_number_text(lo));
+    else
+      message.append("in [")
+          .append(option_number_text(lo))
+          .append(", ")
+          .append(option_number_text(hi))
+          .append("]");
+    throw Error(message.append(" (got ").append(value_.dump()).append(")"));
+  }
+  return value_.get<double>();
+}
+
+int LearnerOption::integer(int lo, int hi) const {
+  const double x = number(lo, hi);
+  if (x != std::floor(x))
+    throw Error(std::string("learner ")
+                    .append(learner_)
+                    .append(": option ")
+                    .append(key_)
+                    .append(" must be an integer (got ")
+                    .append(value_.dump())
+                    .append(")"));
+  return static_cast<int>(x);
+}
+
+bool LearnerOption::boolean() const {
+  if (!value_.is_boolean())
+    throw Error(std::string("learner ")
+                    .append(learner_)
+                    .append(": option ")
+                    .append(key_)
+                    .append(" must be true or false (got ")
+                    .append(value_.dump())
+                    .append(")"));
+  return value_.get<bool>();
+}
+
+void read_learner_options(std::string_view learner, const nlohmann::json& options,
+                          std::string_view known,
+                          const std::function<bool(const LearnerOption&)>& read) {
+  if (!options.is_object())
+    throw Error(std::string("learner ").append(learner).append(": options must be a JSON object"));
+  for (const auto& [key, value] : options.items())
+    if (!read(LearnerOption(learner, key, value)))
+      throw Error(std::string("learner ")
+                      .append(learner)
+                      .append(": unknown option '")
+                      .append(key)
+                      .append("' (it takes: ")
+                      .append(known)
+                      .append(")"));
+}
 
 void register_learner(const std::string& name, LearnerMaker maker) {
   LearnerRegistry& r = learners();

@@ -19,6 +19,7 @@
 #include <optional>
 #include <span>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "forestpilot/core/camera.hpp"
@@ -117,6 +118,31 @@ class RidgeLearner : public Learner {
  private:
   TrainerOptions options_;
 };
+
+// One entry of a learner's options (--learner-options), read with its type and range checked:
+// each error names the learner, the option, what it takes and what it got.
+class LearnerOption {
+ public:
+  LearnerOption(std::string_view learner, const std::string& key, const nlohmann::json& value)
+      : learner_(learner), key_(key), value_(value) {}
+  const std::string& key() const { return key_; }
+  const nlohmann::json& value() const { return value_; }
+  double number(double lo, double hi) const;  // in [lo, hi]
+  int integer(int lo, int hi) const;          // a whole number in [lo, hi]
+  bool boolean() const;
+
+ private:
+  std::string_view learner_;
+  const std::string& key_;
+  const nlohmann::json& value_;
+};
+
+// Reads a learner's options object: `read` takes each entry and returns false for a key it does
+// not know, which is then an Error listing `known` (e.g. "rounds, depth, eta"). Options that are
+// not a JSON object are an Error too.
+void read_learner_options(std::string_view learner, const nlohmann::json& options,
+                          std::string_view known,
+                          const std::function<bool(const LearnerOption&)>& read);
 
 // Learners by name with their options as JSON, for the command line: "ridge" ({"lambda":
 // number}, optional) from the start; a new learner registers its maker (thread-safe). The maker
