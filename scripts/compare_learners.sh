@@ -1,0 +1,71 @@
+#!/usr/bin/env bash
+# A learner trained by DAgger in dense and flown in dense and in the three forests that no training
+# flight saw (docs/learners.md#measured). For each DAgger seed S: `dagger --world dense --seed S`
+# with the learner and the budget; then the policy DAgger returns flies, without takeover, 20
+# unseen lines of 100 m (lines S+10 to S+29 of world seed S) in dense and in each of
+# worlds/unseen-*.yaml; last, each forest's distance per failure pooled over the seeds.
+#
+# Usage: scripts/compare_learners.sh [--learner ridge|boosted|cnn] [--budget paper|larger]
+#                                    [--threads N] [--out DIR] SEED...
+#   --budget paper   3 iterations of 400 m in 4 flights, the default expert (the paper's protocol)
+#   --budget larger  4 iterations of 800 m in 4 flights, the expert on the current view only
+#                    (--expert-memory 0: what it knows is what the frame shows)
+#   --threads        rollouts in parallel and the CNN's torch threads (default 1: the CNN's file
+#                    depends on its thread count, and the docs' numbers were made with 1)
+# Writes OUT/LEARNER-BUDGET-S/ (the DAgger run) and OUT/LEARNER-BUDGET-S.WORLD.json (each test);
+# prints one line per test and the pooled lines. Default OUT: runs/compare.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+learner=cnn budget=paper threads=1 out=runs/compare seeds=()
+usage() {
+  echo "usage: scripts/compare_learners.sh [--learner ridge|boosted|cnn] [--budget paper|larger]" \
+    "[--threads N] [--out DIR] SEED..." >&2
+  exit 2
+}
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --learner) learner="${2:-}"; shift 2 ;;
+    --budget) budget="${2:-}"; shift 2 ;;
+    --threads) threads="${2:-}"; shift 2 ;;
+    --out) out="${2:-}"; shift 2 ;;
+    [0-9]*) seeds+=("$1"); shift ;;
+    *) usage ;;
+  esac
+done
+[ ${#seeds[@]} -gt 0 ] || usage
+case "$learner" in
+  ridge) train=(--frames none) ;;
+  boosted) train=(--frames none --learner boosted --learner-options '{"max_bin": 64}') ;;
+  cnn) train=(--learner cnn --learner-options "{\"threads\": $threads}") ;;
+  *) echo "compare_learners.sh: unknown learner '$learner' (ridge, boosted or cnn)" >&2; exit 2 ;;
+esac
+case "$budget" in
+  paper) train+=(--iterations 3 --distance-per-iteration 400) ;;
+  larger) train+=(--iterations 4 --distance-per-iteration 800 --expert-memory 0) ;;
+  *) echo "compare_learners.sh: unknown budget '$budget' (paper or larger)" >&2; exit 2 ;;
+esac
+scripts/build.sh --target forestpilot
+F=build/apps/forestpilot
+worlds=(dense worlds/unseen-birches.yaml worlds/unseen-old-growth.yaml worlds/unseen-noisy-camera.yaml)
+mkdir -p "$out"
+for seed in "${seeds[@]}"; do
+  run="$out/$learner-$budget-$seed"
+  rm -rf "$run"
+  $F dagger --world dense --seed "$seed" --threads "$threads" "${train[@]}" --out "$run" 2>&1 |
+    tee "$run.dagger.log" | grep -E "iteration [0-9]+/[0-9]+:|^best policy"
+  policy=$(sed -n 's/^best policy: [^ ]* (\(.*\)), [0-9]* labelled frames.*/\1/p' "$run.dagger.log")
+  [ -n "$policy" ] || { echo "compare_learners.sh: no best policy in $run.dagger.log" >&2; exit 1; }
+  for world in "${worlds[@]}"; do
+    tag=$(basename "$world" .yaml)
+    $F evaluate --world "$world" --world-seed "$seed" --policy "$policy" \
+      --seeds "$((seed + 10))-$((seed + 29))" --distance 100 --threads "$threads" \
+      --out "$run.$tag.json" > "$run.$tag.log"
+    echo "$learner $budget seed $seed $tag: $(grep -A1 '^pilot' "$run.$tag.log" | tail -1)"
+  done
+done
+for world in "${worlds[@]}"; do
+  tag=$(basename "$world" .yaml)
+  files=()
+  for seed in "${seeds[@]}"; do files+=("$out/$learner-$budget-$seed.$tag.json"); done
+  echo "$learner $budget, seeds ${seeds[*]}, $tag: $(scripts/pool_evaluations.py "${files[@]}")"
+done
