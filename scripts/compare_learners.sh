@@ -59,7 +59,7 @@ for seed in "${seeds[@]}"; do
     tag=$(basename "$world" .yaml)
     $F evaluate --world "$world" --world-seed "$seed" --policy "$policy" \
       --seeds "$((seed + 10))-$((seed + 29))" --distance 100 --threads "$threads" \
-      --out "$run.$tag.json" > "$run.$tag.log"
+      --out "$run.$tag.json" > "$run.$tag.log" 2>&1
     echo "$learner $budget seed $seed $tag: $(grep -A1 '^pilot' "$run.$tag.log" | tail -1)"
   done
 done
