@@ -166,45 +166,34 @@ LearnerRegistry& learners() {
 
 }  // namespace
 
+void LearnerOption::reject(std::string_view must) const {
+  throw Error(std::string("learner ")
+                  .append(learner_)
+                  .append(": option ")
+                  .append(key_)
+                  .append(" must be ")
+                  .append(must)
+                  .append(" (got ")
+                  .append(value_.dump())
+                  .append(")"));
+}
+
 double LearnerOption::number(double lo, double hi) const {
-  if (!value_.is_number() || !(value_.get<double>() >= lo && value_.get<double>() <= hi)) {
-    std::string message = "learner ";
-    message.append(learner_).append(": option ").append(key_).append(" must be a number ");
-    if (hi == std::numeric_limits<double>::max())
-      message.append(">= ").append(option_number_text(lo));
-    else
-      message.append("in [")
-          .append(option_number_text(lo))
-          .append(", ")
-          .append(option_number_text(hi))
-          .append("]");
-    throw Error(message.append(" (got ").append(value_.dump()).append(")"));
-  }
+  if (!value_.is_number() || !(value_.get<double>() >= lo && value_.get<double>() <= hi))
+    reject(hi == std::numeric_limits<double>::max()
+               ? "a number >= " + option_number_text(lo)
+               : "a number in [" + option_number_text(lo) + ", " + option_number_text(hi) + "]");
   return value_.get<double>();
 }
 
 int LearnerOption::integer(int lo, int hi) const {
   const double x = number(lo, hi);
-  if (x != std::floor(x))
-    throw Error(std::string("learner ")
-                    .append(learner_)
-                    .append(": option ")
-                    .append(key_)
-                    .append(" must be an integer (got ")
-                    .append(value_.dump())
-                    .append(")"));
+  if (x != std::floor(x)) reject("an integer");
   return static_cast<int>(x);
 }
 
 bool LearnerOption::boolean() const {
-  if (!value_.is_boolean())
-    throw Error(std::string("learner ")
-                    .append(learner_)
-                    .append(": option ")
-                    .append(key_)
-                    .append(" must be true or false (got ")
-                    .append(value_.dump())
-                    .append(")"));
+  if (!value_.is_boolean()) reject("true or false");
   return value_.get<bool>();
 }
 

@@ -132,6 +132,7 @@ class LearnerOption {
   bool boolean() const;
 
  private:
+  [[noreturn]] void reject(std::string_view must) const;  // "learner L: option K must ..."
   std::string_view learner_;
   const std::string& key_;
   const nlohmann::json& value_;
