@@ -2,7 +2,8 @@
 // without the visual groups, which the network does not read), the frame resized to the
 // network's input and the network's command (CnnPolicy::predict). The network is the default
 // architecture at the default input (CnnOptions{}), trained for one epoch on a few frames: its
-// cost does not depend on its weights.
+// cost does not depend on its weights. The third and fourth arguments make it an ensemble
+// (CnnOptions::members) and mirror-averaged (CnnOptions::mirror_average).
 //
 //   build/bench/deep_bench --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 #include <benchmark/benchmark.h>
@@ -49,7 +50,8 @@ class BenchFrames : public Dataset {
   std::vector<cv::Mat> frames_;
 };
 
-std::shared_ptr<const Policy> default_network(int width, int height) {
+std::shared_ptr<const Policy> default_network(int width, int height, int members = 1,
+                                              bool mirror_average = false) {
   register_deep_learning();
   const auto frames = bench::shifted_frames(width, height, 20);
   const std::string path = (std::filesystem::temp_directory_path() /
@@ -58,6 +60,8 @@ std::shared_ptr<const Policy> default_network(int width, int height) {
   CnnOptions o;
   o.epochs = 1;
   o.threads = 1;
+  o.members = members;
+  o.mirror_average = mirror_average;
   CnnLearner(o).fit(BenchFrames(frames), path);
   auto policy = load_policy(path);
   std::filesystem::remove(path);
@@ -67,7 +71,8 @@ std::shared_ptr<const Policy> default_network(int width, int height) {
 void BM_CnnControlStep(benchmark::State& state) {
   cv::setNumThreads(1);
   const int width = static_cast<int>(state.range(0)), height = static_cast<int>(state.range(1));
-  const auto policy = default_network(width, height);
+  const auto policy =
+      default_network(width, height, static_cast<int>(state.range(2)), state.range(3) != 0);
   FeatureExtractor extractor;
   SpineFeatures spine(extractor);
   const auto f = bench::shifted_frames(width, height, 4);
@@ -84,7 +89,12 @@ void BM_CnnControlStep(benchmark::State& state) {
     ++i;
   }
 }
-BENCHMARK(BM_CnnControlStep)->Args({640, 360})->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_CnnControlStep)
+    ->ArgNames({"width", "height", "members", "mirrored"})
+    ->Args({640, 360, 1, 0})
+    ->Args({640, 360, 1, 1})
+    ->Args({640, 360, 3, 1})
+    ->Unit(benchmark::kMicrosecond);
 
 // The network's gradient saliency of one frame (the report's figure), for scale.
 void BM_CnnSaliency(benchmark::State& state) {

@@ -4,6 +4,7 @@
 #include "forestpilot/deep/cnn.hpp"
 
 #include <gtest/gtest.h>
+#include <torch/script.h>
 
 #include <cmath>
 #include <filesystem>
@@ -165,6 +166,47 @@ TEST_F(Cnn, TheSameSeedAndThreadsWriteTheSameFileByteForByte) {
   EXPECT_FALSE(first == testing::read_bytes(b.path("policy.pt")));
 }
 
+TEST_F(Cnn, AnEnsembleAveragesItsMembersEachAlsoOnTheMirroredFrame) {
+  TempDir dir("cnn_ensemble");
+  const TrunkFrames data(4, 20, 3);
+  CnnOptions o = quick();
+  o.epochs = 2;
+  CnnLearner(o).fit(data, dir.path("single.pt"));
+  o.members = 2;
+  o.mirror_average = true;
+  const FitSummary s = CnnLearner(o).fit(data, dir.path("ensemble.pt"));
+  EXPECT_EQ(s.details.at("epochs").size(), 2u);
+
+  torch::jit::Module single = torch::jit::load(dir.path("single.pt"));
+  torch::jit::Module ensemble = torch::jit::load(dir.path("ensemble.pt"));
+  torch::jit::Module m0 = ensemble.attr("m0").toModule(), m1 = ensemble.attr("m1").toModule();
+  torch::NoGradGuard no_grad;
+  const torch::Tensor image = torch::rand({3, 1, o.height, o.width}) * 255.0;
+  const torch::Tensor flight = torch::randn({3, 9});
+  const torch::Tensor image_m = torch::flip(image, {3});
+  auto run = [](torch::jit::Module& m, const torch::Tensor& i, const torch::Tensor& f) {
+    return m.forward({i, f}).toTensor();
+  };
+  // the first member is the single network of the same seed; the second is another
+  EXPECT_TRUE(torch::allclose(run(m0, image, flight), run(single, image, flight)));
+  EXPECT_FALSE(torch::allclose(run(m1, image, flight), run(m0, image, flight), 1e-3, 1e-3));
+  const torch::Tensor mean = (run(m0, image, flight) - run(m0, image_m, -flight) +
+                              run(m1, image, flight) - run(m1, image_m, -flight)) /
+                             4.0;
+  EXPECT_TRUE(torch::allclose(run(ensemble, image, flight), mean, 1e-5, 1e-6));
+
+  // the policy it loads as steers the mirrored frame the other way, by as much
+  const auto policy = load_policy(dir.path("ensemble.pt"));
+  std::vector<float> x(static_cast<std::size_t>(FeatureLayout::paper().dim()), 0.0f);
+  const TrunkFrames unseen(1, 5, 98);
+  for (const auto& f : unseen.samples()) {
+    cv::Mat mirrored;
+    cv::flip(f.frame, mirrored, 1);
+    EXPECT_NEAR(policy->predict({.frame = mirrored, .features = x}),
+                -policy->predict({.frame = f.frame, .features = x}), 1e-5);
+  }
+}
+
 TEST_F(Cnn, SaliencyIsStrongestAroundTheTrunk) {
   TempDir dir("cnn_saliency");
   const TrunkFrames data(10, 40, 3);
@@ -240,6 +282,9 @@ TEST_F(Cnn, OptionsAreCheckedByName) {
   EXPECT_NE(message({{"epochs", 0}}).find("epochs must be a number in [1"), std::string::npos);
   EXPECT_NE(message({{"colour", 1}}).find("colour must be true or false"), std::string::npos);
   EXPECT_NE(message({{"batch", 2.5}}).find("batch must be an integer"), std::string::npos);
+  EXPECT_NE(message({{"members", 17}}).find("members must be"), std::string::npos);
+  EXPECT_NE(message({{"mirror_average", "yes"}}).find("mirror_average must be true or false"),
+            std::string::npos);
 }
 
 // A source without stored frames (a CSV, a recording flown with --frames none) says so.

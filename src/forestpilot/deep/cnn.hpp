@@ -21,6 +21,11 @@
 // sample augmented (the mirrored frame with the negated label and flight features, brightness,
 // contrast, blur, a JPEG round trip); after every epoch the held-out flights' error, and the
 // parameters of the best epoch are kept once `patience` epochs in a row did not improve it.
+// With `members` > 1 that many networks are trained so, one after another, each with its own draws;
+// the file averages their commands (an ensemble: each alone overfits its flights in its own way).
+// With `mirror_average` each network also reads the mirrored frame with negated flight features,
+// and its negated command counts as much as its command: the policy steers a mirrored world the
+// mirrored way, exactly.
 // Deterministic: every draw (initial weights, order, augmentation) comes from `seed`, and torch
 // runs on `threads` threads, so the same data, options and thread count give the same file byte for
 // byte. Under MPI rank 0 trains and broadcasts the summary.
@@ -60,6 +65,10 @@ struct CnnOptions {
   int batch = 64;
   double learning_rate = 1e-3;  // Adam's
   double weight_decay = 1e-4;   // L2 on every parameter
+  // networks trained apart (each its own initial weights, order and augmentation from `seed`),
+  // their commands averaged in the policy file
+  int members = 1;
+  bool mirror_average = false;  // each network also reads the mirrored frame (its command negated)
   // augmentation of each training sample
   double mirror = 0.5;      // probability of the mirrored frame, label and flight features
   double brightness = 0.1;  // added light, uniform in +- this share of the range

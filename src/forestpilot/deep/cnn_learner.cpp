@@ -196,17 +196,28 @@ void shuffle(std::vector<std::int64_t>& rows, Rng& rng) {
     std::swap(rows[i - 1], rows[static_cast<std::size_t>(rng.below(i))]);
 }
 
+// One trained member of the policy's network.
 struct Trained {
   torch::jit::Module net;
   int epochs_run = 0, best_epoch = 0;
   double heldout_mse = std::numeric_limits<double>::quiet_NaN();
-  double train_mse = std::numeric_limits<double>::quiet_NaN();
   nlohmann::json curve = nlohmann::json::array();  // per epoch: [epoch, loss, held-out MSE]
+
+  nlohmann::json to_json() const {
+    return {
+        {"run", epochs_run},
+        {"best", best_epoch},
+        {"heldout_mse", std::isnan(heldout_mse) ? nlohmann::json() : nlohmann::json(heldout_mse)},
+        {"curve", curve}};
+  }
 };
 
+// Member `member` (0-based) of the network: its initial weights, order and augmentation are the
+// draws of `member` under the options' seed (member 0's are the seed's own).
 Trained train_network(const Frames& f, const deep::NetworkSpec& spec, const CnnOptions& o,
-                      const ProgressFn& progress) {
-  Rng init(o.seed, "cnn-weights");
+                      int member, const ProgressFn& progress) {
+  const auto index = static_cast<std::uint64_t>(member);
+  Rng init(o.seed, "cnn-weights", index);
   const Normalization n = normalization_of(f);
   Trained t;
   t.net =
@@ -218,7 +229,14 @@ Trained train_network(const Frames& f, const deep::NetworkSpec& spec, const CnnO
   std::vector<torch::Tensor> best;
   double best_mse = std::numeric_limits<double>::infinity();
   std::vector<std::int64_t> order = f.train.empty() ? f.heldout : f.train;
-  Rng rng(o.seed, "cnn-training");
+  Rng rng(o.seed, "cnn-training", index);
+  // "member 2/3: " (std::string::append: GCC 12 warns falsely on +)
+  const std::string who = o.members > 1 ? std::string("member ")
+                                              .append(std::to_string(member + 1))
+                                              .append("/")
+                                              .append(std::to_string(o.members))
+                                              .append(": ")
+                                        : std::string();
   for (int epoch = 1; epoch <= o.epochs; ++epoch) {
     const Stopwatch clock;
     shuffle(order, rng);
@@ -247,7 +265,7 @@ Trained train_network(const Frames& f, const deep::NetworkSpec& spec, const CnnO
       for (const auto& p : params) best.push_back(p.detach().clone());
     }
     if (progress)
-      progress("epoch " + std::to_string(epoch) + "/" + std::to_string(o.epochs) +
+      progress(who + "epoch " + std::to_string(epoch) + "/" + std::to_string(o.epochs) +
                ": augmented training loss " + number_text(loss) + ", held-out MSE " +
                number_text(heldout) + (better ? " (best)" : "") + ", " +
                number_text(clock.elapsed()) + " s");
@@ -259,7 +277,6 @@ Trained train_network(const Frames& f, const deep::NetworkSpec& spec, const CnnO
   }
   t.net.eval();
   t.heldout_mse = std::isfinite(best_mse) ? best_mse : std::numeric_limits<double>::quiet_NaN();
-  t.train_mse = mse_on(t.net, f, f.train.empty() ? f.heldout : f.train);
   return t;
 }
 
@@ -295,7 +312,8 @@ CnnOptions CnnOptions::from_json(const nlohmann::json& j) {
   CnnOptions o;
   const char* known =
       "width, height, colour, channels, flight_features, epochs, patience, batch, learning_rate, "
-      "weight_decay, mirror, brightness, contrast, blur, jpeg, seed, threads, heldout_fraction";
+      "weight_decay, members, mirror_average, mirror, brightness, contrast, blur, jpeg, seed, "
+      "threads, heldout_fraction";
   read_learner_options("cnn", j, known, [&](const LearnerOption& v) {
     const std::string& key = v.key();
     if (key == "width")
@@ -318,6 +336,10 @@ CnnOptions CnnOptions::from_json(const nlohmann::json& j) {
       o.learning_rate = v.number(1e-7, 1.0);
     else if (key == "weight_decay")
       o.weight_decay = v.number(0.0, 1.0);
+    else if (key == "members")
+      o.members = v.integer(1, 16);
+    else if (key == "mirror_average")
+      o.mirror_average = v.boolean();
     else if (key == "mirror")
       o.mirror = v.number(0.0, 1.0);
     else if (key == "brightness")
@@ -352,6 +374,8 @@ nlohmann::json CnnOptions::to_json() const {
           {"batch", batch},
           {"learning_rate", learning_rate},
           {"weight_decay", weight_decay},
+          {"members", members},
+          {"mirror_average", mirror_average},
           {"mirror", mirror},
           {"brightness", brightness},
           {"contrast", contrast},
@@ -390,12 +414,26 @@ FitSummary CnnLearner::fit(const Dataset& data, const std::string& policy_path,
     spec.height = o.height;
     spec.channels = o.colour ? 3 : 1;
     spec.base = o.channels;
+    spec.members = o.members;
+    spec.mirrored = o.mirror_average;
     spec.read_flight_groups(data.layout(),
                             o.flight_features ? deep::kFlightGroups : std::vector<std::string>{});
     const HeldoutSplit split(flights, o.heldout_fraction, o.single_flight_blocks);
     const Frames frames = read_frames(data, spec, split, total, progress);
     if (frames.size() == 0) throw Error("the data hold no labelled frame; label the frames first");
-    Trained t = train_network(frames, spec, o, progress);
+    std::vector<Trained> members;
+    std::vector<torch::jit::Module> nets;
+    for (int k = 0; k < o.members; ++k) {
+      members.push_back(train_network(frames, spec, o, k, progress));
+      nets.push_back(members.back().net);
+    }
+    torch::jit::Module net = deep::make_ensemble(spec, nets);
+    const double heldout_mse = mse_on(net, frames, frames.heldout);
+    const double train_mse =
+        mse_on(net, frames, frames.train.empty() ? frames.heldout : frames.train);
+    nlohmann::json epochs = nlohmann::json::array();
+    for (const Trained& m : members) epochs.push_back(m.to_json());
+    const Trained& first = members.front();
 
     TrainingProvenance p;
     p.sources = data.sources();
@@ -405,42 +443,41 @@ FitSummary CnnLearner::fit(const Dataset& data, const std::string& policy_path,
     p.flights = static_cast<int>(flights.size());
     p.heldout_flights = split.heldout_units();
     p.split_rule = split.rule();
-    p.lambda_rule = "epochs: the best of " + std::to_string(t.epochs_run) + " by held-out error (" +
-                    std::to_string(t.best_epoch) + ")";
-    p.heldout_mse = t.heldout_mse;
-    p.train_mse = t.train_mse;
+    p.lambda_rule = "epochs: the best of " + std::to_string(first.epochs_run) +
+                    " by held-out error (" + std::to_string(first.best_epoch) + ")" +
+                    (o.members > 1 ? " for the first of " + std::to_string(o.members) + " members"
+                                   : std::string());
+    p.heldout_mse = heldout_mse;
+    p.train_mse = train_mse;
     const std::optional<CameraSpec> camera = data.camera();
-    const nlohmann::json header = {
-        {"format", kCnnFormat},
-        {"version", kCnnVersion},
-        {"layout", data.layout().to_json()},
-        {"camera", camera ? camera_to_json(*camera) : nlohmann::json()},
-        {"input", spec.input_json()},
-        {"architecture", spec.architecture_json()},
-        {"normalization", normalization_json(t.net)},
-        {"digest", deep::digest_of(t.net)},
-        {"learner", o.to_json()},
-        {"epochs", {{"run", t.epochs_run}, {"best", t.best_epoch}, {"curve", t.curve}}},
-        {"training", provenance_to_json(p)}};
-    save_network(t.net, header, policy_path);
+    const nlohmann::json header = {{"format", kCnnFormat},
+                                   {"version", kCnnVersion},
+                                   {"layout", data.layout().to_json()},
+                                   {"camera", camera ? camera_to_json(*camera) : nlohmann::json()},
+                                   {"input", spec.input_json()},
+                                   {"architecture", spec.architecture_json()},
+                                   {"normalization", normalization_json(first.net)},
+                                   {"digest", deep::digest_of(net)},
+                                   {"learner", o.to_json()},
+                                   {"epochs", epochs},
+                                   {"training", provenance_to_json(p)}};
+    save_network(net, header, policy_path);
 
     FitSummary s;
     s.learner = name();
     s.policy_path = policy_path;
     s.samples = frames.size();
-    s.heldout_mse = t.heldout_mse;
-    s.train_mse = t.train_mse;
-    s.details = {{"epochs_run", t.epochs_run},
-                 {"best_epoch", t.best_epoch},
-                 {"curve", t.curve},
-                 {"split_rule", split.rule()},
-                 {"options", o.to_json()}};
+    s.heldout_mse = heldout_mse;
+    s.train_mse = train_mse;
+    s.details = {{"epochs", epochs}, {"split_rule", split.rule()}, {"options", o.to_json()}};
     s.brief = "cnn: " + spec.architecture_json().at("name").get<std::string>() + " on " +
               std::to_string(o.width) + "x" + std::to_string(o.height) +
-              (o.colour ? " colour" : " grey") + " frames, epoch " + std::to_string(t.best_epoch) +
-              " of " + std::to_string(t.epochs_run) + " on " + std::to_string(frames.size()) +
-              " samples; held-out MSE " + number_text(t.heldout_mse) + ", training MSE " +
-              number_text(t.train_mse);
+              (o.colour ? " colour" : " grey") + " frames, " +
+              (o.members > 1 ? std::to_string(o.members) + " members, " : std::string()) +
+              (o.mirror_average ? "mirror-averaged, " : "") + "epoch " +
+              std::to_string(first.best_epoch) + " of " + std::to_string(first.epochs_run) +
+              " on " + std::to_string(frames.size()) + " samples; held-out MSE " +
+              number_text(heldout_mse) + ", training MSE " + number_text(train_mse);
     leader_summary = std::move(s);
   }
   return broadcast_fit_summary(team, leader_summary ? &*leader_summary : nullptr);

@@ -95,6 +95,12 @@ NetworkSpec spec_of_header(const nlohmann::json& header, const FeatureLayout& la
                 " channels; a forestpilot-cnn policy takes 1 (grey) or 3 (BGR)");
   s.base = positive_int(arch, "base", path);
   s.hidden = positive_int(arch, "hidden", path);
+  s.members = arch.contains("members") ? positive_int(arch, "members", path) : 1;
+  if (arch.contains("mirrored")) {
+    if (!arch.at("mirrored").is_boolean())
+      throw Error(path + ": the architecture's \"mirrored\" is not true or false; train it again");
+    s.mirrored = arch.at("mirrored").get<bool>();
+  }
   std::vector<std::string> groups;
   if (in.contains("flight_groups")) {
     if (!in.at("flight_groups").is_array())
@@ -139,7 +145,11 @@ nlohmann::json NetworkSpec::input_json() const {
 }
 
 nlohmann::json NetworkSpec::architecture_json() const {
-  return {{"name", kArchitecture}, {"base", base}, {"hidden", hidden}};
+  return {{"name", kArchitecture},
+          {"base", base},
+          {"hidden", hidden},
+          {"members", members},
+          {"mirrored", mirrored}};
 }
 
 NetworkSpec NetworkSpec::from_header(const nlohmann::json& header, const FeatureLayout& layout,
@@ -212,6 +222,29 @@ torch::jit::Module make_network(const NetworkSpec& spec, Rng& rng,
   add_parameter(m, "fc2_w", weights(rng, {1, spec.hidden}, 0.05));
   add_parameter(m, "fc2_b", torch::zeros({1}));
   m.define(forward_source());
+  return m;
+}
+
+torch::jit::Module make_ensemble(const NetworkSpec& spec, std::vector<torch::jit::Module> members) {
+  if (members.empty()) throw Error("an ensemble needs at least one trained network");
+  if (members.size() == 1 && !spec.mirrored) return members.front();
+  torch::jit::Module m("ForestpilotEnsemble");
+  m.register_attribute("input_shape", c10::ListType::ofInts(), input_shape_of(members.front()));
+  // the mirrored frames ride in the same batch, after the frames
+  std::ostringstream s;
+  s << "def forward(self, image: Tensor, flight: Tensor) -> Tensor:\n";
+  if (spec.mirrored)
+    s << "    n = image.size(0)\n"
+         "    image = torch.cat([image, torch.flip(image, [3])], 0)\n"
+         "    flight = torch.cat([flight, -flight], 0)\n";
+  for (std::size_t k = 0; k < members.size(); ++k) {
+    const std::string name = std::string("m").append(std::to_string(k));
+    m.register_module(name, members[k]);
+    s << (k == 0 ? "    u = " : "    u = u + ") << "self." << name << ".forward(image, flight)\n";
+  }
+  if (spec.mirrored) s << "    u = u[:n] - u[n:]\n";
+  s << "    return u / " << members.size() * (spec.mirrored ? 2 : 1) << ".0\n";
+  m.define(s.str());
   return m;
 }
 

@@ -21,10 +21,12 @@ inline const std::vector<std::string> kFlightGroups = {"command_history", "drift
 
 // What the network reads and how it is built; the header's "input" and "architecture".
 struct NetworkSpec {
-  int width = 128, height = 72;            // input (px)
-  int channels = 1;                        // 1: grey, 3: BGR
-  int base = 16;                           // the stem's and first block's width
-  int hidden = 64;                         // the layer before the command
+  int width = 128, height = 72;  // input (px)
+  int channels = 1;              // 1: grey, 3: BGR
+  int base = 16;                 // the stem's and first block's width
+  int hidden = 64;               // the layer before the command
+  int members = 1;               // networks trained apart whose commands are averaged (an ensemble)
+  bool mirrored = false;  // each member also reads the mirrored frame: (m(x) - m(mirror x)) / 2
   std::vector<std::string> flight_groups;  // of the layout, in kFlightGroups' order
   std::vector<int> flight_offsets;         // feature index of each value read (layout order)
 
@@ -55,6 +57,12 @@ torch::jit::Module make_network(const NetworkSpec& spec, Rng& rng,
                                 const std::vector<float>& pixel_scale,
                                 const std::vector<float>& flight_mean,
                                 const std::vector<float>& flight_scale);
+
+// The policy's network from its trained members (spec.members of them, each from make_network):
+// the member itself when it is one and spec.mirrored is false, else a module "ForestpilotEnsemble"
+// whose forward() averages the members' commands, each member's also on the mirrored frame with
+// negated flight features and negated command when spec.mirrored.
+torch::jit::Module make_ensemble(const NetworkSpec& spec, std::vector<torch::jit::Module> members);
 
 // The module's parameters (weights and biases), in registration order.
 std::vector<torch::Tensor> parameters_of(const torch::jit::Module& module);
