@@ -6,20 +6,22 @@
 # worlds/unseen-*.yaml; last, each forest's distance per failure pooled over the seeds.
 #
 # Usage: scripts/compare_learners.sh [--learner ridge|boosted|cnn] [--budget paper|larger]
-#                                    [--threads N] [--out DIR] SEED...
+#                                    [--threads N] [--options JSON] [--out DIR] SEED...
 #   --budget paper   3 iterations of 400 m in 4 flights, the default expert (the paper's protocol)
 #   --budget larger  4 iterations of 800 m in 4 flights, the expert on the current view only
 #                    (--expert-memory 0: what it knows is what the frame shows)
 #   --threads        rollouts in parallel and the CNN's torch threads (default 1: the CNN's file
 #                    depends on its thread count, and the docs' numbers were made with 1)
+#   --options        more of the learner's options (--learner-options), a JSON object, e.g.
+#                    '{"mirror_average": true}'; give such a run its own --out
 # Writes OUT/LEARNER-BUDGET-S/ (the DAgger run) and OUT/LEARNER-BUDGET-S.WORLD.json (each test);
 # prints one line per test and the pooled lines. Default OUT: runs/compare.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-learner=cnn budget=paper threads=1 out=runs/compare seeds=()
+learner=cnn budget=paper threads=1 options='{}' out=runs/compare seeds=()
 usage() {
   echo "usage: scripts/compare_learners.sh [--learner ridge|boosted|cnn] [--budget paper|larger]" \
-    "[--threads N] [--out DIR] SEED..." >&2
+    "[--threads N] [--options JSON] [--out DIR] SEED..." >&2
   exit 2
 }
 while [ $# -gt 0 ]; do
@@ -27,16 +29,24 @@ while [ $# -gt 0 ]; do
     --learner) learner="${2:-}"; shift 2 ;;
     --budget) budget="${2:-}"; shift 2 ;;
     --threads) threads="${2:-}"; shift 2 ;;
+    --options) options="${2:-}"; shift 2 ;;
     --out) out="${2:-}"; shift 2 ;;
     [0-9]*) seeds+=("$1"); shift ;;
     *) usage ;;
   esac
 done
 [ ${#seeds[@]} -gt 0 ] || usage
+# the learner's options: its defaults here, then --options over them
+merged() {
+  python3 -c 'import json, sys; d = json.loads(sys.argv[1]); d.update(json.loads(sys.argv[2])); print(json.dumps(d))' \
+    "$1" "$options" 2> /dev/null ||
+    { echo "compare_learners.sh: --options is not a JSON object: $options" >&2; exit 2; }
+}
 case "$learner" in
-  ridge) train=(--frames none) ;;
-  boosted) train=(--frames none --learner boosted --learner-options '{"max_bin": 64}') ;;
-  cnn) train=(--learner cnn --learner-options "{\"threads\": $threads}") ;;
+  ridge) train=(--frames none)
+    [ "$options" = '{}' ] || train+=(--learner-options "$options") ;;
+  boosted) train=(--frames none --learner boosted --learner-options "$(merged '{"max_bin": 64}')") ;;
+  cnn) train=(--learner cnn --learner-options "$(merged "{\"threads\": $threads}")") ;;
   *) echo "compare_learners.sh: unknown learner '$learner' (ridge, boosted or cnn)" >&2; exit 2 ;;
 esac
 case "$budget" in
