@@ -167,9 +167,10 @@ TEST(MavlinkLink, FliesThePx4SequenceAndLeavesAModeThePersonTookAsItIs) {
   auto link = make_mavlink_link(px4.url(), o);
   const LinkCheck check = link->connect(3.0);
   ASSERT_TRUE(check.command && check.telemetry && check.video) << check.missing;
-  EXPECT_GE(px4.companion_heartbeats(), 1);
-  EXPECT_GE(px4.requests_at_20_hz(),
-            4);  // ATTITUDE, LOCAL_POSITION_NED, EXTENDED_SYS_STATE, SYS_STATUS
+  // connect() returns at the first answer; the emulator may still be reading the other requests
+  EXPECT_TRUE(eventually([&] { return px4.companion_heartbeats() >= 1; }));
+  EXPECT_TRUE(eventually([&] { return px4.requests_at_20_hz() >= 4; }))
+      << px4.requests_at_20_hz();  // ATTITUDE, LOCAL_POSITION_NED, EXTENDED_SYS_STATE, SYS_STATUS
 
   const Telemetry t = link->telemetry();  // REP 103
   EXPECT_NEAR(t.yaw_rad, -std::numbers::pi / 2, 1e-6);
