@@ -285,6 +285,22 @@ TEST_F(Cnn, OptionsAreCheckedByName) {
   EXPECT_NE(message({{"members", 17}}).find("members must be"), std::string::npos);
   EXPECT_NE(message({{"mirror_average", "yes"}}).find("mirror_average must be true or false"),
             std::string::npos);
+  // the flight groups: all, none, or some by name, kept in the layout's order
+  using Groups = std::vector<std::string>;
+  EXPECT_EQ(make_learner("cnn", {{"flight_features", false}})->fingerprint().at("flight_features"),
+            nlohmann::json::array());
+  EXPECT_EQ(make_learner("cnn", {{"flight_features", {"yaw_deviation", "drift"}}})
+                ->fingerprint()
+                .at("flight_features"),
+            (Groups{"drift", "yaw_deviation"}));
+  EXPECT_EQ(make_learner("cnn")->fingerprint().at("flight_features"), kCnnFlightGroups);
+  for (const nlohmann::json& bad :
+       {nlohmann::json{"drift", "drift"}, nlohmann::json{"laws"}, nlohmann::json("drift")})
+    EXPECT_NE(message({{"flight_features", bad}})
+                  .find("flight_features must be true, false or a list of distinct names out of "
+                        "command_history, drift, yaw_deviation"),
+              std::string::npos)
+        << bad;
 }
 
 // A source without stored frames (a CSV, a recording flown with --frames none) says so.

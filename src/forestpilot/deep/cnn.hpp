@@ -54,13 +54,20 @@ inline constexpr int kCnnVersion = 1;
 // The archive's extra file that holds forestpilot's header.
 inline constexpr const char* kCnnHeaderFile = "forestpilot.json";
 
+// The flight groups a network may read beside the frame, in this order (all signed lateral
+// quantities, so that the mirrored frame negates them).
+inline const std::vector<std::string> kCnnFlightGroups = {"command_history", "drift",
+                                                          "yaw_deviation"};
+
 struct CnnOptions {
-  int width = 128;              // network input (px); the frame is resized to it
-  int height = 72;              //
-  bool colour = false;          // the three BGR channels instead of grey
-  int channels = 16;            // of the stem and the first block; 2x and 4x in the next two
-  bool flight_features = true;  // command history, drift and yaw deviation beside the image
-  int epochs = 20;              // most passes over the training flights
+  int width = 128;      // network input (px); the frame is resized to it
+  int height = 72;      //
+  bool colour = false;  // the three BGR channels instead of grey
+  int channels = 16;    // of the stem and the first block; 2x and 4x in the next two
+  // the flight groups beside the image, out of kCnnFlightGroups ({"flight_features": true}: all,
+  // false: none, or a list of their names)
+  std::vector<std::string> flight_features = kCnnFlightGroups;
+  int epochs = 20;   // most passes over the training flights
   int patience = 4;  // stop after this many epochs without a better held-out error (0: never)
   int batch = 64;
   double learning_rate = 1e-3;  // Adam's

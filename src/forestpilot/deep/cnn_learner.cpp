@@ -325,7 +325,7 @@ CnnOptions CnnOptions::from_json(const nlohmann::json& j) {
     else if (key == "channels")
       o.channels = v.integer(1, 256);
     else if (key == "flight_features")
-      o.flight_features = v.boolean();
+      o.flight_features = v.subset(kCnnFlightGroups);
     else if (key == "epochs")
       o.epochs = v.integer(1, 10000);
     else if (key == "patience")
@@ -416,8 +416,7 @@ FitSummary CnnLearner::fit(const Dataset& data, const std::string& policy_path,
     spec.base = o.channels;
     spec.members = o.members;
     spec.mirrored = o.mirror_average;
-    spec.read_flight_groups(data.layout(),
-                            o.flight_features ? deep::kFlightGroups : std::vector<std::string>{});
+    spec.read_flight_groups(data.layout(), o.flight_features);
     const HeldoutSplit split(flights, o.heldout_fraction, o.single_flight_blocks);
     const Frames frames = read_frames(data, spec, split, total, progress);
     if (frames.size() == 0) throw Error("the data hold no labelled frame; label the frames first");

@@ -15,10 +15,6 @@
 
 namespace forestpilot::deep {
 
-// The flight groups a network may read, in this order (all signed lateral quantities, so that the
-// mirrored frame negates them).
-inline const std::vector<std::string> kFlightGroups = {"command_history", "drift", "yaw_deviation"};
-
 // What the network reads and how it is built; the header's "input" and "architecture".
 struct NetworkSpec {
   int width = 128, height = 72;  // input (px)
@@ -27,7 +23,7 @@ struct NetworkSpec {
   int hidden = 64;               // the layer before the command
   int members = 1;               // networks trained apart whose commands are averaged (an ensemble)
   bool mirrored = false;  // each member also reads the mirrored frame: (m(x) - m(mirror x)) / 2
-  std::vector<std::string> flight_groups;  // of the layout, in kFlightGroups' order
+  std::vector<std::string> flight_groups;  // of the layout, in kCnnFlightGroups' order
   std::vector<int> flight_offsets;         // feature index of each value read (layout order)
 
   int flight_inputs() const { return static_cast<int>(flight_offsets.size()); }

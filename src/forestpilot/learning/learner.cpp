@@ -1,5 +1,6 @@
 #include "forestpilot/learning/learner.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -195,6 +196,25 @@ int LearnerOption::integer(int lo, int hi) const {
 bool LearnerOption::boolean() const {
   if (!value_.is_boolean()) reject("true or false");
   return value_.get<bool>();
+}
+
+std::vector<std::string> LearnerOption::subset(const std::vector<std::string>& allowed) const {
+  if (value_.is_boolean()) return value_.get<bool>() ? allowed : std::vector<std::string>{};
+  std::string names;
+  for (const auto& a : allowed) names.append(names.empty() ? "" : ", ").append(a);
+  const std::string must = "true, false or a list of distinct names out of " + names;
+  if (!value_.is_array()) reject(must);
+  std::vector<bool> chosen(allowed.size(), false);
+  for (const auto& v : value_) {
+    const auto at = v.is_string() ? std::find(allowed.begin(), allowed.end(), v.get<std::string>())
+                                  : allowed.end();
+    if (at == allowed.end() || chosen[static_cast<std::size_t>(at - allowed.begin())]) reject(must);
+    chosen[static_cast<std::size_t>(at - allowed.begin())] = true;
+  }
+  std::vector<std::string> out;
+  for (std::size_t i = 0; i < allowed.size(); ++i)
+    if (chosen[i]) out.push_back(allowed[i]);
+  return out;
 }
 
 void read_learner_options(std::string_view learner, const nlohmann::json& options,

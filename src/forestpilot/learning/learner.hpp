@@ -130,6 +130,9 @@ class LearnerOption {
   double number(double lo, double hi) const;  // in [lo, hi]
   int integer(int lo, int hi) const;          // a whole number in [lo, hi]
   bool boolean() const;
+  // true (all of `allowed`), false (none) or a list of distinct names out of `allowed`; returned
+  // in `allowed`'s order
+  std::vector<std::string> subset(const std::vector<std::string>& allowed) const;
 
  private:
   [[noreturn]] void reject(std::string_view must) const;  // "learner L: option K must ..."
