@@ -144,7 +144,8 @@ class PyPolicy {
   const FeatureLayout& layout() const { return policy_->info().layout; }
   // One command from a feature vector (and the frame, for a policy that sees it), or one per row
   // of a batch of feature vectors (policies on the features alone).
-  py::object predict(const py::array& features, const std::optional<py::array>& frame) const {
+  py::object predict(const py::array& features, const std::optional<py::array>& frame,
+                     const std::optional<py::array>& previous) const {
     const int dim = layout().dim();
     if (policy_->sees_frame() && !frame)
       throw py::value_error("a policy of format '" + policy_->info().format +
@@ -171,6 +172,7 @@ class PyPolicy {
     const auto v = feature_vector(features, dim, "features");
     PolicyInput input{.features = std::span<const float>(v.data(), static_cast<std::size_t>(dim))};
     if (frame) input.frame = frame_view(*frame, "frame");
+    if (previous) input.previous_frame = frame_view(*previous, "previous");
     return py::float_(policy_->predict(input));
   }
   // (contributions per feature, offset): they sum to the unclipped command.
@@ -194,7 +196,8 @@ class PyPolicy {
   const Policy& policy() const { return *policy_; }
   // A CNN policy's network input for one step: (image C x H x W float32, flight float32), what
   // the TorchScript module's forward() takes with a batch dimension added.
-  py::tuple network_input(const py::array& features, const py::array& frame) const {
+  py::tuple network_input(const py::array& features, const py::array& frame,
+                          const std::optional<py::array>& previous) const {
     const auto* cnn = dynamic_cast<const CnnPolicy*>(policy_.get());
     if (!cnn)
       throw py::value_error("a policy of format '" + info().format +
@@ -202,6 +205,7 @@ class PyPolicy {
     const auto v = feature_vector(features, layout().dim(), "features");
     const CnnInput in = cnn->network_input(
         {.frame = frame_view(frame, "frame"),
+         .previous_frame = previous ? frame_view(*previous, "previous") : cv::Mat(),
          .features = std::span<const float>(v.data(), static_cast<std::size_t>(layout().dim()))});
     py::array_t<float> image({in.channels, in.height, in.width});
     std::copy(in.image.begin(), in.image.end(), image.mutable_data());
@@ -679,11 +683,17 @@ PYBIND11_MODULE(_forestpilot, m) {
       .def_property_readonly("format", [](const PyPolicy& p) { return p.info().format; })
       .def_property_readonly("path", [](const PyPolicy& p) { return p.info().source; })
       .def("predict", &PyPolicy::predict, "features"_a, "frame"_a = py::none(),
+           "previous"_a = py::none(),
            "Lateral command in [-1, 1] (+ = left) of one feature vector, or one per row; a "
-           "policy that sees the camera frame (sees_frame) also takes frame=HxWx3 uint8 BGR")
+           "policy that sees the camera frame (sees_frame) also takes frame=HxWx3 uint8 BGR, "
+           "and one that sees the previous frame (sees_previous_frame) previous=, the frame "
+           "of the step before in the same flight (none at a flight's first step)")
       .def_property_readonly("sees_frame",
                              [](const PyPolicy& p) { return p.policy().sees_frame(); })
+      .def_property_readonly("sees_previous_frame",
+                             [](const PyPolicy& p) { return p.policy().sees_previous_frame(); })
       .def("network_input", &PyPolicy::network_input, "features"_a, "frame"_a,
+           "previous"_a = py::none(),
            "forestpilot-cnn: (image CxHxW float32 0-255, flight float32), as the TorchScript "
            "module's forward(image[None], flight[None]) takes them")
       .def("contributions", &PyPolicy::contributions, "features"_a,

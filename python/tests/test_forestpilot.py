@@ -205,6 +205,35 @@ def test_a_cnn_policy_is_torchscript_that_torch_loads_and_predicts_the_same_comm
         fp.load_policy(str(tmp_path / "mismatched.pt"))
 
 
+def test_a_cnn_on_two_frames_takes_the_previous_frame_as_torch_does(work, tmp_path):
+    import torch
+
+    path = tmp_path / "two.pt"
+    fp.train([str(work / "expert.db")], str(path), learner="cnn",
+             learner_options={"epochs": 1, "width": 48, "height": 27, "channels": 8,
+                              "threads": 1, "colour": True, "previous_frame": True})
+    policy = fp.load_policy(str(path))
+    assert policy.sees_frame and policy.sees_previous_frame
+    net = torch.jit.load(str(path))
+    rec = fp.Recording(work / "expert.db")
+    batch = next(iter(rec.batches()))
+    segment, index = batch["segment_id"], int(batch["frame_index"][5])
+    frame = rec.frame_image(segment, index)
+    previous = rec.frame_image(segment, index - 1)
+    features = batch["features"][5]
+    image, inputs = policy.network_input(features, frame, previous=previous)
+    assert image.shape == (6, 27, 48)  # the frame's BGR, then the previous one's
+    with torch.no_grad():
+        theirs = net(torch.from_numpy(image)[None], torch.from_numpy(inputs)[None])
+    ours = policy.predict(features, frame=frame, previous=previous)
+    assert ours == pytest.approx(float(np.clip(theirs.item(), -1, 1)), abs=1e-5)
+    # a flight's first step has no previous frame: the frame is read twice
+    first, _ = policy.network_input(features, frame)
+    np.testing.assert_array_equal(first[:3], first[3:])
+    assert policy.predict(features, frame=frame) == policy.predict(features, frame=frame,
+                                                                    previous=frame)
+
+
 def test_a_recording_reads_one_segment_at_a_time(work):
     rec = fp.Recording(work / "policy.db")
     assert rec.world == "park" and rec.seed == 8 and rec.camera["rate_hz"] == 15

@@ -213,6 +213,41 @@ TEST(Datasets, EvaluatesAPolicyOnRecordedFramesByPilot) {
   EXPECT_EQ(evaluate_policy(policy, {path}, {.pilots = {"o'brien"}}).samples, 0);
 }
 
+TEST(Datasets, AFramesPreviousFrameIsTheStepBeforeItInItsSegment) {
+  const std::string path = fresh_path("previous");
+  const std::vector<float> x(small_layout().dim(), 0.0f);
+  {
+    Recorder rec(path, small_layout(), {}, {.frames = FrameEncoding::png});
+    for (int segment = 0; segment < 2; ++segment) {
+      rec.begin_segment({.flight_id = 1, .iteration = 1});
+      for (int i = 0; i < 3; ++i) {
+        // the frame's grey level says its segment and step
+        const cv::Mat image(4, 6, CV_8UC3, cv::Scalar::all(100 * segment + 10 * i));
+        std::vector<unsigned char> bytes;
+        encode_frame(image, rec.options(), bytes);
+        rec.add_frame(
+            {.frame_index = 3 * segment + i, .features = x, .label = 0.0, .image = bytes});
+      }
+      rec.commit_segment();
+    }
+  }
+  const RecordingDataset data({path}, {});
+  std::vector<std::pair<int, int>> seen;  // (frame's level, previous frame's level or -1)
+  data.for_each_frame(
+      [&](int, std::span<const float>, double, const cv::Mat& frame, const cv::Mat& previous) {
+        seen.emplace_back(frame.at<cv::Vec3b>(0, 0)[0],
+                          previous.empty() ? -1 : previous.at<cv::Vec3b>(0, 0)[0]);
+      },
+      true);
+  EXPECT_EQ(seen, (std::vector<std::pair<int, int>>{
+                      {0, -1}, {10, 0}, {20, 10}, {100, -1}, {110, 100}, {120, 110}}));
+  int without = 0;
+  data.for_each_frame([&](int, std::span<const float>, double, const cv::Mat&,
+                          const cv::Mat& previous) { without += previous.empty(); },
+                      false);
+  EXPECT_EQ(without, 6);  // not asked for: none decoded
+}
+
 TEST(Datasets, BadRecordingsAreClearErrors) {
   const std::string pa = fresh_path("la.db"), pb = fresh_path("lb.db");
   write_recording(pa, small_layout(), make_flights(2, 10, 3));

@@ -24,16 +24,24 @@ constexpr int kWidth = 96, kHeight = 54;
 
 // Flights of frames with one trunk each at x; label = -0.8 (centre - x) / half width: a trunk left
 // of the centre steers right (negative), one to the right steers left. The features are zero.
+// Moving: each frame has a previous one whose trunk stood 6 px to the left or to the right, and
+// the label says which (0.6 when the trunk moved right): only the two frames together tell it.
 class TrunkFrames : public Dataset {
  public:
-  TrunkFrames(int flights, int frames_per_flight, std::uint64_t seed)
+  TrunkFrames(int flights, int frames_per_flight, std::uint64_t seed, bool moving = false)
       : layout_(FeatureLayout::paper()), flights_(flights), per_flight_(frames_per_flight) {
     Rng rng(seed, "trunk-frames");
     for (int i = 0; i < flights * frames_per_flight; ++i) {
       Sample s;
-      s.trunk_x = rng.uniform(8.0, kWidth - 8.0);
+      const double margin = moving ? 14.0 : 8.0;
+      s.trunk_x = rng.uniform(margin, kWidth - margin);
       s.frame = trunk_frame(s.trunk_x, rng);
       s.label = -0.8 * (kWidth / 2.0 - s.trunk_x) / (kWidth / 2.0);
+      if (moving) {
+        const bool right = rng.bernoulli(0.5);
+        s.previous = trunk_frame(s.trunk_x + (right ? -6.0 : 6.0), rng);
+        s.label = right ? 0.6 : -0.6;
+      }
       samples_.push_back(std::move(s));
     }
   }
@@ -60,17 +68,20 @@ class TrunkFrames : public Dataset {
   std::vector<std::string> sources() const override { return {"trunks"}; }
   std::vector<int> iterations() const override { return {1}; }
   void for_each(const Visit& visit) const override {
-    for_each_frame(
-        [&](int f, std::span<const float> x, double y, const cv::Mat&) { visit(f, x, y); });
+    for_each_frame([&](int f, std::span<const float> x, double y, const cv::Mat&,
+                       const cv::Mat&) { visit(f, x, y); },
+                   false);
   }
-  void for_each_frame(const FrameVisit& visit) const override {
+  void for_each_frame(const FrameVisit& visit, bool previous) const override {
     std::vector<float> x(static_cast<std::size_t>(layout_.dim()), 0.0f);
+    const cv::Mat none;
     for (std::size_t i = 0; i < samples_.size(); ++i)
-      visit(static_cast<int>(i) / per_flight_, x, samples_[i].label, samples_[i].frame);
+      visit(static_cast<int>(i) / per_flight_, x, samples_[i].label, samples_[i].frame,
+            previous ? samples_[i].previous : none);
   }
   struct Sample {
     double trunk_x = 0.0, label = 0.0;
-    cv::Mat frame;
+    cv::Mat frame, previous;
   };
   const std::vector<Sample>& samples() const { return samples_; }
 
@@ -148,6 +159,41 @@ TEST_F(Cnn, LearnsWhereTheTrunkIsFromThePixelsAndFliesFromTheFileAsTrained) {
     if (std::abs(f.label) <= 0.2) ++right_side;
   }
   EXPECT_GE(right_side, 36) << "of 40";
+}
+
+TEST_F(Cnn, WithThePreviousFrameItLearnsHowTheTrunkMovedWhichOneFrameCannotTell) {
+  TempDir dir("cnn_previous");
+  const TrunkFrames data(10, 40, 3, true);
+  CnnOptions one = quick(), two = quick();
+  two.previous_frame = true;
+  const FitSummary alone = CnnLearner(one).fit(data, dir.path("one.pt"));
+  const FitSummary s = CnnLearner(two).fit(data, dir.path("two.pt"));
+  // the label is in the motion alone: one frame leaves about its variance, two nearly none
+  const double variance = label_variance(data);
+  EXPECT_GT(alone.heldout_mse, 0.6 * variance) << alone.brief;
+  EXPECT_LT(s.heldout_mse, 0.25 * variance) << s.brief;
+
+  const auto policy = load_policy(dir.path("two.pt"));
+  EXPECT_TRUE(policy->sees_previous_frame());
+  EXPECT_FALSE(load_policy(dir.path("one.pt"))->sees_previous_frame());
+  // the file flies as trained: new frames, the motion told by the previous one
+  std::vector<float> x(static_cast<std::size_t>(FeatureLayout::paper().dim()), 0.0f);
+  const TrunkFrames unseen(1, 40, 98, true);
+  int right_side = 0;
+  for (const auto& f : unseen.samples())
+    if (const double u =
+            policy->predict({.frame = f.frame, .previous_frame = f.previous, .features = x});
+        (u > 0) == (f.label > 0))
+      ++right_side;
+  EXPECT_GE(right_side, 36) << "of 40";
+  // a segment's first step (no previous frame) is the frame read twice: no motion
+  const auto& f = unseen.samples().front();
+  EXPECT_EQ(policy->predict({.frame = f.frame, .features = x}),
+            policy->predict({.frame = f.frame, .previous_frame = f.frame, .features = x}));
+  EXPECT_THROW(policy->predict({.frame = f.frame,
+                                .previous_frame = cv::Mat(8, 8, CV_8UC3, cv::Scalar::all(0)),
+                                .features = x}),
+               Error);
 }
 
 TEST_F(Cnn, TheSameSeedAndThreadsWriteTheSameFileByteForByte) {
@@ -307,7 +353,9 @@ TEST_F(Cnn, OptionsAreCheckedByName) {
 class FeaturesOnly : public TrunkFrames {
  public:
   using TrunkFrames::TrunkFrames;
-  void for_each_frame(const FrameVisit& visit) const override { Dataset::for_each_frame(visit); }
+  void for_each_frame(const FrameVisit& visit, bool previous) const override {
+    Dataset::for_each_frame(visit, previous);
+  }
 };
 
 TEST_F(Cnn, DataWithoutStoredFramesIsAnErrorThatSaysHowToRecordThem) {

@@ -41,6 +41,36 @@ TEST(PolicyPilot, PredictsThroughThePolicyInterface) {
   EXPECT_NEAR(pilot.decide({obs, v, 0.0}), 0.6, 1e-12);
 }
 
+// A policy on two frames that answers the previous frame's first pixel (-1 when it has none).
+class PreviousPixel : public Policy {
+ public:
+  PreviousPixel() : info_{"test", 1, FeatureLayout::paper(5, 3), kTrained, "test"} {}
+  const PolicyInfo& info() const override { return info_; }
+  double predict(const PolicyInput& in) const override {
+    return in.previous_frame.empty() ? -1.0 : in.previous_frame.at<cv::Vec3b>(0, 0)[0] / 100.0;
+  }
+  bool uses_visual_features() const override { return false; }
+  bool sees_frame() const override { return true; }
+  bool sees_previous_frame() const override { return true; }
+
+ private:
+  PolicyInfo info_;
+};
+
+TEST(PolicyPilot, APolicyOnTwoFramesGetsTheSegmentsPreviousFrameEvenWhenTheVehicleReusesIt) {
+  PolicyPilot pilot(std::make_shared<PreviousPixel>(), FeatureLayout::paper(5, 3), kTrained, false);
+  std::vector<float> v(FeatureLayout::paper(5, 3).dim(), 0.0f);
+  Observation obs;
+  obs.frame = cv::Mat(4, 4, CV_8UC3, cv::Scalar::all(10));
+  EXPECT_EQ(pilot.decide({obs, v, 0.0}), -1.0);  // the first step has none
+  obs.frame.setTo(cv::Scalar::all(20));          // the vehicle draws the next frame in place
+  EXPECT_EQ(pilot.decide({obs, v, 0.0}), 0.1);
+  obs.frame.setTo(cv::Scalar::all(30));
+  EXPECT_EQ(pilot.decide({obs, v, 0.0}), 0.2);
+  pilot.reset();  // a new segment: nothing before it
+  EXPECT_EQ(pilot.decide({obs, v, 0.0}), -1.0);
+}
+
 TEST(PolicyPilot, RejectsAPolicyForAnotherLayout) {
   EXPECT_THROW(PolicyPilot(policy_of(small_model()), FeatureLayout::paper(), kTrained, false),
                Error);

@@ -46,6 +46,13 @@ cv::Mat stored_frame(const RecordingReader& reader, const Sample& sample) {
   return frame;
 }
 
+// The stored frame of the control step before `sample` in its segment; empty at the segment's
+// first step or when that frame has no stored image.
+cv::Mat previous_frame(const RecordingReader& reader, const Sample& sample) {
+  if (sample.frame_index <= 0) return {};
+  return reader.frame_image(sample.segment_id, sample.frame_index - 1);
+}
+
 }  // namespace
 
 RecordingDataset::RecordingDataset(std::vector<std::string> paths, SampleFilter filter)
@@ -107,10 +114,12 @@ void RecordingDataset::for_each(const Visit& visit) const {
         filter_, [&](const Sample& s) { visit(index_[r].at(s.flight_id), s.features, s.label); });
 }
 
-void RecordingDataset::for_each_frame(const FrameVisit& visit) const {
+void RecordingDataset::for_each_frame(const FrameVisit& visit, bool previous) const {
+  const cv::Mat none;
   for (std::size_t r = 0; r < readers_.size(); ++r)
     readers_[r]->for_each_sample(filter_, [&](const Sample& s) {
-      visit(index_[r].at(s.flight_id), s.features, s.label, stored_frame(*readers_[r], s));
+      visit(index_[r].at(s.flight_id), s.features, s.label, stored_frame(*readers_[r], s),
+            previous ? previous_frame(*readers_[r], s) : none);
     });
 }
 
@@ -163,6 +172,7 @@ PolicyEvaluation evaluate_policy(const Policy& policy, const std::vector<std::st
     out.samples += reader.for_each_sample(labelled, [&](const Sample& s) {
       PolicyInput input{.features = s.features};
       if (policy.sees_frame()) input.frame = stored_frame(reader, s);
+      if (policy.sees_previous_frame()) input.previous_frame = previous_frame(reader, s);
       const double clipped = policy.predict(input);
       sse += (clipped - s.label) * (clipped - s.label);
       if (linear) {

@@ -38,7 +38,7 @@ class RecordingDataset : public Dataset {
   void for_each_in(int first, int last, const Visit& visit) const override;
   // Errors (forestpilot::Error) naming the file, segment and frame: a frame recorded without its
   // image (--frames none) or a corrupt one.
-  void for_each_frame(const FrameVisit& visit) const override;
+  void for_each_frame(const FrameVisit& visit, bool previous) const override;
   std::int64_t samples() const { return samples_; }
 
  private:

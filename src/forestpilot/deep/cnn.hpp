@@ -63,7 +63,9 @@ struct CnnOptions {
   int width = 128;      // network input (px); the frame is resized to it
   int height = 72;      //
   bool colour = false;  // the three BGR channels instead of grey
-  int channels = 16;    // of the stem and the first block; 2x and 4x in the next two
+  // the previous control step's frame too, stacked after the frame: motion between the two
+  bool previous_frame = false;
+  int channels = 16;  // of the stem and the first block; 2x and 4x in the next two
   // the flight groups beside the image, out of kCnnFlightGroups ({"flight_features": true}: all,
   // false: none, or a list of their names)
   std::vector<std::string> flight_features = kCnnFlightGroups;
@@ -117,6 +119,7 @@ class CnnPolicy : public Policy, public FrameSaliency {
   double predict(const PolicyInput& input) const override;
   bool uses_visual_features() const override { return false; }
   bool sees_frame() const override { return true; }
+  bool sees_previous_frame() const override;
   const FrameSaliency* frame_saliency() const override { return this; }
   // |d command / d pixel|, the largest over the channels, at the frame's size (CV_32F).
   cv::Mat saliency(const PolicyInput& input) const override;

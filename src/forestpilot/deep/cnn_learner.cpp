@@ -29,7 +29,8 @@ std::string number_text(double v) {
 
 // The labelled frames as the network sees them, decoded and resized once.
 struct Frames {
-  int channels = 1, height = 0, width = 0, flight_inputs = 0;
+  int channels = 1, height = 0, width = 0, flight_inputs = 0;  // channels: of the network's input
+  int frames = 1;                     // stacked in the channels: the frame, then the previous one
   std::vector<unsigned char> pixels;  // per sample: height x width x channels
   std::vector<float> flight;          // per sample: flight_inputs values
   std::vector<float> label;
@@ -41,7 +42,7 @@ struct Frames {
   }
   std::int64_t size() const { return static_cast<std::int64_t>(label.size()); }
   cv::Mat image(std::int64_t i) const {  // a view, no copy
-    return cv::Mat(height, width, channels == 1 ? CV_8UC1 : CV_8UC3,
+    return cv::Mat(height, width, CV_8UC(channels),
                    const_cast<unsigned char*>(pixels.data()) + image_size() * std::size_t(i));
   }
 };
@@ -49,7 +50,8 @@ struct Frames {
 Frames read_frames(const Dataset& data, const deep::NetworkSpec& spec, const HeldoutSplit& split,
                    std::int64_t total, const ProgressFn& progress) {
   Frames f;
-  f.channels = spec.channels;
+  f.channels = spec.input_channels();
+  f.frames = spec.frames;
   f.height = spec.height;
   f.width = spec.width;
   f.flight_inputs = spec.flight_inputs();
@@ -59,24 +61,27 @@ Frames read_frames(const Dataset& data, const deep::NetworkSpec& spec, const Hel
   const std::optional<CameraSpec> camera = data.camera();
   std::vector<std::int64_t> seen(data.flights().size(), 0);
   cv::Mat small;
-  data.for_each_frame([&](int flight, std::span<const float> features, double label,
-                          const cv::Mat& frame) {
-    if (camera && (frame.cols != camera->width || frame.rows != camera->height))
-      throw Error(data.sources().front() + ": a stored frame is " + std::to_string(frame.cols) +
-                  "x" + std::to_string(frame.rows) + ", the recording's camera " + camera->str() +
-                  "; record the frames at the camera's size");
-    deep::resize_for_network(frame, spec, small);
-    f.pixels.insert(f.pixels.end(), small.data, small.data + f.image_size());
-    const std::size_t at = f.flight.size();
-    f.flight.resize(at + static_cast<std::size_t>(f.flight_inputs));
-    deep::flight_inputs(spec, features, f.flight.data() + at);
-    const std::int64_t index = f.size();
-    f.label.push_back(static_cast<float>(label));
-    const auto fi = static_cast<std::size_t>(flight);
-    (split.heldout(flight, seen[fi]++) ? f.heldout : f.train).push_back(index);
-    if (progress && (index + 1) % 5000 == 0)
-      progress("decoded " + std::to_string(index + 1) + " of " + std::to_string(total) + " frames");
-  });
+  data.for_each_frame(
+      [&](int flight, std::span<const float> features, double label, const cv::Mat& frame,
+          const cv::Mat& previous) {
+        if (camera && (frame.cols != camera->width || frame.rows != camera->height))
+          throw Error(data.sources().front() + ": a stored frame is " + std::to_string(frame.cols) +
+                      "x" + std::to_string(frame.rows) + ", the recording's camera " +
+                      camera->str() + "; record the frames at the camera's size");
+        deep::network_image(frame, previous, spec, small);
+        f.pixels.insert(f.pixels.end(), small.data, small.data + f.image_size());
+        const std::size_t at = f.flight.size();
+        f.flight.resize(at + static_cast<std::size_t>(f.flight_inputs));
+        deep::flight_inputs(spec, features, f.flight.data() + at);
+        const std::int64_t index = f.size();
+        f.label.push_back(static_cast<float>(label));
+        const auto fi = static_cast<std::size_t>(flight);
+        (split.heldout(flight, seen[fi]++) ? f.heldout : f.train).push_back(index);
+        if (progress && (index + 1) % 5000 == 0)
+          progress("decoded " + std::to_string(index + 1) + " of " + std::to_string(total) +
+                   " frames");
+      },
+      spec.frames > 1);
   return f;
 }
 
@@ -120,18 +125,30 @@ Normalization normalization_of(const Frames& f) {
   return n;
 }
 
+// Each of the `frames` frames stacked in `image`'s channels through JPEG at `quality`.
+void jpeg_round_trip(cv::Mat& image, int frames, int quality) {
+  const int per_frame = image.channels() / frames;
+  std::vector<cv::Mat> planes, out;
+  cv::split(image, planes);
+  for (int k = 0; k < frames; ++k) {
+    cv::Mat one, back;
+    cv::merge(&planes[static_cast<std::size_t>(k * per_frame)], static_cast<std::size_t>(per_frame),
+              one);
+    std::vector<unsigned char> buf;
+    cv::imencode(".jpg", one, buf, {cv::IMWRITE_JPEG_QUALITY, quality});
+    back = cv::imdecode(buf, per_frame == 1 ? cv::IMREAD_GRAYSCALE : cv::IMREAD_COLOR);
+    out.push_back(back);
+  }
+  cv::merge(out, image);
+}
+
 // One augmented training sample (options' augmentation), written into the batch's slots.
 void augment(const Frames& f, std::int64_t i, const CnnOptions& o, Rng& rng, cv::Mat& image,
              float* flight, float& label) {
   f.image(i).copyTo(image);
   std::copy_n(f.flight.data() + i * f.flight_inputs, f.flight_inputs, flight);
   label = f.label[static_cast<std::size_t>(i)];
-  if (rng.bernoulli(o.jpeg)) {
-    std::vector<unsigned char> buf;
-    const int quality = 30 + static_cast<int>(rng.below(61));
-    cv::imencode(".jpg", image, buf, {cv::IMWRITE_JPEG_QUALITY, quality});
-    image = cv::imdecode(buf, f.channels == 1 ? cv::IMREAD_GRAYSCALE : cv::IMREAD_COLOR);
-  }
+  if (rng.bernoulli(o.jpeg)) jpeg_round_trip(image, f.frames, 30 + static_cast<int>(rng.below(61)));
   if (rng.bernoulli(o.blur)) cv::GaussianBlur(image, image, cv::Size(0, 0), rng.uniform(0.5, 1.5));
   if (rng.bernoulli(o.mirror)) {
     cv::flip(image, image, 1);
@@ -141,7 +158,7 @@ void augment(const Frames& f, std::int64_t i, const CnnOptions& o, Rng& rng, cv:
   const double gain = rng.uniform(1.0 - o.contrast, 1.0 + o.contrast);
   const double light = rng.uniform(-o.brightness, o.brightness) * 255.0;
   if (gain != 1.0 || light != 0.0) {
-    const double mean = cv::mean(image)[0];
+    const double mean = cv::mean(image.reshape(1))[0];
     image.convertTo(image, -1, gain, (1.0 - gain) * mean + light);
   }
 }
@@ -311,9 +328,9 @@ void save_network(torch::jit::Module& net, const nlohmann::json& header, const s
 CnnOptions CnnOptions::from_json(const nlohmann::json& j) {
   CnnOptions o;
   const char* known =
-      "width, height, colour, channels, flight_features, epochs, patience, batch, learning_rate, "
-      "weight_decay, members, mirror_average, mirror, brightness, contrast, blur, jpeg, seed, "
-      "threads, heldout_fraction";
+      "width, height, colour, previous_frame, channels, flight_features, epochs, patience, batch, "
+      "learning_rate, weight_decay, members, mirror_average, mirror, brightness, contrast, blur, "
+      "jpeg, seed, threads, heldout_fraction";
   read_learner_options("cnn", j, known, [&](const LearnerOption& v) {
     const std::string& key = v.key();
     if (key == "width")
@@ -322,6 +339,8 @@ CnnOptions CnnOptions::from_json(const nlohmann::json& j) {
       o.height = v.integer(16, 1024);
     else if (key == "colour")
       o.colour = v.boolean();
+    else if (key == "previous_frame")
+      o.previous_frame = v.boolean();
     else if (key == "channels")
       o.channels = v.integer(1, 256);
     else if (key == "flight_features")
@@ -367,6 +386,7 @@ nlohmann::json CnnOptions::to_json() const {
   return {{"width", width},
           {"height", height},
           {"colour", colour},
+          {"previous_frame", previous_frame},
           {"channels", channels},
           {"flight_features", flight_features},
           {"epochs", epochs},
@@ -413,6 +433,7 @@ FitSummary CnnLearner::fit(const Dataset& data, const std::string& policy_path,
     spec.width = o.width;
     spec.height = o.height;
     spec.channels = o.colour ? 3 : 1;
+    spec.frames = o.previous_frame ? 2 : 1;
     spec.base = o.channels;
     spec.members = o.members;
     spec.mirrored = o.mirror_average;

@@ -99,7 +99,7 @@ CnnPolicy::CnnPolicy(const nlohmann::json& header, const std::string& path)
   try {
     net_->module = torch::jit::load(path);
     net_->module.eval();
-    const std::vector<std::int64_t> shape{s.channels, s.height, s.width, s.flight_inputs()};
+    const std::vector<std::int64_t> shape{s.input_channels(), s.height, s.width, s.flight_inputs()};
     if (deep::input_shape_of(net_->module) != shape)
       throw Error(path + ": the header states an input the network was not built for (" +
                   shape_text(shape) + " against the network's " +
@@ -112,7 +112,7 @@ CnnPolicy::CnnPolicy(const nlohmann::json& header, const std::string& path)
     // the network must take the header's input and give one command per frame
     c10::InferenceMode guard;
     const torch::Tensor out =
-        deep::run_network(net_->module, torch::zeros({1, s.channels, s.height, s.width}),
+        deep::run_network(net_->module, torch::zeros({1, s.input_channels(), s.height, s.width}),
                           torch::zeros({1, static_cast<std::int64_t>(s.flight_inputs())}));
     if (out.dim() != 1 || out.size(0) != 1)
       throw Error(path + ": the network gives " + std::to_string(out.numel()) +
@@ -125,6 +125,10 @@ CnnPolicy::CnnPolicy(const nlohmann::json& header, const std::string& path)
 
 CnnPolicy::~CnnPolicy() = default;
 
+bool CnnPolicy::sees_previous_frame() const {
+  return net_->spec.frames > 1;
+}
+
 CnnInput CnnPolicy::network_input(const PolicyInput& input) const {
   const deep::NetworkSpec& s = net_->spec;
   if (input.frame.empty())
@@ -134,14 +138,18 @@ CnnInput CnnPolicy::network_input(const PolicyInput& input) const {
   if (!s.flight_offsets.empty() && input.features.size() != std::size_t(info_.layout.dim()))
     throw Error(info_.source + ": the feature vector has " + std::to_string(input.features.size()) +
                 " values, the policy's layout " + std::to_string(info_.layout.dim()));
+  if (s.frames > 1 && !input.previous_frame.empty() &&
+      (input.previous_frame.size() != input.frame.size() ||
+       input.previous_frame.type() != input.frame.type()))
+    throw Error(info_.source + ": the previous frame differs from the frame in size or type");
   cv::Mat small;
-  deep::resize_for_network(input.frame, s, small);
+  deep::network_image(input.frame, input.previous_frame, s, small);
   CnnInput in;
-  in.channels = s.channels;
+  in.channels = s.input_channels();
   in.height = s.height;
   in.width = s.width;
-  in.image.resize(static_cast<std::size_t>(s.channels) * s.height * s.width);
-  deep::to_chw(small, s.channels, in.image.data());
+  in.image.resize(static_cast<std::size_t>(in.channels) * s.height * s.width);
+  deep::to_chw(small, in.channels, in.image.data());
   in.flight.resize(static_cast<std::size_t>(s.flight_inputs()));
   deep::flight_inputs(s, input.features, in.flight.data());
   return in;

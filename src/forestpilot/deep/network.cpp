@@ -93,6 +93,11 @@ NetworkSpec spec_of_header(const nlohmann::json& header, const FeatureLayout& la
   if (s.channels != 1 && s.channels != 3)
     throw Error(path + ": the input has " + std::to_string(s.channels) +
                 " channels; a forestpilot-cnn policy takes 1 (grey) or 3 (BGR)");
+  s.frames = in.contains("frames") ? positive_int(in, "frames", path) : 1;
+  if (s.frames > 2)
+    throw Error(
+        path + ": the input stacks " + std::to_string(s.frames) +
+        " frames; a forestpilot-cnn policy reads 1 (the frame) or 2 (and the previous one)");
   s.base = positive_int(arch, "base", path);
   s.hidden = positive_int(arch, "hidden", path);
   s.members = arch.contains("members") ? positive_int(arch, "members", path) : 1;
@@ -139,6 +144,7 @@ nlohmann::json NetworkSpec::input_json() const {
   return {{"width", width},
           {"height", height},
           {"channels", channels},
+          {"frames", frames},
           {"resize", "area"},
           {"pixels", channels == 1 ? "grey 0-255" : "BGR 0-255"},
           {"flight_groups", flight_groups}};
@@ -162,6 +168,8 @@ NetworkSpec NetworkSpec::from_header(const nlohmann::json& header, const Feature
   }
 }
 
+namespace {
+
 void resize_for_network(const cv::Mat& bgr, const NetworkSpec& spec, cv::Mat& out) {
   cv::Mat colour;
   if (spec.channels == 1 && bgr.channels() == 3)
@@ -171,6 +179,20 @@ void resize_for_network(const cv::Mat& bgr, const NetworkSpec& spec, cv::Mat& ou
   else
     colour = bgr;
   cv::resize(colour, out, cv::Size(spec.width, spec.height), 0, 0, cv::INTER_AREA);
+}
+
+}  // namespace
+
+void network_image(const cv::Mat& frame, const cv::Mat& previous, const NetworkSpec& spec,
+                   cv::Mat& out) {
+  if (spec.frames == 1) {
+    resize_for_network(frame, spec, out);
+    return;
+  }
+  cv::Mat both[2];
+  resize_for_network(frame, spec, both[0]);
+  resize_for_network(previous.empty() ? frame : previous, spec, both[1]);
+  cv::merge(both, 2, out);
 }
 
 void flight_inputs(const NetworkSpec& spec, std::span<const float> features, float* out) {
@@ -186,7 +208,7 @@ torch::jit::Module make_network(const NetworkSpec& spec, Rng& rng,
                                 const std::vector<float>& flight_mean,
                                 const std::vector<float>& flight_scale) {
   torch::jit::Module m("ForestpilotCnn");
-  const std::int64_t c = spec.channels, f = spec.flight_inputs();
+  const std::int64_t c = spec.input_channels(), f = spec.flight_inputs();
   // what it takes, in the module itself: a loader checks the header against it
   m.register_attribute("input_shape", c10::ListType::ofInts(),
                        std::vector<std::int64_t>{c, spec.height, spec.width, f});

@@ -18,15 +18,17 @@ namespace forestpilot::deep {
 // What the network reads and how it is built; the header's "input" and "architecture".
 struct NetworkSpec {
   int width = 128, height = 72;  // input (px)
-  int channels = 1;              // 1: grey, 3: BGR
-  int base = 16;                 // the stem's and first block's width
-  int hidden = 64;               // the layer before the command
-  int members = 1;               // networks trained apart whose commands are averaged (an ensemble)
+  int channels = 1;              // of one frame; 1: grey, 3: BGR
+  int frames = 1;         // 1: the frame; 2: the frame and the previous step's, stacked as channels
+  int base = 16;          // the stem's and first block's width
+  int hidden = 64;        // the layer before the command
+  int members = 1;        // networks trained apart whose commands are averaged (an ensemble)
   bool mirrored = false;  // each member also reads the mirrored frame: (m(x) - m(mirror x)) / 2
   std::vector<std::string> flight_groups;  // of the layout, in kCnnFlightGroups' order
   std::vector<int> flight_offsets;         // feature index of each value read (layout order)
 
   int flight_inputs() const { return static_cast<int>(flight_offsets.size()); }
+  int input_channels() const { return channels * frames; }
   // The offsets of `groups` in `layout`; throws forestpilot::Error naming a group it lacks.
   void read_flight_groups(const FeatureLayout& layout, const std::vector<std::string>& groups);
   nlohmann::json input_json() const;
@@ -36,8 +38,11 @@ struct NetworkSpec {
                                  const std::string& path);
 };
 
-// The frame as the network sees it: resized (area) to the input size, grey or BGR, 8-bit.
-void resize_for_network(const cv::Mat& bgr, const NetworkSpec& spec, cv::Mat& out);
+// The network's image of one step, 8-bit with spec.input_channels() channels: the frame resized
+// (area) to the input size, grey or BGR, and with spec.frames 2 the previous frame after it (the
+// frame again when `previous` is empty: a segment's first step).
+void network_image(const cv::Mat& frame, const cv::Mat& previous, const NetworkSpec& spec,
+                   cv::Mat& out);
 // The flight features the network reads, from a feature vector.
 void flight_inputs(const NetworkSpec& spec, std::span<const float> features, float* out);
 

@@ -30,7 +30,7 @@ void Dataset::for_each_in(int first, int last, const Visit& visit) const {
   });
 }
 
-void Dataset::for_each_frame(const FrameVisit&) const {
+void Dataset::for_each_frame(const FrameVisit&, bool) const {
   const auto files = sources();
   throw Error((files.empty() ? std::string("the data") : files.front()) +
               ": keeps no camera frames, which a learner on pixels needs; train on recordings "

@@ -48,11 +48,13 @@ class Dataset {
   // whole pass per call; a source that can seek overrides it.
   virtual void for_each_in(int first, int last, const Visit& visit) const;
   // Streams every labelled sample as for_each() does, with its camera frame decoded to 8-bit BGR
-  // at the camera's size: what a learner on pixels reads. By default an Error that says the
+  // at the camera's size: what a learner on pixels reads. With `previous`, also the frame of the
+  // control step before it in the same flight segment (empty at a segment's first step, or when
+  // that frame was not stored; empty too without `previous`). By default an Error that says the
   // source keeps no frames; recordings with stored frames override it.
   using FrameVisit = std::function<void(int flight, std::span<const float> features, double label,
-                                        const cv::Mat& frame)>;
-  virtual void for_each_frame(const FrameVisit& visit) const;
+                                        const cv::Mat& frame, const cv::Mat& previous)>;
+  virtual void for_each_frame(const FrameVisit& visit, bool previous) const;
 };
 
 struct FitSummary {

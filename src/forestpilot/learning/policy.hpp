@@ -66,6 +66,9 @@ struct PolicyInput {
   // The camera frame: 8-bit BGR at the size of the policy's camera (info().camera). A policy that
   // does not see it (sees_frame() false) ignores it, and it may be empty.
   cv::Mat frame{};
+  // The frame of the previous control step in the same flight segment, for a policy that
+  // sees_previous_frame(); empty at a segment's first step (the policy then reads `frame` again).
+  cv::Mat previous_frame{};
   // The feature vector, of info().layout. Its visual groups are current only when the caller
   // computed them: the control loop does for a policy that uses_visual_features().
   std::span<const float> features{};
@@ -82,6 +85,8 @@ class Policy {
   virtual bool uses_visual_features() const { return true; }
   // True when predict() reads the camera frame.
   virtual bool sees_frame() const { return false; }
+  // True when predict() also reads PolicyInput::previous_frame (motion between two frames).
+  virtual bool sees_previous_frame() const { return false; }
   // Per-feature contributions, when the format offers them; null otherwise.
   virtual const FeatureAttribution* attribution() const { return nullptr; }
   // Gradient saliency over the frame, when the format offers it; null otherwise.

@@ -33,9 +33,15 @@ class PolicyPilot : public Pilot {
   // Throws as check_policy() does; the caller tells the user what check_policy() returns.
   PolicyPilot(std::shared_ptr<const Policy> policy, const FeatureLayout& layout,
               const CameraSpec& camera, bool allow_camera_mismatch, std::string name = "policy");
+  // The policy's command; a policy that sees the previous frame gets this segment's last one.
   double decide(const PilotInput& input) override {
-    return policy_->predict({.frame = input.observation.frame, .features = input.features});
+    const double u = policy_->predict({.frame = input.observation.frame,
+                                       .previous_frame = previous_frame_,
+                                       .features = input.features});
+    if (policy_->sees_previous_frame()) input.observation.frame.copyTo(previous_frame_);
+    return u;
   }
+  void reset() override { previous_frame_.release(); }
   std::string name() const override { return name_; }
   bool uses_visual_features() const override { return policy_->uses_visual_features(); }
   const Policy& policy() const { return *policy_; }
@@ -43,6 +49,7 @@ class PolicyPilot : public Pilot {
  private:
   std::shared_ptr<const Policy> policy_;
   std::string name_;
+  cv::Mat previous_frame_;  // empty at a segment's start
 };
 
 }  // namespace forestpilot
