@@ -9,4 +9,5 @@ forestpilot_bench(experts_bench SOURCES experts_bench.cpp DEPS forestpilot::expe
 forestpilot_bench(learning_bench SOURCES learning_bench.cpp DEPS forestpilot::data)
 forestpilot_bench(drivers_bench SOURCES drivers_bench.cpp
                   DEPS forestpilot::drivers forestpilot::vision forestpilot::learning forestpilot::sim)
-forestpilot_bench(deep_bench SOURCES deep_bench.cpp DEPS forestpilot::deep forestpilot::control)
+forestpilot_bench(deep_bench SOURCES deep_bench.cpp
+                  DEPS forestpilot::deep forestpilot::control forestpilot::pilots)

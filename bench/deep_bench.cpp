@@ -3,7 +3,9 @@
 // network's input and the network's command (CnnPolicy::predict). The network is the default
 // architecture at the default input (CnnOptions{}), trained for one epoch on a few frames: its
 // cost does not depend on its weights. The third and fourth arguments make it an ensemble
-// (CnnOptions::members) and mirror-averaged (CnnOptions::mirror_average).
+// (CnnOptions::members) and mirror-averaged (CnnOptions::mirror_average), the fifth a network on
+// two frames (CnnOptions::previous_frame). The step goes through the PolicyPilot the control
+// loop asks, which keeps the previous frame for a network on two.
 //
 //   build/bench/deep_bench --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 #include <benchmark/benchmark.h>
@@ -16,6 +18,7 @@
 #include "bench_frames.hpp"
 #include "forestpilot/control/controller.hpp"
 #include "forestpilot/deep/cnn.hpp"
+#include "forestpilot/pilots/policy_pilot.hpp"
 
 namespace {
 
@@ -36,13 +39,16 @@ class BenchFrames : public Dataset {
   std::vector<std::string> sources() const override { return {"bench"}; }
   std::vector<int> iterations() const override { return {1}; }
   void for_each(const Visit& visit) const override {
-    for_each_frame(
-        [&](int f, std::span<const float> x, double y, const cv::Mat&) { visit(f, x, y); });
+    for_each_frame([&](int f, std::span<const float> x, double y, const cv::Mat&,
+                       const cv::Mat&) { visit(f, x, y); },
+                   false);
   }
-  void for_each_frame(const FrameVisit& visit) const override {
+  void for_each_frame(const FrameVisit& visit, bool previous) const override {
     const std::vector<float> x(static_cast<std::size_t>(layout_.dim()), 0.0f);
+    const cv::Mat none;
     for (std::size_t i = 0; i < frames_.size(); ++i)
-      visit(0, x, 0.1 * static_cast<double>(i % 5) - 0.2, frames_[i]);
+      visit(0, x, 0.1 * static_cast<double>(i % 5) - 0.2, frames_[i],
+            previous && i > 0 ? frames_[i - 1] : none);
   }
 
  private:
@@ -51,7 +57,8 @@ class BenchFrames : public Dataset {
 };
 
 std::shared_ptr<const Policy> default_network(int width, int height, int members = 1,
-                                              bool mirror_average = false) {
+                                              bool mirror_average = false,
+                                              bool previous_frame = false) {
   register_deep_learning();
   const auto frames = bench::shifted_frames(width, height, 20);
   const std::string path = (std::filesystem::temp_directory_path() /
@@ -62,6 +69,7 @@ std::shared_ptr<const Policy> default_network(int width, int height, int members
   o.threads = 1;
   o.members = members;
   o.mirror_average = mirror_average;
+  o.previous_frame = previous_frame;
   CnnLearner(o).fit(BenchFrames(frames), path);
   auto policy = load_policy(path);
   std::filesystem::remove(path);
@@ -71,8 +79,9 @@ std::shared_ptr<const Policy> default_network(int width, int height, int members
 void BM_CnnControlStep(benchmark::State& state) {
   cv::setNumThreads(1);
   const int width = static_cast<int>(state.range(0)), height = static_cast<int>(state.range(1));
-  const auto policy =
-      default_network(width, height, static_cast<int>(state.range(2)), state.range(3) != 0);
+  const auto policy = default_network(width, height, static_cast<int>(state.range(2)),
+                                      state.range(3) != 0, state.range(4) != 0);
+  PolicyPilot pilot(policy, FeatureLayout::paper(), *policy->info().camera, false);
   FeatureExtractor extractor;
   SpineFeatures spine(extractor);
   const auto f = bench::shifted_frames(width, height, 4);
@@ -84,16 +93,17 @@ void BM_CnnControlStep(benchmark::State& state) {
     obs.time_s = 0.1 * static_cast<double>(i);
     obs.imu.lateral_velocity_mps = 0.01 * static_cast<double>(i % 50);
     spine.compute(obs, command, policy->uses_visual_features());
-    command = policy->predict({.frame = obs.frame, .features = spine.features()});
+    command = pilot.decide({obs, spine.features(), command});
     benchmark::DoNotOptimize(command);
     ++i;
   }
 }
 BENCHMARK(BM_CnnControlStep)
-    ->ArgNames({"width", "height", "members", "mirrored"})
-    ->Args({640, 360, 1, 0})
-    ->Args({640, 360, 1, 1})
-    ->Args({640, 360, 3, 1})
+    ->ArgNames({"width", "height", "members", "mirrored", "previous"})
+    ->Args({640, 360, 1, 0, 0})
+    ->Args({640, 360, 1, 1, 0})
+    ->Args({640, 360, 3, 1, 0})
+    ->Args({640, 360, 1, 0, 1})
     ->Unit(benchmark::kMicrosecond);
 
 // The network's gradient saliency of one frame (the report's figure), for scale.
