@@ -34,3 +34,9 @@ add_test(NAME pool_evaluations_newer_version
 set_tests_properties(pool_evaluations_newer_version PROPERTIES LABELS eval TIMEOUT 30
   RESOURCE_GROUPS "cores:1"
   PASS_REGULAR_EXPRESSION "newer-version.json: evaluation file version 2; this script reads version 1")
+
+# scripts/imitation_errors.py on a recording the test writes
+add_test(NAME imitation_errors
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/imitation_errors_test.py
+                 ${PROJECT_SOURCE_DIR}/scripts/imitation_errors.py)
+set_tests_properties(imitation_errors PROPERTIES LABELS eval TIMEOUT 30 RESOURCE_GROUPS "cores:1")
