@@ -329,6 +329,8 @@ TEST_F(Cnn, OptionsAreCheckedByName) {
   EXPECT_NE(message({{"colour", 1}}).find("colour must be true or false"), std::string::npos);
   EXPECT_NE(message({{"batch", 2.5}}).find("batch must be an integer"), std::string::npos);
   EXPECT_NE(message({{"members", 17}}).find("members must be"), std::string::npos);
+  EXPECT_NE(message({{"strong_weight", -1}}).find("strong_weight must be a number in [0, 100]"),
+            std::string::npos);
   EXPECT_NE(message({{"mirror_average", "yes"}}).find("mirror_average must be true or false"),
             std::string::npos);
   // the flight groups: all, none, or some by name, kept in the layout's order
@@ -347,6 +349,38 @@ TEST_F(Cnn, OptionsAreCheckedByName) {
                         "command_history, drift, yaw_deviation"),
               std::string::npos)
         << bad;
+}
+
+// One frame shown again and again, labelled 1 one time in five and 0 otherwise: the best constant
+// command is the labels' mean, or their weighted mean when strong labels weigh more.
+class OneFrameTwoLabels : public TrunkFrames {
+ public:
+  using TrunkFrames::TrunkFrames;
+  void for_each_frame(const FrameVisit& visit, bool) const override {
+    std::vector<float> x(static_cast<std::size_t>(layout().dim()), 0.0f);
+    const cv::Mat none;
+    const int n = static_cast<int>(samples().size());
+    for (int i = 0; i < n; ++i)
+      visit(i * static_cast<int>(flights().size()) / n, x, i % 5 == 0 ? 1.0 : 0.0,
+            samples().front().frame, none);
+  }
+};
+
+TEST_F(Cnn, AStrongWeightPullsTheCommandTowardTheStrongLabels) {
+  TempDir dir("cnn_strong");
+  const OneFrameTwoLabels data(5, 40, 4);
+  CnnOptions o = quick();
+  o.mirror = 0.0;  // the mirrored frame would negate half the labels
+  const auto command = [&](double strong_weight, const std::string& name) {
+    o.strong_weight = strong_weight;
+    CnnLearner(o).fit(data, dir.path(name));
+    std::vector<float> x(static_cast<std::size_t>(FeatureLayout::paper().dim()), 0.0f);
+    return load_policy(dir.path(name))
+        ->predict({.frame = data.samples().front().frame, .features = x});
+  };
+  // plain: the mean 0.2; weighed 1 + 4 |label|: (0.2 x 5) / (0.8 + 0.2 x 5) = 0.56
+  EXPECT_NEAR(command(0.0, "plain.pt"), 0.2, 0.08);
+  EXPECT_NEAR(command(4.0, "strong.pt"), 0.56, 0.08);
 }
 
 // A source without stored frames (a CSV, a recording flown with --frames none) says so.

@@ -74,6 +74,8 @@ struct CnnOptions {
   int batch = 64;
   double learning_rate = 1e-3;  // Adam's
   double weight_decay = 1e-4;   // L2 on every parameter
+  // each training sample's squared error weighed 1 + strong_weight |label| (0: the plain mean)
+  double strong_weight = 0.0;
   // networks trained apart (each its own initial weights, order and augmentation from `seed`),
   // their commands averaged in the policy file
   int members = 1;

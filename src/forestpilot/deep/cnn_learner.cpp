@@ -193,24 +193,38 @@ Batch make_batch(const Frames& f, const std::vector<std::int64_t>& rows, std::si
   return b;
 }
 
-// Mean squared error of the clipped commands on `rows`, as recorded.
-double mse_on(torch::jit::Module& net, const Frames& f, const std::vector<std::int64_t>& rows) {
+// Mean squared error of the clipped commands on `rows`, as recorded; with a strong_weight, each
+// weighed as the training loss weighs it.
+double mse_on(torch::jit::Module& net, const Frames& f, const std::vector<std::int64_t>& rows,
+              double strong_weight = 0.0) {
   if (rows.empty()) return std::numeric_limits<double>::quiet_NaN();
   torch::NoGradGuard no_grad;
   Rng unused(0);
-  double sse = 0.0;
+  double sse = 0.0, weights = 0.0;
   for (std::size_t first = 0; first < rows.size(); first += 256) {
     const std::size_t last = std::min(rows.size(), first + 256);
     const Batch b = make_batch(f, rows, first, last, nullptr, unused);
     const torch::Tensor u = deep::run_network(net, b.image, b.flight).clamp(-1.0, 1.0);
-    sse += (u - b.label).pow(2).sum().item<double>();
+    const torch::Tensor w = 1.0 + strong_weight * b.label.abs();
+    sse += (w * (u - b.label).pow(2)).sum().item<double>();
+    weights += w.sum().item<double>();
   }
-  return sse / static_cast<double>(rows.size());
+  return sse / weights;
 }
 
 void shuffle(std::vector<std::int64_t>& rows, Rng& rng) {
   for (std::size_t i = rows.size(); i > 1; --i)
     std::swap(rows[i - 1], rows[static_cast<std::size_t>(rng.below(i))]);
+}
+
+// The squared error, each sample weighed 1 + strong_weight |label| (plain mean at 0): the strong
+// commands before a trunk count more than the calm ones between trunks.
+torch::Tensor training_loss(const torch::Tensor& command, const torch::Tensor& label,
+                            double strong_weight) {
+  const torch::Tensor squared = (command - label).pow(2);
+  if (strong_weight == 0.0) return squared.mean();
+  const torch::Tensor weight = 1.0 + strong_weight * label.abs();
+  return (weight * squared).sum() / weight.sum();
 }
 
 // One trained member of the policy's network.
@@ -263,13 +277,13 @@ Trained train_network(const Frames& f, const deep::NetworkSpec& spec, const CnnO
       const Batch b = make_batch(f, order, first, last, &o, rng);
       adam.zero_grad();
       const torch::Tensor loss =
-          (deep::run_network(t.net, b.image, b.flight) - b.label).pow(2).mean();
+          training_loss(deep::run_network(t.net, b.image, b.flight), b.label, o.strong_weight);
       loss.backward();
       adam.step();
       loss_sum += loss.item<double>() * static_cast<double>(last - first);
     }
     const double loss = loss_sum / static_cast<double>(order.size());
-    const double heldout = mse_on(t.net, f, f.heldout);
+    const double heldout = mse_on(t.net, f, f.heldout, o.strong_weight);
     t.curve.push_back(
         {epoch, loss, std::isnan(heldout) ? nlohmann::json() : nlohmann::json(heldout)});
     t.epochs_run = epoch;
@@ -329,7 +343,8 @@ CnnOptions CnnOptions::from_json(const nlohmann::json& j) {
   CnnOptions o;
   const char* known =
       "width, height, colour, previous_frame, channels, flight_features, epochs, patience, batch, "
-      "learning_rate, weight_decay, members, mirror_average, mirror, brightness, contrast, blur, "
+      "learning_rate, weight_decay, strong_weight, members, mirror_average, mirror, brightness, "
+      "contrast, blur, "
       "jpeg, seed, threads, heldout_fraction";
   read_learner_options("cnn", j, known, [&](const LearnerOption& v) {
     const std::string& key = v.key();
@@ -355,6 +370,8 @@ CnnOptions CnnOptions::from_json(const nlohmann::json& j) {
       o.learning_rate = v.number(1e-7, 1.0);
     else if (key == "weight_decay")
       o.weight_decay = v.number(0.0, 1.0);
+    else if (key == "strong_weight")
+      o.strong_weight = v.number(0.0, 100.0);
     else if (key == "members")
       o.members = v.integer(1, 16);
     else if (key == "mirror_average")
@@ -394,6 +411,7 @@ nlohmann::json CnnOptions::to_json() const {
           {"batch", batch},
           {"learning_rate", learning_rate},
           {"weight_decay", weight_decay},
+          {"strong_weight", strong_weight},
           {"members", members},
           {"mirror_average", mirror_average},
           {"mirror", mirror},
