@@ -68,6 +68,10 @@ Frames read_frames(const Dataset& data, const deep::NetworkSpec& spec, const Hel
           throw Error(data.sources().front() + ": a stored frame is " + std::to_string(frame.cols) +
                       "x" + std::to_string(frame.rows) + ", the recording's camera " +
                       camera->str() + "; record the frames at the camera's size");
+        if (!previous.empty() && previous.size() != frame.size())
+          throw Error(data.sources().front() +
+                      ": a stored frame and the one before it differ in size; record the frames "
+                      "at the camera's size");
         deep::network_image(frame, previous, spec, small);
         f.pixels.insert(f.pixels.end(), small.data, small.data + f.image_size());
         const std::size_t at = f.flight.size();
@@ -344,8 +348,7 @@ CnnOptions CnnOptions::from_json(const nlohmann::json& j) {
   const char* known =
       "width, height, colour, previous_frame, channels, flight_features, epochs, patience, batch, "
       "learning_rate, weight_decay, strong_weight, members, mirror_average, mirror, brightness, "
-      "contrast, blur, "
-      "jpeg, seed, threads, heldout_fraction";
+      "contrast, blur, jpeg, seed, threads, heldout_fraction";
   read_learner_options("cnn", j, known, [&](const LearnerOption& v) {
     const std::string& key = v.key();
     if (key == "width")
