@@ -225,8 +225,9 @@ TEST(Datasets, AFramesPreviousFrameIsTheStepBeforeItInItsSegment) {
         const cv::Mat image(4, 6, CV_8UC3, cv::Scalar::all(100 * segment + 10 * i));
         std::vector<unsigned char> bytes;
         encode_frame(image, rec.options(), bytes);
+        // a control step every third camera frame, as a 30 Hz camera and a 10 Hz loop give
         rec.add_frame(
-            {.frame_index = 3 * segment + i, .features = x, .label = 0.0, .image = bytes});
+            {.frame_index = 9 * segment + 3 * i, .features = x, .label = 0.0, .image = bytes});
       }
       rec.commit_segment();
     }

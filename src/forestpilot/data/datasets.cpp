@@ -49,8 +49,8 @@ cv::Mat stored_frame(const RecordingReader& reader, const Sample& sample) {
 // The stored frame of the control step before `sample` in its segment; empty at the segment's
 // first step or when that frame has no stored image.
 cv::Mat previous_frame(const RecordingReader& reader, const Sample& sample) {
-  if (sample.frame_index <= 0) return {};
-  return reader.frame_image(sample.segment_id, sample.frame_index - 1);
+  const auto before = reader.previous_frame_index(sample.segment_id, sample.frame_index);
+  return before ? reader.frame_image(sample.segment_id, *before) : cv::Mat();
 }
 
 }  // namespace

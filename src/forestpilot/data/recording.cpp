@@ -888,6 +888,18 @@ EncodedImage RecordingReader::frame_image_data(std::int64_t segment_id,
   return out;
 }
 
+std::optional<std::int64_t> RecordingReader::previous_frame_index(std::int64_t segment_id,
+                                                                  std::int64_t frame_index) const {
+  Stmt s(db_, path_,
+         "SELECT MAX(frame_index) FROM frames WHERE segment_id = ?1 AND frame_index < ?2");
+  sqlite3_bind_int64(s.get(), 1, segment_id);
+  sqlite3_bind_int64(s.get(), 2, frame_index);
+  if (sqlite3_step(s.get()) != SQLITE_ROW)
+    fail(db_, path_, "cannot read the frame before " + frame_name(segment_id, frame_index));
+  if (sqlite3_column_type(s.get(), 0) == SQLITE_NULL) return std::nullopt;
+  return sqlite3_column_int64(s.get(), 0);
+}
+
 cv::Mat RecordingReader::frame_image(std::int64_t segment_id, std::int64_t frame_index) const {
   if (!has_table(db_, path_, "frame_images")) return {};
   Stmt s(db_, path_,

@@ -318,6 +318,10 @@ class RecordingReader {
   // The stored camera frame, decoded to 8-bit BGR; empty when the frame has no image. Throws
   // forestpilot::Error naming the file, segment and frame when the stored image is corrupt.
   cv::Mat frame_image(std::int64_t segment_id, std::int64_t frame_index) const;
+  // The frame recorded just before `frame_index` in its segment (the previous control step: frame
+  // indices count camera frames, and a step may skip some); none at the segment's first frame.
+  std::optional<std::int64_t> previous_frame_index(std::int64_t segment_id,
+                                                   std::int64_t frame_index) const;
 
  private:
   std::string path_;
