@@ -63,7 +63,7 @@ def shifted_error(segments, k):  # policy at t against the label at t - k
             n += 1
     return sse / n if n else math.nan
 
-def offset_correction(segments, error):  # the error left by the best linear term in the offset
+def offset_correction(segments):  # the error left by the best linear term in the offset
     pairs = [(y - s[0][2], label - policy) for s in segments if s[0][2] is not None
              for policy, label, y in s if y is not None]
     if len(pairs) < 2:
@@ -102,7 +102,7 @@ def main():
           f'{100 * share:.1f}% of the squared error')
     print('the policy against the label k steps earlier: ' +
           ', '.join(f'k={k:+d} {shifted_error(segments, k):.4f}' for k in SHIFTS))
-    left = offset_correction(segments, error)
+    left = offset_correction(segments)
     if left is None:
         print('no ground truth: the lateral offset is unknown')
     else:

@@ -217,9 +217,10 @@ def test_a_cnn_on_two_frames_takes_the_previous_frame_as_torch_does(work, tmp_pa
     net = torch.jit.load(str(path))
     rec = fp.Recording(work / "expert.db")
     batch = next(iter(rec.batches()))
-    segment, index = batch["segment_id"], int(batch["frame_index"][5])
-    frame = rec.frame_image(segment, index)
-    previous = rec.frame_image(segment, index - 1)
+    segment = batch["segment_id"]
+    frame = rec.frame_image(segment, int(batch["frame_index"][5]))
+    previous = rec.frame_image(segment, int(batch["frame_index"][4]))  # the step before
+    assert frame is not None and previous is not None
     features = batch["features"][5]
     image, inputs = policy.network_input(features, frame, previous=previous)
     assert image.shape == (6, 27, 48)  # the frame's BGR, then the previous one's
