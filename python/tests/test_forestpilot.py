@@ -205,16 +205,18 @@ def test_a_cnn_policy_is_torchscript_that_torch_loads_and_predicts_the_same_comm
         fp.load_policy(str(tmp_path / "mismatched.pt"))
 
 
-def test_a_cnn_on_two_frames_takes_the_previous_frame_as_torch_does(work, tmp_path):
+def test_a_cnn_on_two_frames_and_bins_takes_the_previous_frame_as_torch_does(work, tmp_path):
     import torch
 
     path = tmp_path / "two.pt"
+    # on bins too: torch's forward() is the decoded command, as forestpilot flies it
     fp.train([str(work / "expert.db")], str(path), learner="cnn",
              learner_options={"epochs": 1, "width": 48, "height": 27, "channels": 8,
-                              "threads": 1, "colour": True, "previous_frame": True})
+                              "threads": 1, "colour": True, "previous_frame": True, "bins": 11})
     policy = fp.load_policy(str(path))
     assert policy.sees_frame and policy.sees_previous_frame
     net = torch.jit.load(str(path))
+    assert net.logits(torch.zeros(2, 6, 27, 48), torch.zeros(2, 9)).shape == (2, 11)
     rec = fp.Recording(work / "expert.db")
     batch = next(iter(rec.batches()))
     segment = batch["segment_id"]

@@ -253,6 +253,35 @@ TEST_F(Cnn, AnEnsembleAveragesItsMembersEachAlsoOnTheMirroredFrame) {
   }
 }
 
+// On bins the members' probabilities are averaged, the mirrored ones reversed along the bins, and
+// the mean decoded: a left and a right mode do not average to straight ahead.
+TEST_F(Cnn, AnEnsembleOnBinsAveragesItsMembersProbabilities) {
+  TempDir dir("cnn_ensemble_bins");
+  const TrunkFrames data(4, 20, 3);
+  CnnOptions o = quick();
+  o.epochs = 2;
+  o.bins = 11;
+  o.members = 2;
+  o.mirror_average = true;
+  CnnLearner(o).fit(data, dir.path("ensemble.pt"));
+  torch::jit::Module ensemble = torch::jit::load(dir.path("ensemble.pt"));
+  torch::jit::Module m0 = ensemble.attr("m0").toModule(), m1 = ensemble.attr("m1").toModule();
+  torch::NoGradGuard no_grad;
+  const torch::Tensor image = torch::rand({3, 1, o.height, o.width}) * 255.0;
+  const torch::Tensor flight = torch::randn({3, 9});
+  const torch::Tensor image_m = torch::flip(image, {3});
+  auto p = [](torch::jit::Module& m, const torch::Tensor& i, const torch::Tensor& f) {
+    return m.get_method("probabilities")({i, f}).toTensor();
+  };
+  const torch::Tensor mean = (p(m0, image, flight) + torch::flip(p(m0, image_m, -flight), {1}) +
+                              p(m1, image, flight) + torch::flip(p(m1, image_m, -flight), {1})) /
+                             4.0;
+  const torch::Tensor decoded = m0.get_method("decode")({mean}).toTensor();
+  EXPECT_TRUE(torch::allclose(ensemble.forward({image, flight}).toTensor(), decoded, 1e-5, 1e-6));
+  EXPECT_TRUE(
+      torch::allclose(ensemble.forward({image_m, -flight}).toTensor(), -decoded, 1e-5, 1e-6));
+}
+
 TEST_F(Cnn, SaliencyIsStrongestAroundTheTrunk) {
   TempDir dir("cnn_saliency");
   const TrunkFrames data(10, 40, 3);
@@ -329,6 +358,10 @@ TEST_F(Cnn, OptionsAreCheckedByName) {
   EXPECT_NE(message({{"colour", 1}}).find("colour must be true or false"), std::string::npos);
   EXPECT_NE(message({{"batch", 2.5}}).find("batch must be an integer"), std::string::npos);
   EXPECT_NE(message({{"members", 17}}).find("members must be"), std::string::npos);
+  for (const nlohmann::json& bad : {nlohmann::json(2), nlohmann::json(256), nlohmann::json(4.5)})
+    EXPECT_NE(message({{"bins", bad}}).find("bins must be 0 or an integer in [3, 255]"),
+              std::string::npos)
+        << bad;
   EXPECT_NE(message({{"strong_weight", -1}}).find("strong_weight must be a number in [0, 100]"),
             std::string::npos);
   EXPECT_NE(message({{"mirror_average", "yes"}}).find("mirror_average must be true or false"),
@@ -351,19 +384,34 @@ TEST_F(Cnn, OptionsAreCheckedByName) {
         << bad;
 }
 
-// One frame shown again and again, labelled 1 one time in five and 0 otherwise: the best constant
-// command is the labels' mean, or their weighted mean when strong labels weigh more.
+// One frame shown again and again, labelled `first` one time in `every` and `other` otherwise: the
+// best constant command is the labels' mean, or their weighted mean when strong labels weigh more.
 class OneFrameTwoLabels : public TrunkFrames {
  public:
-  using TrunkFrames::TrunkFrames;
+  OneFrameTwoLabels(int flights, int frames_per_flight, std::uint64_t seed, int every = 5,
+                    double first = 1.0, double other = 0.0)
+      : TrunkFrames(flights, frames_per_flight, seed),
+        every_(every),
+        first_(first),
+        other_(other) {}
   void for_each_frame(const FrameVisit& visit, bool) const override {
     std::vector<float> x(static_cast<std::size_t>(layout().dim()), 0.0f);
     const cv::Mat none;
     const int n = static_cast<int>(samples().size());
     for (int i = 0; i < n; ++i)
-      visit(i * static_cast<int>(flights().size()) / n, x, i % 5 == 0 ? 1.0 : 0.0,
+      visit(i * static_cast<int>(flights().size()) / n, x, i % every_ == 0 ? first_ : other_,
             samples().front().frame, none);
   }
+  // The command of a policy trained on it with `o` (written to `path`).
+  double command(const CnnOptions& o, const std::string& path) const {
+    CnnLearner(o).fit(*this, path);
+    std::vector<float> x(static_cast<std::size_t>(FeatureLayout::paper().dim()), 0.0f);
+    return load_policy(path)->predict({.frame = samples().front().frame, .features = x});
+  }
+
+ private:
+  int every_;
+  double first_, other_;
 };
 
 TEST_F(Cnn, AStrongWeightPullsTheCommandTowardTheStrongLabels) {
@@ -371,16 +419,24 @@ TEST_F(Cnn, AStrongWeightPullsTheCommandTowardTheStrongLabels) {
   const OneFrameTwoLabels data(5, 40, 4);
   CnnOptions o = quick();
   o.mirror = 0.0;  // the mirrored frame would negate half the labels
-  const auto command = [&](double strong_weight, const std::string& name) {
-    o.strong_weight = strong_weight;
-    CnnLearner(o).fit(data, dir.path(name));
-    std::vector<float> x(static_cast<std::size_t>(FeatureLayout::paper().dim()), 0.0f);
-    return load_policy(dir.path(name))
-        ->predict({.frame = data.samples().front().frame, .features = x});
-  };
   // plain: the mean 0.2; weighed 1 + 4 |label|: (0.2 x 5) / (0.8 + 0.2 x 5) = 0.56
-  EXPECT_NEAR(command(0.0, "plain.pt"), 0.2, 0.08);
-  EXPECT_NEAR(command(4.0, "strong.pt"), 0.56, 0.08);
+  EXPECT_NEAR(data.command(o, dir.path("plain.pt")), 0.2, 0.08);
+  o.strong_weight = 4.0;
+  EXPECT_NEAR(data.command(o, dir.path("strong.pt")), 0.56, 0.08);
+}
+
+// The expert passes the same trunk on the left half the time and on the right otherwise: the
+// regressed command is their mean, straight at it; the network on bins flies one of the two ways.
+TEST_F(Cnn, OnBinsItFliesTheLabelsModeWhereRegressionFliesTheirMean) {
+  TempDir dir("cnn_bins");
+  const OneFrameTwoLabels data(5, 40, 4, 2, -0.8, 0.8);
+  CnnOptions o = quick();
+  o.mirror = 0.0;
+  EXPECT_NEAR(data.command(o, dir.path("regressed.pt")), 0.0, 0.08);
+  o.bins = 21;
+  EXPECT_NEAR(std::abs(data.command(o, dir.path("bins.pt"))), 0.8, 0.06);
+  const auto policy = load_policy(dir.path("bins.pt"));
+  EXPECT_EQ(dynamic_cast<const CnnPolicy&>(*policy).header().at("architecture").at("bins"), 21);
 }
 
 // A source without stored frames (a CSV, a recording flown with --frames none) says so.

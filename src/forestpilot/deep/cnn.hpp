@@ -76,6 +76,11 @@ struct CnnOptions {
   double weight_decay = 1e-4;   // L2 on every parameter
   // each training sample's squared error weighed 1 + strong_weight |label| (0: the plain mean)
   double strong_weight = 0.0;
+  // 0: the command regressed (squared error). >= 3: the network scores this many commands evenly
+  // spaced in [-1, 1] (cross-entropy against the label's two nearest) and flies the most probable
+  // one, refined by its neighbours: where the expert passes a trunk on either side, the mean of
+  // its labels is straight at the trunk, their mode is not
+  int bins = 0;
   // networks trained apart (each its own initial weights, order and augmentation from `seed`),
   // their commands averaged in the policy file
   int members = 1;

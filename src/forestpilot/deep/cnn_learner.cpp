@@ -221,14 +221,31 @@ void shuffle(std::vector<std::int64_t>& rows, Rng& rng) {
     std::swap(rows[i - 1], rows[static_cast<std::size_t>(rng.below(i))]);
 }
 
-// The squared error, each sample weighed 1 + strong_weight |label| (plain mean at 0): the strong
-// commands before a trunk count more than the calm ones between trunks.
-torch::Tensor training_loss(const torch::Tensor& command, const torch::Tensor& label,
+// Per sample: the cross-entropy of the logits against the label's two nearest of `bins` commands
+// evenly spaced in [-1, 1], each weighed by its nearness (a label between two bins is a mix of
+// both, so the bins keep their order and the decoded command can fall between them).
+torch::Tensor bin_cross_entropy(const torch::Tensor& logits, const torch::Tensor& label, int bins) {
+  const torch::Tensor at = (label.clamp(-1.0, 1.0) + 1.0) * (0.5 * (bins - 1));
+  const torch::Tensor below = at.floor().clamp_max(bins - 2);
+  const torch::Tensor share_above = (at - below).unsqueeze(1);
+  const torch::Tensor log_p = torch::log_softmax(logits, 1);
+  const torch::Tensor lo = below.to(torch::kLong).unsqueeze(1);
+  const torch::Tensor nll =
+      -((1.0 - share_above) * log_p.gather(1, lo) + share_above * log_p.gather(1, lo + 1));
+  return nll.squeeze(1);
+}
+
+// The training loss of a batch: the squared error of the command (regression) or the bins'
+// cross-entropy, each sample weighed 1 + strong_weight |label| (the plain mean at 0), so that the
+// strong commands before a trunk can count more than the calm ones between trunks.
+torch::Tensor training_loss(torch::jit::Module& net, const Batch& b, int bins,
                             double strong_weight) {
-  const torch::Tensor squared = (command - label).pow(2);
-  if (strong_weight == 0.0) return squared.mean();
-  const torch::Tensor weight = 1.0 + strong_weight * label.abs();
-  return (weight * squared).sum() / weight.sum();
+  const torch::Tensor per_sample =
+      bins > 0 ? bin_cross_entropy(deep::run_logits(net, b.image, b.flight), b.label, bins)
+               : (deep::run_network(net, b.image, b.flight) - b.label).pow(2);
+  if (strong_weight == 0.0) return per_sample.mean();
+  const torch::Tensor weight = 1.0 + strong_weight * b.label.abs();
+  return (weight * per_sample).sum() / weight.sum();
 }
 
 // One trained member of the policy's network.
@@ -280,8 +297,7 @@ Trained train_network(const Frames& f, const deep::NetworkSpec& spec, const CnnO
       const std::size_t last = std::min(order.size(), first + static_cast<std::size_t>(o.batch));
       const Batch b = make_batch(f, order, first, last, &o, rng);
       adam.zero_grad();
-      const torch::Tensor loss =
-          training_loss(deep::run_network(t.net, b.image, b.flight), b.label, o.strong_weight);
+      const torch::Tensor loss = training_loss(t.net, b, spec.bins, o.strong_weight);
       loss.backward();
       adam.step();
       loss_sum += loss.item<double>() * static_cast<double>(last - first);
@@ -347,7 +363,8 @@ CnnOptions CnnOptions::from_json(const nlohmann::json& j) {
   CnnOptions o;
   const char* known =
       "width, height, colour, previous_frame, channels, flight_features, epochs, patience, batch, "
-      "learning_rate, weight_decay, strong_weight, members, mirror_average, mirror, brightness, "
+      "learning_rate, weight_decay, strong_weight, bins, members, mirror_average, mirror, "
+      "brightness, "
       "contrast, blur, jpeg, seed, threads, heldout_fraction";
   read_learner_options("cnn", j, known, [&](const LearnerOption& v) {
     const std::string& key = v.key();
@@ -375,6 +392,8 @@ CnnOptions CnnOptions::from_json(const nlohmann::json& j) {
       o.weight_decay = v.number(0.0, 1.0);
     else if (key == "strong_weight")
       o.strong_weight = v.number(0.0, 100.0);
+    else if (key == "bins")
+      o.bins = v.integer_or_zero(3, 255);
     else if (key == "members")
       o.members = v.integer(1, 16);
     else if (key == "mirror_average")
@@ -415,6 +434,7 @@ nlohmann::json CnnOptions::to_json() const {
           {"learning_rate", learning_rate},
           {"weight_decay", weight_decay},
           {"strong_weight", strong_weight},
+          {"bins", bins},
           {"members", members},
           {"mirror_average", mirror_average},
           {"mirror", mirror},
@@ -457,6 +477,7 @@ FitSummary CnnLearner::fit(const Dataset& data, const std::string& policy_path,
     spec.frames = o.previous_frame ? 2 : 1;
     spec.base = o.channels;
     spec.members = o.members;
+    spec.bins = o.bins;
     spec.mirrored = o.mirror_average;
     spec.read_flight_groups(data.layout(), o.flight_features);
     const HeldoutSplit split(flights, o.heldout_fraction, o.single_flight_blocks);
@@ -515,7 +536,8 @@ FitSummary CnnLearner::fit(const Dataset& data, const std::string& policy_path,
               std::to_string(o.width) + "x" + std::to_string(o.height) +
               (o.colour ? " colour" : " grey") + " frames, " +
               (o.members > 1 ? std::to_string(o.members) + " members, " : std::string()) +
-              (o.mirror_average ? "mirror-averaged, " : "") + "epoch " +
+              (o.mirror_average ? "mirror-averaged, " : "") +
+              (o.bins > 0 ? std::to_string(o.bins) + " bins, " : std::string()) + "epoch " +
               std::to_string(first.best_epoch) + " of " + std::to_string(first.epochs_run) +
               " on " + std::to_string(frames.size()) + " samples; held-out MSE " +
               number_text(heldout_mse) + ", training MSE " + number_text(train_mse);

@@ -21,10 +21,27 @@ int halved(int n) {
   return (n - 1) / 2 + 1;
 }
 
-// forward() in TorchScript: the stem, three residual blocks, the head.
-std::string forward_source() {
+// decode(p): the command of N x bins probabilities over commands evenly spaced in [-1, 1], the
+// most probable bin refined by the mean of it and its two neighbours weighed by their probability
+// (the mode, not the mean: where the expert goes left or right of a trunk, not straight at it).
+std::string decode_source(int bins) {
   std::ostringstream s;
-  s << "def forward(self, image: Tensor, flight: Tensor) -> Tensor:\n"
+  s << "def decode(self, p: Tensor) -> Tensor:\n"
+    << "    centres = torch.linspace(-1.0, 1.0, " << bins << ").unsqueeze(0)\n"
+    << "    best = torch.argmax(p, 1, keepdim=True)\n"
+    << "    bins = torch.arange(" << bins << ").unsqueeze(0)\n"
+    << "    w = p * ((bins - best).abs() <= 1).to(p.dtype)\n"
+    << "    return (w * centres).sum(1) / w.sum(1)\n";
+  return s.str();
+}
+
+// The network in TorchScript: the stem, three residual blocks, the head. A regression network's
+// forward() is the command; a network on bins has logits() (N x bins), probabilities() (their
+// softmax) and forward(), their decoded command.
+std::string forward_source(const NetworkSpec& spec) {
+  std::ostringstream s;
+  s << "def " << (spec.bins > 0 ? "logits" : "forward")
+    << "(self, image: Tensor, flight: Tensor) -> Tensor:\n"
        "    x = (image - self.pixel_mean) / self.pixel_scale\n"
        "    x = torch.conv2d(x, self.stem_w, self.stem_b, [2, 2], [2, 2])\n"
        "    x = torch.max_pool2d(x, [3, 3], [2, 2], [1, 1])\n";
@@ -36,8 +53,17 @@ std::string forward_source() {
   }
   s << "    x = torch.flatten(torch.relu(x), 1)\n"
        "    f = (flight - self.flight_mean) / self.flight_scale\n"
-       "    h = torch.relu(torch.matmul(torch.cat([x, f], 1), self.fc1_w.t()) + self.fc1_b)\n"
-       "    return (torch.matmul(h, self.fc2_w.t()) + self.fc2_b).squeeze(1)\n";
+       "    h = torch.relu(torch.matmul(torch.cat([x, f], 1), self.fc1_w.t()) + self.fc1_b)\n";
+  if (spec.bins == 0) {
+    s << "    return (torch.matmul(h, self.fc2_w.t()) + self.fc2_b).squeeze(1)\n";
+    return s.str();
+  }
+  s << "    return torch.matmul(h, self.fc2_w.t()) + self.fc2_b\n\n"
+    << "def probabilities(self, image: Tensor, flight: Tensor) -> Tensor:\n"
+    << "    return torch.softmax(self.logits(image, flight), 1)\n\n"
+    << "def forward(self, image: Tensor, flight: Tensor) -> Tensor:\n"
+    << "    return self.decode(self.probabilities(image, flight))\n\n"
+    << decode_source(spec.bins);
   return s.str();
 }
 
@@ -101,6 +127,11 @@ NetworkSpec spec_of_header(const nlohmann::json& header, const FeatureLayout& la
   s.base = positive_int(arch, "base", path);
   s.hidden = positive_int(arch, "hidden", path);
   s.members = arch.contains("members") ? positive_int(arch, "members", path) : 1;
+  s.bins = arch.contains("bins") && arch.at("bins") != 0 ? positive_int(arch, "bins", path) : 0;
+  if (s.bins == 1 || s.bins == 2)
+    throw Error(path + ": the architecture's " + std::to_string(s.bins) +
+                " bins cannot hold a command; a forestpilot-cnn policy has 0 (regression) or at "
+                "least 3");
   if (arch.contains("mirrored")) {
     if (!arch.at("mirrored").is_boolean())
       throw Error(path + ": the architecture's \"mirrored\" is not true or false; train it again");
@@ -151,11 +182,8 @@ nlohmann::json NetworkSpec::input_json() const {
 }
 
 nlohmann::json NetworkSpec::architecture_json() const {
-  return {{"name", kArchitecture},
-          {"base", base},
-          {"hidden", hidden},
-          {"members", members},
-          {"mirrored", mirrored}};
+  return {{"name", kArchitecture}, {"base", base},         {"hidden", hidden},
+          {"members", members},    {"mirrored", mirrored}, {"bins", bins}};
 }
 
 NetworkSpec NetworkSpec::from_header(const nlohmann::json& header, const FeatureLayout& layout,
@@ -241,9 +269,10 @@ torch::jit::Module make_network(const NetworkSpec& spec, Rng& rng,
   const std::int64_t flat = widths[3] * h * wd;
   add_parameter(m, "fc1_w", weights(rng, {spec.hidden, flat + f}, 1.0));
   add_parameter(m, "fc1_b", torch::zeros({spec.hidden}));
-  add_parameter(m, "fc2_w", weights(rng, {1, spec.hidden}, 0.05));
-  add_parameter(m, "fc2_b", torch::zeros({1}));
-  m.define(forward_source());
+  const std::int64_t outputs = spec.bins > 0 ? spec.bins : 1;
+  add_parameter(m, "fc2_w", weights(rng, {outputs, spec.hidden}, 0.05));
+  add_parameter(m, "fc2_b", torch::zeros({outputs}));
+  m.define(forward_source(spec));
   return m;
 }
 
@@ -252,7 +281,11 @@ torch::jit::Module make_ensemble(const NetworkSpec& spec, std::vector<torch::jit
   if (members.size() == 1 && !spec.mirrored) return members.front();
   torch::jit::Module m("ForestpilotEnsemble");
   m.register_attribute("input_shape", c10::ListType::ofInts(), input_shape_of(members.front()));
-  // the mirrored frames ride in the same batch, after the frames
+  // the mirrored frames ride in the same batch, after the frames. A regression network averages
+  // the members' commands (the mirrored ones negated); a network on bins averages their
+  // probabilities (the mirrored ones reversed along the bins) and decodes the mean, so that the
+  // mean of a left and a right mode is not straight ahead
+  const bool bins = spec.bins > 0;
   std::ostringstream s;
   s << "def forward(self, image: Tensor, flight: Tensor) -> Tensor:\n";
   if (spec.mirrored)
@@ -262,10 +295,16 @@ torch::jit::Module make_ensemble(const NetworkSpec& spec, std::vector<torch::jit
   for (std::size_t k = 0; k < members.size(); ++k) {
     const std::string name = std::string("m").append(std::to_string(k));
     m.register_module(name, members[k]);
-    s << (k == 0 ? "    u = " : "    u = u + ") << "self." << name << ".forward(image, flight)\n";
+    s << (k == 0 ? "    u = " : "    u = u + ") << "self." << name
+      << (bins ? ".probabilities(image, flight)\n" : ".forward(image, flight)\n");
   }
-  if (spec.mirrored) s << "    u = u[:n] - u[n:]\n";
-  s << "    return u / " << members.size() * (spec.mirrored ? 2 : 1) << ".0\n";
+  if (spec.mirrored)
+    s << (bins ? "    u = u[:n] + torch.flip(u[n:], [1])\n" : "    u = u[:n] - u[n:]\n");
+  const std::size_t count = members.size() * (spec.mirrored ? 2 : 1);
+  if (bins)
+    s << "    return self.decode(u / " << count << ".0)\n\n" << decode_source(spec.bins);
+  else
+    s << "    return u / " << count << ".0\n";
   m.define(s.str());
   return m;
 }
@@ -301,6 +340,12 @@ torch::Tensor run_network(torch::jit::Module& module, const torch::Tensor& image
   // the same arithmetic on every call and every thread, and the caller's own setting untouched
   const torch::jit::GraphOptimizerEnabledGuard plain(false);
   return module.forward({image, flight}).toTensor();
+}
+
+torch::Tensor run_logits(torch::jit::Module& module, const torch::Tensor& image,
+                         const torch::Tensor& flight) {
+  const torch::jit::GraphOptimizerEnabledGuard plain(false);  // as run_network
+  return module.get_method("logits")({image, flight}).toTensor();
 }
 
 torch::Tensor image_tensor(const std::vector<cv::Mat>& images, int channels) {

@@ -19,10 +19,11 @@ namespace forestpilot::deep {
 struct NetworkSpec {
   int width = 128, height = 72;  // input (px)
   int channels = 1;              // of one frame; 1: grey, 3: BGR
-  int frames = 1;         // 1: the frame; 2: the frame and the previous step's, stacked as channels
-  int base = 16;          // the stem's and first block's width
-  int hidden = 64;        // the layer before the command
-  int members = 1;        // networks trained apart whose commands are averaged (an ensemble)
+  int frames = 1;   // 1: the frame; 2: the frame and the previous step's, stacked as channels
+  int base = 16;    // the stem's and first block's width
+  int hidden = 64;  // the layer before the command
+  int bins = 0;     // 0: the command regressed; else logits over this many commands in [-1, 1]
+  int members = 1;  // networks trained apart whose commands are averaged (an ensemble)
   bool mirrored = false;  // each member also reads the mirrored frame: (m(x) - m(mirror x)) / 2
   std::vector<std::string> flight_groups;  // of the layout, in kCnnFlightGroups' order
   std::vector<int> flight_offsets;         // feature index of each value read (layout order)
@@ -76,6 +77,9 @@ std::string digest_of(const torch::jit::Module& module);
 // image: N x C x H x W float (0-255), flight: N x F float -> N commands, unclipped.
 torch::Tensor run_network(torch::jit::Module& module, const torch::Tensor& image,
                           const torch::Tensor& flight);
+// The same -> N x spec.bins logits, of a network on bins (one from make_network).
+torch::Tensor run_logits(torch::jit::Module& module, const torch::Tensor& image,
+                         const torch::Tensor& flight);
 
 // One 8-bit H x W x C image as the network's C x H x W floats (0-255), into `out`.
 void to_chw(const cv::Mat& image, int channels, float* out);

@@ -193,6 +193,18 @@ int LearnerOption::integer(int lo, int hi) const {
   return static_cast<int>(x);
 }
 
+int LearnerOption::integer_or_zero(int lo, int hi) const {
+  if (value_.is_number() && value_.get<double>() == 0.0) return 0;
+  if (!value_.is_number() || value_.get<double>() < lo || value_.get<double>() > hi ||
+      value_.get<double>() != std::floor(value_.get<double>()))
+    reject(std::string("0 or an integer in [")
+               .append(std::to_string(lo))
+               .append(", ")
+               .append(std::to_string(hi))
+               .append("]"));
+  return value_.get<int>();
+}
+
 bool LearnerOption::boolean() const {
   if (!value_.is_boolean()) reject("true or false");
   return value_.get<bool>();

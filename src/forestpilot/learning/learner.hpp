@@ -131,6 +131,7 @@ class LearnerOption {
   const nlohmann::json& value() const { return value_; }
   double number(double lo, double hi) const;  // in [lo, hi]
   int integer(int lo, int hi) const;          // a whole number in [lo, hi]
+  int integer_or_zero(int lo, int hi) const;  // 0 (off) or a whole number in [lo, hi]
   bool boolean() const;
   // true (all of `allowed`), false (none) or a list of distinct names out of `allowed`; returned
   // in `allowed`'s order
