@@ -34,6 +34,8 @@ set -m
 nice -n 19 scripts/fuzz.sh --runs 20000 >build-fuzz/run.log 2>&1 &
 fuzz_run=$!
 set +m
+# the tests' recordings, policies, browser profiles and servers' files (a low bound)
+scripts/check-disk.sh "${TMPDIR:-/tmp}" 500 "the tests' temporary files"
 scripts/ctest.sh build
 
 echo "== waiting for the fuzz run (build-fuzz/run.log)"
