@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # A learner trained by DAgger in dense and flown in dense and in the three forests that no training
-# flight saw (docs/learners.md#measured). For each DAgger seed S: `dagger --world dense --seed S`
+# flight saw (docs/learners.md#the-cnn-learner). For each DAgger seed S: `dagger --world dense --seed S`
 # with the learner and the budget; then the policy DAgger returns flies, without takeover, 20
 # unseen lines of 100 m (lines S+10 to S+29 of world seed S) in dense and in each of
 # worlds/unseen-*.yaml; last, each forest's distance per failure pooled over the seeds.
