@@ -364,8 +364,7 @@ CnnOptions CnnOptions::from_json(const nlohmann::json& j) {
   const char* known =
       "width, height, colour, previous_frame, channels, flight_features, epochs, patience, batch, "
       "learning_rate, weight_decay, strong_weight, bins, members, mirror_average, mirror, "
-      "brightness, "
-      "contrast, blur, jpeg, seed, threads, heldout_fraction";
+      "brightness, contrast, blur, jpeg, seed, threads, heldout_fraction";
   read_learner_options("cnn", j, known, [&](const LearnerOption& v) {
     const std::string& key = v.key();
     if (key == "width")
