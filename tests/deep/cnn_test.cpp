@@ -14,6 +14,7 @@
 #include "../support/temp_dir.hpp"
 #include "forestpilot/core/error.hpp"
 #include "forestpilot/core/rng.hpp"
+#include "forestpilot/deep/network.hpp"
 
 namespace forestpilot {
 namespace {
@@ -436,7 +437,17 @@ TEST_F(Cnn, OnBinsItFliesTheLabelsModeWhereRegressionFliesTheirMean) {
   o.bins = 21;
   EXPECT_NEAR(std::abs(data.command(o, dir.path("bins.pt"))), 0.8, 0.06);
   const auto policy = load_policy(dir.path("bins.pt"));
-  EXPECT_EQ(dynamic_cast<const CnnPolicy&>(*policy).header().at("architecture").at("bins"), 21);
+  nlohmann::json header = dynamic_cast<const CnnPolicy&>(*policy).header();
+  EXPECT_EQ(header.at("architecture").at("bins"), 21);
+  // a header with bins that cannot hold a command is an error naming the file
+  header["architecture"]["bins"] = 2;
+  try {
+    deep::NetworkSpec::from_header(header, FeatureLayout::paper(), "edited.pt");
+    ADD_FAILURE() << "2 bins read";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("edited.pt: the architecture's 2 bins"), std::string::npos)
+        << e.what();
+  }
 }
 
 // A source without stored frames (a CSV, a recording flown with --frames none) says so.
