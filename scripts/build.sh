@@ -41,9 +41,10 @@ if command -v ccache >/dev/null 2>&1; then
   export CCACHE_MAXSIZE="${CCACHE_MAXSIZE:-8G}"
   launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache)
 fi
-# room for the objects and precompiled headers (and ccache's copies); a low bound, from the clean
-# clone's build/ (Release) and build-asan/ (sanitizers)
-if [ "${config[0]}" = -DCMAKE_BUILD_TYPE=Release ]; then need=1500; else need=3000; fi
+# room for the objects and precompiled headers (and ccache's copies): a low bound. On a clean clone
+# (2026-12-25) the test command's build/ took 1842 MB and ccache 343 MB more, build-asan/ 2828 MB
+# and ccache about 190 MB more
+if [ "${config[0]}" = -DCMAKE_BUILD_TYPE=Release ]; then need=1500; else need=2500; fi
 scripts/check-disk.sh "$dir" "$need" "the build in $dir/"
 cmake -S . -B "$dir" -G Ninja "${config[@]}" -DFORESTPILOT_WERROR=ON "${launcher[@]}" "$@" >/dev/null
 [ ${#targets[@]} -gt 0 ] || [ "$bench" = no ] || targets=(--target all --target benchmarks)
