@@ -3,7 +3,7 @@
 # less room than the run needs: a disk that fills up halfway fails some other step later, with
 # "database or disk is full" in a test that has nothing to do with it.
 # Usage: scripts/check-disk.sh DIR MEGABYTES WHAT
-#   e.g. scripts/check-disk.sh build 2500 "the Release build"
+#   e.g. scripts/check-disk.sh build 1500 "the Release build"
 set -euo pipefail
 [ $# -eq 3 ] || { echo "usage: scripts/check-disk.sh DIR MEGABYTES WHAT" >&2; exit 2; }
 dir=$1 need=$2 what=$3
