@@ -213,6 +213,20 @@ TEST_F(Cnn, TheSameSeedAndThreadsWriteTheSameFileByteForByte) {
   EXPECT_FALSE(first == testing::read_bytes(b.path("policy.pt")));
 }
 
+// An ensemble file of two members: its network, the members, and three random inputs with their
+// mirror images.
+struct TwoMembers {
+  TwoMembers(const std::string& path, const CnnOptions& o)
+      : net(torch::jit::load(path)),
+        m0(net.attr("m0").toModule()),
+        m1(net.attr("m1").toModule()),
+        image(torch::rand({3, 1, o.height, o.width}) * 255.0),
+        flight(torch::randn({3, 9})),
+        image_m(torch::flip(image, {3})) {}
+  torch::jit::Module net, m0, m1;
+  torch::Tensor image, flight, image_m;
+};
+
 TEST_F(Cnn, AnEnsembleAveragesItsMembersEachAlsoOnTheMirroredFrame) {
   TempDir dir("cnn_ensemble");
   const TrunkFrames data(4, 20, 3);
@@ -225,12 +239,9 @@ TEST_F(Cnn, AnEnsembleAveragesItsMembersEachAlsoOnTheMirroredFrame) {
   EXPECT_EQ(s.details.at("epochs").size(), 2u);
 
   torch::jit::Module single = torch::jit::load(dir.path("single.pt"));
-  torch::jit::Module ensemble = torch::jit::load(dir.path("ensemble.pt"));
-  torch::jit::Module m0 = ensemble.attr("m0").toModule(), m1 = ensemble.attr("m1").toModule();
+  TwoMembers e(dir.path("ensemble.pt"), o);
+  auto& [ensemble, m0, m1, image, flight, image_m] = e;
   torch::NoGradGuard no_grad;
-  const torch::Tensor image = torch::rand({3, 1, o.height, o.width}) * 255.0;
-  const torch::Tensor flight = torch::randn({3, 9});
-  const torch::Tensor image_m = torch::flip(image, {3});
   auto run = [](torch::jit::Module& m, const torch::Tensor& i, const torch::Tensor& f) {
     return m.forward({i, f}).toTensor();
   };
@@ -265,12 +276,9 @@ TEST_F(Cnn, AnEnsembleOnBinsAveragesItsMembersProbabilities) {
   o.members = 2;
   o.mirror_average = true;
   CnnLearner(o).fit(data, dir.path("ensemble.pt"));
-  torch::jit::Module ensemble = torch::jit::load(dir.path("ensemble.pt"));
-  torch::jit::Module m0 = ensemble.attr("m0").toModule(), m1 = ensemble.attr("m1").toModule();
+  TwoMembers e(dir.path("ensemble.pt"), o);
+  auto& [ensemble, m0, m1, image, flight, image_m] = e;
   torch::NoGradGuard no_grad;
-  const torch::Tensor image = torch::rand({3, 1, o.height, o.width}) * 255.0;
-  const torch::Tensor flight = torch::randn({3, 9});
-  const torch::Tensor image_m = torch::flip(image, {3});
   auto p = [](torch::jit::Module& m, const torch::Tensor& i, const torch::Tensor& f) {
     return m.get_method("probabilities")({i, f}).toTensor();
   };

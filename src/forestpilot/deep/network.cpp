@@ -301,8 +301,8 @@ torch::jit::Module make_ensemble(const NetworkSpec& spec, std::vector<torch::jit
   if (spec.mirrored)
     s << (bins ? "    u = u[:n] + torch.flip(u[n:], [1])\n" : "    u = u[:n] - u[n:]\n");
   const std::size_t count = members.size() * (spec.mirrored ? 2 : 1);
-  if (bins)
-    s << "    return self.decode(u / " << count << ".0)\n\n" << decode_source(spec.bins);
+  if (bins)  // the members decode alike
+    s << "    return self.m0.decode(u / " << count << ".0)\n";
   else
     s << "    return u / " << count << ".0\n";
   m.define(s.str());

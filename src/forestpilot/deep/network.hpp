@@ -63,7 +63,8 @@ torch::jit::Module make_network(const NetworkSpec& spec, Rng& rng,
 // The policy's network from its trained members (spec.members of them, each from make_network):
 // the member itself when it is one and spec.mirrored is false, else a module "ForestpilotEnsemble"
 // whose forward() averages the members' commands, each member's also on the mirrored frame with
-// negated flight features and negated command when spec.mirrored.
+// negated flight features and negated command when spec.mirrored (on bins: their probabilities,
+// the mirrored ones reversed along the bins, averaged and decoded by the first member's decode()).
 torch::jit::Module make_ensemble(const NetworkSpec& spec, std::vector<torch::jit::Module> members);
 
 // The module's parameters (weights and biases), in registration order.
