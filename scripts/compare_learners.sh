@@ -2,11 +2,11 @@
 # A learner trained by DAgger in dense and flown in dense and in the three forests that no training
 # flight saw (docs/learners.md#the-cnn-learner). For each DAgger seed S: `dagger --world dense --seed S`
 # with the learner and the budget; then the policy DAgger returns flies, without takeover, 20
-# unseen lines of 100 m (lines S+10 to S+29 of world seed S) in dense and in each of
-# worlds/unseen-*.yaml; last, each forest's distance per failure pooled over the seeds.
+# unseen lines of 100 m (lines S+10 to S+29 of world seed S; --lines N: S+10 to S+N+9) in dense and
+# in each of worlds/unseen-*.yaml; last, each forest's distance per failure pooled over the seeds.
 #
 # Usage: scripts/compare_learners.sh [--learner ridge|boosted|cnn] [--budget paper|larger]
-#                                    [--threads N] [--options JSON] [--out DIR] SEED...
+#                                    [--threads N] [--options JSON] [--lines N] [--out DIR] SEED...
 #   --budget paper   3 iterations of 400 m in 4 flights, the default expert (the paper's protocol)
 #   --budget larger  4 iterations of 800 m in 4 flights, the expert on the current view only
 #                    (--expert-memory 0: what it knows is what the frame shows)
@@ -14,14 +14,15 @@
 #                    depends on its thread count, and the docs' numbers were made with 1)
 #   --options        more of the learner's options (--learner-options), a JSON object, e.g.
 #                    '{"mirror_average": true}'; give such a run its own --out
+#   --lines          unseen lines of 100 m per forest and seed (default 20: 2 km)
 # Writes OUT/LEARNER-BUDGET-S/ (the DAgger run) and OUT/LEARNER-BUDGET-S.WORLD.json (each test);
 # prints one line per test and the pooled lines. Default OUT: runs/compare.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-learner=cnn budget=paper threads=1 options='{}' out=runs/compare seeds=()
+learner=cnn budget=paper threads=1 options='{}' lines=20 out=runs/compare seeds=()
 usage() {
   echo "usage: scripts/compare_learners.sh [--learner ridge|boosted|cnn] [--budget paper|larger]" \
-    "[--threads N] [--options JSON] [--out DIR] SEED..." >&2
+    "[--threads N] [--options JSON] [--lines N] [--out DIR] SEED..." >&2
   exit 2
 }
 while [ $# -gt 0 ]; do
@@ -30,12 +31,14 @@ while [ $# -gt 0 ]; do
     --budget) budget="${2:-}"; shift 2 ;;
     --threads) threads="${2:-}"; shift 2 ;;
     --options) options="${2:-}"; shift 2 ;;
+    --lines) lines="${2:-}"; shift 2 ;;
     --out) out="${2:-}"; shift 2 ;;
     [0-9]*) seeds+=("$1"); shift ;;
     *) usage ;;
   esac
 done
 [ ${#seeds[@]} -gt 0 ] || usage
+[[ "$lines" =~ ^[1-9][0-9]*$ ]] || { echo "compare_learners.sh: --lines must be a whole number >= 1, not '$lines'" >&2; exit 2; }
 # the learner's options: its defaults here, then --options over them
 merged() {
   python3 -c 'import json, sys; d = json.loads(sys.argv[1]); d.update(json.loads(sys.argv[2])); print(json.dumps(d))' \
@@ -68,7 +71,7 @@ for seed in "${seeds[@]}"; do
   for world in "${worlds[@]}"; do
     tag=$(basename "$world" .yaml)
     $F evaluate --world "$world" --world-seed "$seed" --policy "$policy" \
-      --seeds "$((seed + 10))-$((seed + 29))" --distance 100 --threads "$threads" \
+      --seeds "$((seed + 10))-$((seed + lines + 9))" --distance 100 --threads "$threads" \
       --out "$run.$tag.json" > "$run.$tag.log" 2>&1
     echo "$learner $budget seed $seed $tag: $(grep -A1 '^pilot' "$run.$tag.log" | tail -1)"
   done

@@ -209,10 +209,12 @@ def test_a_cnn_on_two_frames_and_bins_takes_the_previous_frame_as_torch_does(wor
     import torch
 
     path = tmp_path / "two.pt"
-    # on bins too: torch's forward() is the decoded command, as forestpilot flies it
+    # on bins with continuity too: torch's steer() is the command forestpilot flies, given the
+    # previous command (the first flight feature, command_history's 0.1 s average)
     fp.train([str(work / "expert.db")], str(path), learner="cnn",
              learner_options={"epochs": 1, "width": 48, "height": 27, "channels": 8,
-                              "threads": 1, "colour": True, "previous_frame": True, "bins": 11})
+                              "threads": 1, "colour": True, "previous_frame": True, "bins": 11,
+                              "continuity": 1.0})
     policy = fp.load_policy(str(path))
     assert policy.sees_frame and policy.sees_previous_frame
     net = torch.jit.load(str(path))
@@ -226,8 +228,10 @@ def test_a_cnn_on_two_frames_and_bins_takes_the_previous_frame_as_torch_does(wor
     features = batch["features"][5]
     image, inputs = policy.network_input(features, frame, previous=previous)
     assert image.shape == (6, 27, 48)  # the frame's BGR, then the previous one's
+    previous_command = torch.tensor([float(features[-9])])  # the layout ends in the 9 flight features
     with torch.no_grad():
-        theirs = net(torch.from_numpy(image)[None], torch.from_numpy(inputs)[None])
+        theirs = net.steer(torch.from_numpy(image)[None], torch.from_numpy(inputs)[None],
+                           previous_command)
     ours = policy.predict(features, frame=frame, previous=previous)
     assert ours == pytest.approx(float(np.clip(theirs.item(), -1, 1)), abs=1e-5)
     # a flight's first step has no previous frame: the frame is read twice

@@ -266,13 +266,16 @@ TEST_F(Cnn, AnEnsembleAveragesItsMembersEachAlsoOnTheMirroredFrame) {
 }
 
 // On bins the members' probabilities are averaged, the mirrored ones reversed along the bins, and
-// the mean decoded: a left and a right mode do not average to straight ahead.
+// the mean decoded: a left and a right mode do not average to straight ahead. With continuity the
+// mean is weighed by the previous command before decoding, and the mirrored world still steers the
+// mirrored way.
 TEST_F(Cnn, AnEnsembleOnBinsAveragesItsMembersProbabilities) {
   TempDir dir("cnn_ensemble_bins");
   const TrunkFrames data(4, 20, 3);
   CnnOptions o = quick();
   o.epochs = 2;
   o.bins = 11;
+  o.continuity = 2.0;
   o.members = 2;
   o.mirror_average = true;
   CnnLearner(o).fit(data, dir.path("ensemble.pt"));
@@ -289,6 +292,15 @@ TEST_F(Cnn, AnEnsembleOnBinsAveragesItsMembersProbabilities) {
   EXPECT_TRUE(torch::allclose(ensemble.forward({image, flight}).toTensor(), decoded, 1e-5, 1e-6));
   EXPECT_TRUE(
       torch::allclose(ensemble.forward({image_m, -flight}).toTensor(), -decoded, 1e-5, 1e-6));
+  const torch::Tensor previous = torch::tensor({-0.6f, 0.1f, 0.9f});
+  const torch::Tensor near = torch::exp(
+      -2.0 * (torch::linspace(-1.0, 1.0, 11).unsqueeze(0) - previous.unsqueeze(1)).pow(2));
+  const torch::Tensor steered = m0.get_method("decode")({mean * near}).toTensor();
+  auto steer = [&](const torch::Tensor& i, const torch::Tensor& f, const torch::Tensor& u) {
+    return ensemble.get_method("steer")({i, f, u}).toTensor();
+  };
+  EXPECT_TRUE(torch::allclose(steer(image, flight, previous), steered, 1e-5, 1e-6));
+  EXPECT_TRUE(torch::allclose(steer(image_m, -flight, -previous), -steered, 1e-5, 1e-6));
 }
 
 TEST_F(Cnn, SaliencyIsStrongestAroundTheTrunk) {
@@ -373,6 +385,10 @@ TEST_F(Cnn, OptionsAreCheckedByName) {
         << bad;
   EXPECT_NE(message({{"strong_weight", -1}}).find("strong_weight must be a number in [0, 100]"),
             std::string::npos);
+  EXPECT_NE(message({{"continuity", 1}}).find("continuity weighs the command bins, and bins is 0"),
+            std::string::npos);
+  EXPECT_NE(message({{"bins", 21}, {"continuity", -1}}).find("continuity must be a number in [0"),
+            std::string::npos);
   EXPECT_NE(message({{"mirror_average", "yes"}}).find("mirror_average must be true or false"),
             std::string::npos);
   // the flight groups: all, none, or some by name, kept in the layout's order
@@ -454,6 +470,54 @@ TEST_F(Cnn, OnBinsItFliesTheLabelsModeWhereRegressionFliesTheirMean) {
     ADD_FAILURE() << "2 bins read";
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("edited.pt: the architecture's 2 bins"), std::string::npos)
+        << e.what();
+  }
+}
+
+// With continuity the network keeps the side the vehicle is flying: of the two modes of the same
+// frame (-0.8 and 0.8, as probable), the one nearer the previous command (command_history's first
+// value); torch's steer() is that command, its forward() one of the two modes whatever was flown.
+TEST_F(Cnn, WithContinuityOfTwoModesItKeepsTheSideItIsFlying) {
+  TempDir dir("cnn_continuity");
+  const OneFrameTwoLabels data(5, 40, 4, 2, -0.8, 0.8);
+  CnnOptions o = quick();
+  o.mirror = 0.0;
+  o.bins = 21;
+  o.continuity = 1.0;
+  o.flight_features = {"drift", "yaw_deviation"};
+  CnnLearner(o).fit(data, dir.path("steer.pt"));
+  const auto policy = load_policy(dir.path("steer.pt"));
+  const FeatureLayout layout = FeatureLayout::paper();
+  std::vector<float> x(static_cast<std::size_t>(layout.dim()), 0.0f);
+  const cv::Mat& frame = data.samples().front().frame;
+  auto flying = [&](float previous) {
+    x[static_cast<std::size_t>(layout.offset(layout.find_group("command_history")))] = previous;
+    return policy->predict({.frame = frame, .features = x});
+  };
+  EXPECT_NEAR(flying(0.5f), 0.8, 0.06);
+  EXPECT_NEAR(flying(-0.5f), -0.8, 0.06);
+  torch::jit::Module net = torch::jit::load(dir.path("steer.pt"));
+  const CnnInput in =
+      dynamic_cast<const CnnPolicy&>(*policy).network_input({.frame = frame, .features = x});
+  const torch::Tensor image =
+      torch::from_blob(const_cast<float*>(in.image.data()), {1, in.channels, in.height, in.width});
+  const torch::Tensor flight = torch::from_blob(const_cast<float*>(in.flight.data()),
+                                                {1, static_cast<std::int64_t>(in.flight.size())});
+  torch::NoGradGuard no_grad;
+  EXPECT_NEAR(
+      net.get_method("steer")({image, flight, torch::full({1}, -0.5f)}).toTensor().item<double>(),
+      flying(-0.5f), 1e-6);
+  EXPECT_NEAR(std::abs(net.forward({image, flight}).toTensor().item<double>()), 0.8, 0.06);
+  nlohmann::json header = dynamic_cast<const CnnPolicy&>(*policy).header();
+  EXPECT_EQ(header.at("architecture").at("continuity"), 1.0);
+  // a header with continuity on a regressed command is an error naming the file
+  header["architecture"]["bins"] = 0;
+  try {
+    deep::NetworkSpec::from_header(header, layout, "edited.pt");
+    ADD_FAILURE() << "continuity without bins read";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("edited.pt: the architecture has continuity without bins"),
+              std::string::npos)
         << e.what();
   }
 }

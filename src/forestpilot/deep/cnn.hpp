@@ -32,8 +32,9 @@
 //
 // The file (format "forestpilot-cnn", version 1) is a TorchScript archive: Python's torch.jit.load
 // reads it, and its forward(image, flight) takes image N x C x H x W float32 pixels (0-255, BGR
-// order in colour) and flight N x F float32, and returns the N unclipped commands. forestpilot's
-// header is the archive's extra file "forestpilot.json" (docs/model-file.md).
+// order in colour) and flight N x F float32, and returns the N unclipped commands; a network with
+// continuity flies steer(image, flight, previous) instead, previous the N commands just flown.
+// forestpilot's header is the archive's extra file "forestpilot.json" (docs/model-file.md).
 #pragma once
 
 #include <cstdint>
@@ -81,6 +82,10 @@ struct CnnOptions {
   // one, refined by its neighbours: where the expert passes a trunk on either side, the mean of
   // its labels is straight at the trunk, their mode is not
   int bins = 0;
+  // on bins, > 0: the probabilities weighed by exp(-continuity (command - previous)^2) before
+  // decoding, previous the command the vehicle has just flown (command_history's 0.1 s average),
+  // so that of two modes about as probable the policy keeps the side it is on (0: off)
+  double continuity = 0.0;
   // networks trained apart (each its own initial weights, order and augmentation from `seed`),
   // their commands averaged in the policy file
   int members = 1;
@@ -105,8 +110,9 @@ struct CnnOptions {
 // What the network is shown at one step, as its TorchScript forward() takes it.
 struct CnnInput {
   int channels = 1, height = 0, width = 0;
-  std::vector<float> image;   // channels x height x width pixels, 0-255
-  std::vector<float> flight;  // the flight features the network reads, raw
+  std::vector<float> image;       // channels x height x width pixels, 0-255
+  std::vector<float> flight;      // the flight features the network reads, raw
+  float previous_command = 0.0f;  // with continuity: the command just flown (steer()'s previous)
 };
 
 class CnnPolicy : public Policy, public FrameSaliency {
@@ -120,7 +126,8 @@ class CnnPolicy : public Policy, public FrameSaliency {
   CnnPolicy& operator=(const CnnPolicy&) = delete;
 
   const PolicyInfo& info() const override { return info_; }
-  // clamp(network(frame, flight features)); throws forestpilot::Error on an empty frame. Runs on
+  // clamp(network(frame, flight features)), with continuity clamp(steer(frame, flight features,
+  // the previous command)); throws forestpilot::Error on an empty frame. Runs on
   // the calling thread alone: the first command (or load) on a thread sets torch's intra-op threads
   // of that thread to 1, so the command does not depend on how many rollouts fly at once.
   double predict(const PolicyInput& input) const override;

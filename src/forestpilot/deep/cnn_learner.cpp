@@ -363,8 +363,8 @@ CnnOptions CnnOptions::from_json(const nlohmann::json& j) {
   CnnOptions o;
   const char* known =
       "width, height, colour, previous_frame, channels, flight_features, epochs, patience, batch, "
-      "learning_rate, weight_decay, strong_weight, bins, members, mirror_average, mirror, "
-      "brightness, contrast, blur, jpeg, seed, threads, heldout_fraction";
+      "learning_rate, weight_decay, strong_weight, bins, continuity, members, mirror_average, "
+      "mirror, brightness, contrast, blur, jpeg, seed, threads, heldout_fraction";
   read_learner_options("cnn", j, known, [&](const LearnerOption& v) {
     const std::string& key = v.key();
     if (key == "width")
@@ -393,6 +393,8 @@ CnnOptions CnnOptions::from_json(const nlohmann::json& j) {
       o.strong_weight = v.number(0.0, 100.0);
     else if (key == "bins")
       o.bins = v.integer_or_zero(3, 255);
+    else if (key == "continuity")
+      o.continuity = v.number(0.0, 100.0);
     else if (key == "members")
       o.members = v.integer(1, 16);
     else if (key == "mirror_average")
@@ -417,6 +419,10 @@ CnnOptions CnnOptions::from_json(const nlohmann::json& j) {
       return false;
     return true;
   });
+  if (o.continuity > 0.0 && o.bins == 0)
+    throw Error(
+        "cnn option continuity weighs the command bins, and bins is 0; set both, e.g. "
+        "{\"bins\": 21, \"continuity\": 1}");
   return o;
 }
 
@@ -434,6 +440,7 @@ nlohmann::json CnnOptions::to_json() const {
           {"weight_decay", weight_decay},
           {"strong_weight", strong_weight},
           {"bins", bins},
+          {"continuity", continuity},
           {"members", members},
           {"mirror_average", mirror_average},
           {"mirror", mirror},
@@ -477,8 +484,10 @@ FitSummary CnnLearner::fit(const Dataset& data, const std::string& policy_path,
     spec.base = o.channels;
     spec.members = o.members;
     spec.bins = o.bins;
+    spec.continuity = o.continuity;
     spec.mirrored = o.mirror_average;
     spec.read_flight_groups(data.layout(), o.flight_features);
+    spec.read_previous_command(data.layout());
     const HeldoutSplit split(flights, o.heldout_fraction, o.single_flight_blocks);
     const Frames frames = read_frames(data, spec, split, total, progress);
     if (frames.size() == 0) throw Error("the data hold no labelled frame; label the frames first");

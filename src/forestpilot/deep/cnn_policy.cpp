@@ -135,7 +135,8 @@ CnnInput CnnPolicy::network_input(const PolicyInput& input) const {
     throw Error(info_.source + ": a policy on pixels needs the camera frame, and none was given");
   if (input.frame.depth() != CV_8U || (input.frame.channels() != 3 && input.frame.channels() != 1))
     throw Error(info_.source + ": the camera frame must be 8-bit BGR or grey");
-  if (!s.flight_offsets.empty() && input.features.size() != std::size_t(info_.layout.dim()))
+  if ((!s.flight_offsets.empty() || s.previous_offset >= 0) &&
+      input.features.size() != std::size_t(info_.layout.dim()))
     throw Error(info_.source + ": the feature vector has " + std::to_string(input.features.size()) +
                 " values, the policy's layout " + std::to_string(info_.layout.dim()));
   if (s.frames > 1 && !input.previous_frame.empty() &&
@@ -152,6 +153,8 @@ CnnInput CnnPolicy::network_input(const PolicyInput& input) const {
   deep::to_chw(small, in.channels, in.image.data());
   in.flight.resize(static_cast<std::size_t>(s.flight_inputs()));
   deep::flight_inputs(s, input.features, in.flight.data());
+  if (s.previous_offset >= 0)
+    in.previous_command = input.features[static_cast<std::size_t>(s.previous_offset)];
   return in;
 }
 
@@ -163,7 +166,10 @@ double CnnPolicy::predict(const PolicyInput& input) const {
       torch::from_blob(const_cast<float*>(in.image.data()), {1, in.channels, in.height, in.width});
   const torch::Tensor flight = torch::from_blob(const_cast<float*>(in.flight.data()),
                                                 {1, static_cast<std::int64_t>(in.flight.size())});
-  return clamp_command(deep::run_network(net_->module, image, flight).item<double>());
+  if (net_->spec.continuity <= 0.0)
+    return clamp_command(deep::run_network(net_->module, image, flight).item<double>());
+  const torch::Tensor previous = torch::full({1}, in.previous_command, torch::kFloat32);
+  return clamp_command(deep::run_steer(net_->module, image, flight, previous).item<double>());
 }
 
 cv::Mat CnnPolicy::saliency(const PolicyInput& input) const {

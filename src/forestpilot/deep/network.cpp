@@ -35,9 +35,23 @@ std::string decode_source(int bins) {
   return s.str();
 }
 
+// steer(image, flight, previous): the command decoded (by `decode`, a method's name) from the
+// probabilities weighed by exp(-continuity (command - previous)^2): of a left and a right mode
+// about as probable, the one on the side the vehicle is already flying, so that it does not switch
+// sides from frame to frame; a mode far more probable still wins.
+std::string steer_source(const NetworkSpec& spec, const std::string& decode) {
+  std::ostringstream s;
+  s.precision(17);
+  s << "def steer(self, image: Tensor, flight: Tensor, previous: Tensor) -> Tensor:\n"
+    << "    centres = torch.linspace(-1.0, 1.0, " << spec.bins << ").unsqueeze(0)\n"
+    << "    near = torch.exp(-" << spec.continuity << " * (centres - previous.unsqueeze(1)) ** 2)\n"
+    << "    return " << decode << "(self.probabilities(image, flight) * near)\n";
+  return s.str();
+}
+
 // The network in TorchScript: the stem, three residual blocks, the head. A regression network's
 // forward() is the command; a network on bins has logits() (N x bins), probabilities() (their
-// softmax) and forward(), their decoded command.
+// softmax), decode() and forward(), their decoded command, and with continuity steer().
 std::string forward_source(const NetworkSpec& spec) {
   std::ostringstream s;
   s << "def " << (spec.bins > 0 ? "logits" : "forward")
@@ -64,6 +78,7 @@ std::string forward_source(const NetworkSpec& spec) {
     << "def forward(self, image: Tensor, flight: Tensor) -> Tensor:\n"
     << "    return self.decode(self.probabilities(image, flight))\n\n"
     << decode_source(spec.bins);
+  if (spec.continuity > 0.0) s << "\n" << steer_source(spec, "self.decode");
   return s.str();
 }
 
@@ -132,6 +147,17 @@ NetworkSpec spec_of_header(const nlohmann::json& header, const FeatureLayout& la
     throw Error(path + ": the architecture's " + std::to_string(s.bins) +
                 " bins cannot hold a command; a forestpilot-cnn policy has 0 (regression) or at "
                 "least 3");
+  if (arch.contains("continuity")) {
+    const nlohmann::json& c = arch.at("continuity");
+    if (!c.is_number() || !(c.get<double>() >= 0.0) || !std::isfinite(c.get<double>()))
+      throw Error(path +
+                  ": the architecture's \"continuity\" is not a number >= 0; train it again");
+    s.continuity = c.get<double>();
+    if (s.continuity > 0.0 && s.bins == 0)
+      throw Error(path +
+                  ": the architecture has continuity without bins; a regressed command has "
+                  "no probabilities to weigh, train it again");
+  }
   if (arch.contains("mirrored")) {
     if (!arch.at("mirrored").is_boolean())
       throw Error(path + ": the architecture's \"mirrored\" is not true or false; train it again");
@@ -148,6 +174,7 @@ NetworkSpec spec_of_header(const nlohmann::json& header, const FeatureLayout& la
   }
   try {
     s.read_flight_groups(layout, groups);
+    s.read_previous_command(layout);
   } catch (const Error& e) {
     throw Error(path + ": " + e.what());
   }
@@ -171,6 +198,18 @@ void NetworkSpec::read_flight_groups(const FeatureLayout& layout,
   }
 }
 
+void NetworkSpec::read_previous_command(const FeatureLayout& layout) {
+  previous_offset = -1;
+  if (continuity <= 0.0) return;
+  const int g = layout.find_group("command_history");
+  if (g < 0 || layout.groups()[static_cast<std::size_t>(g)].per_window)
+    throw Error(
+        "continuity weighs the commands by the previous one, the flight group "
+        "'command_history', which the feature layout '" +
+        layout.describe() + "' lacks; train without continuity");
+  previous_offset = layout.offset(g);
+}
+
 nlohmann::json NetworkSpec::input_json() const {
   return {{"width", width},
           {"height", height},
@@ -182,8 +221,8 @@ nlohmann::json NetworkSpec::input_json() const {
 }
 
 nlohmann::json NetworkSpec::architecture_json() const {
-  return {{"name", kArchitecture}, {"base", base},         {"hidden", hidden},
-          {"members", members},    {"mirrored", mirrored}, {"bins", bins}};
+  return {{"name", kArchitecture}, {"base", base}, {"hidden", hidden},        {"members", members},
+          {"mirrored", mirrored},  {"bins", bins}, {"continuity", continuity}};
 }
 
 NetworkSpec NetworkSpec::from_header(const nlohmann::json& header, const FeatureLayout& layout,
@@ -287,7 +326,8 @@ torch::jit::Module make_ensemble(const NetworkSpec& spec, std::vector<torch::jit
   // mean of a left and a right mode is not straight ahead
   const bool bins = spec.bins > 0;
   std::ostringstream s;
-  s << "def forward(self, image: Tensor, flight: Tensor) -> Tensor:\n";
+  s << "def " << (bins ? "probabilities" : "forward")
+    << "(self, image: Tensor, flight: Tensor) -> Tensor:\n";
   if (spec.mirrored)
     s << "    n = image.size(0)\n"
          "    image = torch.cat([image, torch.flip(image, [3])], 0)\n"
@@ -301,10 +341,12 @@ torch::jit::Module make_ensemble(const NetworkSpec& spec, std::vector<torch::jit
   if (spec.mirrored)
     s << (bins ? "    u = u[:n] + torch.flip(u[n:], [1])\n" : "    u = u[:n] - u[n:]\n");
   const std::size_t count = members.size() * (spec.mirrored ? 2 : 1);
-  if (bins)  // the members decode alike
-    s << "    return self.m0.decode(u / " << count << ".0)\n";
-  else
-    s << "    return u / " << count << ".0\n";
+  s << "    return u / " << count << ".0\n";
+  if (bins) {  // the members decode alike
+    s << "\ndef forward(self, image: Tensor, flight: Tensor) -> Tensor:\n"
+         "    return self.m0.decode(self.probabilities(image, flight))\n";
+    if (spec.continuity > 0.0) s << "\n" << steer_source(spec, "self.m0.decode");
+  }
   m.define(s.str());
   return m;
 }
@@ -346,6 +388,12 @@ torch::Tensor run_logits(torch::jit::Module& module, const torch::Tensor& image,
                          const torch::Tensor& flight) {
   const torch::jit::GraphOptimizerEnabledGuard plain(false);  // as run_network
   return module.get_method("logits")({image, flight}).toTensor();
+}
+
+torch::Tensor run_steer(torch::jit::Module& module, const torch::Tensor& image,
+                        const torch::Tensor& flight, const torch::Tensor& previous) {
+  const torch::jit::GraphOptimizerEnabledGuard plain(false);  // as run_network
+  return module.get_method("steer")({image, flight, previous}).toTensor();
 }
 
 torch::Tensor image_tensor(const std::vector<cv::Mat>& images, int channels) {

@@ -23,15 +23,22 @@ struct NetworkSpec {
   int base = 16;    // the stem's and first block's width
   int hidden = 64;  // the layer before the command
   int bins = 0;     // 0: the command regressed; else logits over this many commands in [-1, 1]
-  int members = 1;  // networks trained apart whose commands are averaged (an ensemble)
+  // on bins: the probabilities weighed by exp(-continuity (command - previous)^2) before decoding,
+  // previous being the command the vehicle has just flown (0: the frame's mode alone)
+  double continuity = 0.0;
+  int members = 1;        // networks trained apart whose commands are averaged (an ensemble)
   bool mirrored = false;  // each member also reads the mirrored frame: (m(x) - m(mirror x)) / 2
   std::vector<std::string> flight_groups;  // of the layout, in kCnnFlightGroups' order
   std::vector<int> flight_offsets;         // feature index of each value read (layout order)
+  int previous_offset = -1;  // with continuity: the feature index of the previous command
 
   int flight_inputs() const { return static_cast<int>(flight_offsets.size()); }
   int input_channels() const { return channels * frames; }
   // The offsets of `groups` in `layout`; throws forestpilot::Error naming a group it lacks.
   void read_flight_groups(const FeatureLayout& layout, const std::vector<std::string>& groups);
+  // With continuity > 0, previous_offset from `layout`: the first value of "command_history" (the
+  // executed command's average over 0.1 s). Throws forestpilot::Error when the layout lacks it.
+  void read_previous_command(const FeatureLayout& layout);
   nlohmann::json input_json() const;
   nlohmann::json architecture_json() const;
   // From a header; `path` names the file in errors (forestpilot::Error).
@@ -81,6 +88,10 @@ torch::Tensor run_network(torch::jit::Module& module, const torch::Tensor& image
 // The same -> N x spec.bins logits, of a network on bins (one from make_network).
 torch::Tensor run_logits(torch::jit::Module& module, const torch::Tensor& image,
                          const torch::Tensor& flight);
+// The same with the previous commands (N) -> N commands, unclipped: a network on bins with
+// continuity (its steer()).
+torch::Tensor run_steer(torch::jit::Module& module, const torch::Tensor& image,
+                        const torch::Tensor& flight, const torch::Tensor& previous);
 
 // One 8-bit H x W x C image as the network's C x H x W floats (0-255), into `out`.
 void to_chw(const cv::Mat& image, int channels, float* out);
