@@ -4,8 +4,9 @@
 // architecture at the default input (CnnOptions{}), trained for one epoch on a few frames: its
 // cost does not depend on its weights. The third and fourth arguments make it an ensemble
 // (CnnOptions::members) and mirror-averaged (CnnOptions::mirror_average), the fifth a network on
-// two frames (CnnOptions::previous_frame). The step goes through the PolicyPilot the control
-// loop asks, which keeps the previous frame for a network on two.
+// two frames (CnnOptions::previous_frame), the sixth the measured network on 21 bins with
+// continuity 1 and no command history (docs/learners.md). The step goes through the PolicyPilot
+// the control loop asks, which keeps the previous frame for a network on two.
 //
 //   build/bench/deep_bench --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 #include <benchmark/benchmark.h>
@@ -58,7 +59,7 @@ class BenchFrames : public Dataset {
 
 std::shared_ptr<const Policy> default_network(int width, int height, int members = 1,
                                               bool mirror_average = false,
-                                              bool previous_frame = false) {
+                                              bool previous_frame = false, bool bins = false) {
   register_deep_learning();
   const auto frames = bench::shifted_frames(width, height, 20);
   const std::string path = (std::filesystem::temp_directory_path() /
@@ -70,6 +71,11 @@ std::shared_ptr<const Policy> default_network(int width, int height, int members
   o.members = members;
   o.mirror_average = mirror_average;
   o.previous_frame = previous_frame;
+  if (bins) {
+    o.bins = 21;
+    o.continuity = 1.0;
+    o.flight_features = {"drift", "yaw_deviation"};
+  }
   CnnLearner(o).fit(BenchFrames(frames), path);
   auto policy = load_policy(path);
   std::filesystem::remove(path);
@@ -79,8 +85,9 @@ std::shared_ptr<const Policy> default_network(int width, int height, int members
 void BM_CnnControlStep(benchmark::State& state) {
   cv::setNumThreads(1);
   const int width = static_cast<int>(state.range(0)), height = static_cast<int>(state.range(1));
-  const auto policy = default_network(width, height, static_cast<int>(state.range(2)),
-                                      state.range(3) != 0, state.range(4) != 0);
+  const auto policy =
+      default_network(width, height, static_cast<int>(state.range(2)), state.range(3) != 0,
+                      state.range(4) != 0, state.range(5) != 0);
   PolicyPilot pilot(policy, FeatureLayout::paper(), *policy->info().camera, false);
   FeatureExtractor extractor;
   SpineFeatures spine(extractor);
@@ -99,11 +106,12 @@ void BM_CnnControlStep(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_CnnControlStep)
-    ->ArgNames({"width", "height", "members", "mirrored", "previous"})
-    ->Args({640, 360, 1, 0, 0})
-    ->Args({640, 360, 1, 1, 0})
-    ->Args({640, 360, 3, 1, 0})
-    ->Args({640, 360, 1, 0, 1})
+    ->ArgNames({"width", "height", "members", "mirrored", "previous", "bins"})
+    ->Args({640, 360, 1, 0, 0, 0})
+    ->Args({640, 360, 1, 1, 0, 0})
+    ->Args({640, 360, 3, 1, 0, 0})
+    ->Args({640, 360, 1, 0, 1, 0})
+    ->Args({640, 360, 1, 0, 0, 1})
     ->Unit(benchmark::kMicrosecond);
 
 // The network's gradient saliency of one frame (the report's figure), for scale.
