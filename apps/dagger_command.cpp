@@ -248,6 +248,7 @@ struct DaggerArgs {
   double distance_m = 400.0;
   int flights = 4;
   std::vector<double> beta;
+  std::string select = "imitation";
   LearnerArgs learner;
   std::string label_source;  // empty: the teacher's
   double label_fraction = 1.0;
@@ -273,6 +274,7 @@ DaggerOptions dagger_options(const DaggerArgs& a, drivers::PersonAtKeys* person)
   o.distance_per_iteration_m = a.distance_m;
   o.flights_per_iteration = a.flights;
   o.beta = a.beta;
+  o.select = a.select == "last" ? PolicySelection::last : PolicySelection::imitation;
   o.learner = a.learner.make();
   o.label_fraction = a.label_fraction;
   o.recording = a.frames.options();
@@ -395,6 +397,11 @@ void add_dagger_command(CLI::App& app) {
   cmd->add_option("--flights", a->flights, "Flights per iteration (outdoors)")
       ->capture_default_str();
   cmd->add_option("--beta", a->beta, "beta_n for iterations 2, 3, ... (default 0)")->delimiter(',');
+  cmd->add_option("--select", a->select,
+                  "The policy the run returns: imitation (the lowest imitation loss on its own "
+                  "flights) or last (the last trained; for a CNN on command bins)")
+      ->check(CLI::IsMember({"imitation", "last"}))
+      ->capture_default_str();
   a->learner.add_to(*cmd);
   cmd->add_option("--label-source", a->label_source,
                   "Labels to learn from and score on (default: the teacher's): expert (the "

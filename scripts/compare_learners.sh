@@ -6,7 +6,8 @@
 # in each of worlds/unseen-*.yaml; last, each forest's distance per failure pooled over the seeds.
 #
 # Usage: scripts/compare_learners.sh [--learner ridge|boosted|cnn] [--budget paper|larger]
-#                                    [--threads N] [--options JSON] [--lines N] [--out DIR] SEED...
+#                                    [--threads N] [--options JSON] [--lines N] [--select RULE]
+#                                    [--out DIR] SEED...
 #   --budget paper   3 iterations of 400 m in 4 flights, the default expert (the paper's protocol)
 #   --budget larger  4 iterations of 800 m in 4 flights, the expert on the current view only
 #                    (--expert-memory 0: what it knows is what the frame shows)
@@ -15,14 +16,15 @@
 #   --options        more of the learner's options (--learner-options), a JSON object, e.g.
 #                    '{"mirror_average": true}'; give such a run its own --out
 #   --lines          unseen lines of 100 m per forest and seed (default 20: 2 km)
+#   --select         the policy DAgger returns: imitation (default) or last (dagger --select)
 # Writes OUT/LEARNER-BUDGET-S/ (the DAgger run) and OUT/LEARNER-BUDGET-S.WORLD.json (each test);
 # prints one line per test and the pooled lines. Default OUT: runs/compare.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-learner=cnn budget=paper threads=1 options='{}' lines=20 out=runs/compare seeds=()
+learner=cnn budget=paper threads=1 options='{}' lines=20 select=imitation out=runs/compare seeds=()
 usage() {
   echo "usage: scripts/compare_learners.sh [--learner ridge|boosted|cnn] [--budget paper|larger]" \
-    "[--threads N] [--options JSON] [--lines N] [--out DIR] SEED..." >&2
+    "[--threads N] [--options JSON] [--lines N] [--select RULE] [--out DIR] SEED..." >&2
   exit 2
 }
 while [ $# -gt 0 ]; do
@@ -32,6 +34,7 @@ while [ $# -gt 0 ]; do
     --threads) threads="${2:-}"; shift 2 ;;
     --options) options="${2:-}"; shift 2 ;;
     --lines) lines="${2:-}"; shift 2 ;;
+    --select) select="${2:-}"; shift 2 ;;
     --out) out="${2:-}"; shift 2 ;;
     [0-9]*) seeds+=("$1"); shift ;;
     *) usage ;;
@@ -64,7 +67,8 @@ mkdir -p "$out"
 for seed in "${seeds[@]}"; do
   run="$out/$learner-$budget-$seed"
   rm -rf "$run"
-  $F dagger --world dense --seed "$seed" --threads "$threads" "${train[@]}" --out "$run" 2>&1 |
+  $F dagger --world dense --seed "$seed" --threads "$threads" "${train[@]}" --select "$select" \
+    --out "$run" 2>&1 |
     tee "$run.dagger.log" | grep -E "iteration [0-9]+/[0-9]+:|^best policy"
   policy=$(sed -n 's/^best policy: [^ ]* (\(.*\)), [0-9]* labelled frames.*/\1/p' "$run.dagger.log")
   [ -n "$policy" ] || { echo "compare_learners.sh: no best policy in $run.dagger.log" >&2; exit 1; }

@@ -154,6 +154,17 @@ TEST(Dagger, IterationsFlyThePreviousPolicyAndAggregateTheirData) {
   EXPECT_NE(brief.find("best policy: policy-"), std::string::npos) << brief;
 }
 
+// The spec's rule returns the policy that imitates the expert best on its own flights; `last`
+// returns the last, whatever the scores.
+TEST(Dagger, SelectionByImitationPicksTheLowestScoreAndLastPicksTheLast) {
+  const double unknown = std::nan("");
+  using enum PolicySelection;
+  EXPECT_EQ(select_policy({0.05, 0.07, 0.06}, imitation), 1);
+  EXPECT_EQ(select_policy({0.09, 0.07, 0.07}, imitation), 2);  // ties: the earlier
+  EXPECT_EQ(select_policy({unknown, unknown}, imitation), 2);  // none known: the last
+  EXPECT_EQ(select_policy({0.05, 0.07, 0.06}, last), 3);
+}
+
 // A run of 2 iterations resumed to 3 equals a fresh run of 3: same policies, byte for byte, and
 // the same policy scores and selection.
 TEST(Dagger, ResumeGivesTheSameResultAsAnUninterruptedRun) {

@@ -599,10 +599,11 @@ double recorded_score(const std::string& db, const std::string& source) {
   return n > 0 ? sse / static_cast<double>(n) : std::nan("");
 }
 
-// Selection: the policy with the lowest score (1-based; ties: the earlier one); none known (no
-// labels of the run's source on the policies' own flights): the last policy.
-int best_policy(const std::vector<double>& scores) {
+}  // namespace
+
+int select_policy(const std::vector<double>& scores, PolicySelection rule) {
   int best = static_cast<int>(scores.size());
+  if (rule == PolicySelection::last) return best;
   for (int n = 1; n <= static_cast<int>(scores.size()); ++n) {
     const double score = scores[n - 1];
     const double best_score = scores[best - 1];
@@ -612,8 +613,6 @@ int best_policy(const std::vector<double>& scores) {
   }
   return best;
 }
-
-}  // namespace
 
 DaggerSummary run_dagger(const DaggerOptions& given, const ProgressFn& progress) {
   if (const Validity v = given.is_valid(); !v) throw Error("dagger options: " + v.message());
@@ -663,7 +662,8 @@ DaggerSummary run_dagger(const DaggerOptions& given, const ProgressFn& progress)
   summary.policy_scores.push_back(
       online ? summary.validation.imitation_mse
              : recorded_score(validation_recording(options.out_dir), options.label_source));
-  summary.best_policy = best_policy(summary.policy_scores);
+  summary.best_policy = select_policy(summary.policy_scores, options.select);
+  summary.selected_by = options.select;
   summary.best_model_path = summary.iterations[summary.best_policy - 1].model_path;
   summary.labelled_frames = summary.iterations.back().training.samples;
   summary.seconds = total.elapsed();
@@ -736,7 +736,8 @@ std::string DaggerSummary::brief() const {
     os << line;
   }
   os << "best policy: policy-" << best_policy << " (" << best_model_path << "), " << labelled_frames
-     << " labelled frames, " << fmt(seconds) << " s\n";
+     << " labelled frames, " << fmt(seconds) << " s"
+     << (selected_by == PolicySelection::last ? "; the last one (--select last)" : "") << "\n";
   return os.str();
 }
 

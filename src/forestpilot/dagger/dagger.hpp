@@ -50,6 +50,16 @@
 
 namespace forestpilot {
 
+// Which policy a run returns. imitation (the spec's, the default): the one with the lowest
+// imitation loss on flights it flew itself. last: the last one trained, on all the data; for a
+// network on command bins, whose decisive command errs more in squared error than a hesitant one
+// while it flies farther (docs/learners.md#the-cnn-learner).
+enum class PolicySelection { imitation, last };
+
+// The 1-based policy `rule` picks from the policies' scores (the imitation loss of pi_n on its own
+// flights, n = 1..N): imitation the lowest (ties: the earlier; none known: the last), last N.
+int select_policy(const std::vector<double>& scores, PolicySelection rule);
+
 struct DaggerOptions {
   std::string world = "park";  // preset or world .yaml
   sim::WideView view;          // the world's camera unless on (beyond the paper)
@@ -60,8 +70,9 @@ struct DaggerOptions {
   double validation_distance_m = 0.0;       // flights of the last policy for selection; 0 = 1/2 of
                                             // an iteration's distance
   std::vector<double> beta;  // beta_n for n = 2, 3, ...; missing entries are 0 (the paper)
-  int threads = 2;           // rollouts in parallel
-  RolloutOptions rollout;    // features, teacher, takeover
+  PolicySelection select = PolicySelection::imitation;  // the policy the run returns
+  int threads = 2;                                      // rollouts in parallel
+  RolloutOptions rollout;                               // features, teacher, takeover
   // the train stage: null = grouped ridge regression with lambda chosen on held-out flights
   std::shared_ptr<const Learner> learner;
   std::string label_source = "expert";  // whose labels the policies learn and are scored on
@@ -108,6 +119,7 @@ struct DaggerSummary {
   // paper's "after the last iteration" (the arena: scenarios in which the teacher took over).
   IterationSummary validation;
   int best_policy = 0;  // 1-based
+  PolicySelection selected_by = PolicySelection::imitation;
   std::string best_model_path;
   std::int64_t labelled_frames = 0;  // aggregated over all iterations
   // Not empty when the run stopped at a pending stage (labels missing): what it waits for. The
