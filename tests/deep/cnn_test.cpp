@@ -508,6 +508,11 @@ TEST_F(Cnn, WithContinuityOfTwoModesItKeepsTheSideItIsFlying) {
       net.get_method("steer")({image, flight, torch::full({1}, -0.5f)}).toTensor().item<double>(),
       flying(-0.5f), 1e-6);
   EXPECT_NEAR(std::abs(net.forward({image, flight}).toTensor().item<double>()), 0.8, 0.06);
+  // its saliency is that of the command it flies, over the whole frame
+  const cv::Mat map = policy->frame_saliency()->saliency({.frame = frame, .features = x});
+  EXPECT_EQ(map.size(), frame.size());
+  EXPECT_TRUE(cv::checkRange(map));
+  EXPECT_GT(cv::sum(map)[0], 0.0);
   nlohmann::json header = dynamic_cast<const CnnPolicy&>(*policy).header();
   EXPECT_EQ(header.at("architecture").at("continuity"), 1.0);
   // a header with continuity on a regressed command is an error naming the file

@@ -175,6 +175,7 @@ double CnnPolicy::predict(const PolicyInput& input) const {
 cv::Mat CnnPolicy::saliency(const PolicyInput& input) const {
   const CnnInput in = network_input(input);
   one_torch_thread();
+  const torch::AutoGradMode gradients(true);  // also under a caller's no-grad guard
   torch::Tensor image =
       torch::from_blob(const_cast<float*>(in.image.data()), {1, in.channels, in.height, in.width})
           .clone()
@@ -182,7 +183,12 @@ cv::Mat CnnPolicy::saliency(const PolicyInput& input) const {
   const torch::Tensor flight = torch::from_blob(const_cast<float*>(in.flight.data()),
                                                 {1, static_cast<std::int64_t>(in.flight.size())})
                                    .clone();
-  const torch::Tensor out = deep::run_network(net_->module, image, flight);
+  // the command it flies: with continuity steer()'s, weighed by the command just flown
+  const torch::Tensor out =
+      net_->spec.continuity > 0.0
+          ? deep::run_steer(net_->module, image, flight,
+                            torch::full({1}, in.previous_command, torch::kFloat32))
+          : deep::run_network(net_->module, image, flight);
   const torch::Tensor grad = torch::autograd::grad({out.sum()}, {image})[0];
   const torch::Tensor map = std::get<0>(grad.abs().max(1)).squeeze(0).contiguous();  // H x W
   const cv::Mat small(in.height, in.width, CV_32F, map.data_ptr<float>());
