@@ -463,6 +463,19 @@ TEST_F(Cnn, OnBinsItFliesTheLabelsModeWhereRegressionFliesTheirMean) {
   const auto policy = load_policy(dir.path("bins.pt"));
   nlohmann::json header = dynamic_cast<const CnnPolicy&>(*policy).header();
   EXPECT_EQ(header.at("architecture").at("bins"), 21);
+  // a header that gives the network a continuity it was not built with is an error naming the file
+  nlohmann::json steered = header;
+  steered["architecture"]["continuity"] = 1.0;
+  torch::jit::load(dir.path("bins.pt"))
+      .save(dir.path("steered.pt"), {{kCnnHeaderFile, steered.dump()}});
+  try {
+    load_policy(dir.path("steered.pt"));
+    ADD_FAILURE() << "a network without steer() read with continuity";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("steered.pt: the network does not load or does not take"),
+              std::string::npos)
+        << e.what();
+  }
   // a header with bins that cannot hold a command is an error naming the file
   header["architecture"]["bins"] = 2;
   try {

@@ -117,6 +117,10 @@ CnnPolicy::CnnPolicy(const nlohmann::json& header, const std::string& path)
     if (out.dim() != 1 || out.size(0) != 1)
       throw Error(path + ": the network gives " + std::to_string(out.numel()) +
                   " values for one frame instead of one command; train the policy again");
+    if (s.continuity > 0.0)  // and, with continuity, steer by the previous command
+      deep::run_steer(net_->module, torch::zeros({1, s.input_channels(), s.height, s.width}),
+                      torch::zeros({1, static_cast<std::int64_t>(s.flight_inputs())}),
+                      torch::zeros({1}));
   } catch (const c10::Error& e) {
     throw Error(path + ": the network does not load or does not take the header's input (" +
                 first_line(e) + "); the file is corrupt or mismatched, train the policy again");
