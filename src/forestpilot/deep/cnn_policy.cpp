@@ -111,16 +111,13 @@ CnnPolicy::CnnPolicy(const nlohmann::json& header, const std::string& path)
                   "corrupt, train the policy again");
     // the network must take the header's input and give one command per frame
     c10::InferenceMode guard;
+    // (with continuity, by steer(): a header that adds continuity to a network without it fails)
     const torch::Tensor out =
-        deep::run_network(net_->module, torch::zeros({1, s.input_channels(), s.height, s.width}),
-                          torch::zeros({1, static_cast<std::int64_t>(s.flight_inputs())}));
+        deep::run_command(net_->module, s, torch::zeros({1, s.input_channels(), s.height, s.width}),
+                          torch::zeros({1, static_cast<std::int64_t>(s.flight_inputs())}), 0.0f);
     if (out.dim() != 1 || out.size(0) != 1)
       throw Error(path + ": the network gives " + std::to_string(out.numel()) +
                   " values for one frame instead of one command; train the policy again");
-    if (s.continuity > 0.0)  // and, with continuity, steer by the previous command
-      deep::run_steer(net_->module, torch::zeros({1, s.input_channels(), s.height, s.width}),
-                      torch::zeros({1, static_cast<std::int64_t>(s.flight_inputs())}),
-                      torch::zeros({1}));
   } catch (const c10::Error& e) {
     throw Error(path + ": the network does not load or does not take the header's input (" +
                 first_line(e) + "); the file is corrupt or mismatched, train the policy again");
@@ -170,10 +167,9 @@ double CnnPolicy::predict(const PolicyInput& input) const {
       torch::from_blob(const_cast<float*>(in.image.data()), {1, in.channels, in.height, in.width});
   const torch::Tensor flight = torch::from_blob(const_cast<float*>(in.flight.data()),
                                                 {1, static_cast<std::int64_t>(in.flight.size())});
-  if (net_->spec.continuity <= 0.0)
-    return clamp_command(deep::run_network(net_->module, image, flight).item<double>());
-  const torch::Tensor previous = torch::full({1}, in.previous_command, torch::kFloat32);
-  return clamp_command(deep::run_steer(net_->module, image, flight, previous).item<double>());
+  return clamp_command(
+      deep::run_command(net_->module, net_->spec, image, flight, in.previous_command)
+          .item<double>());
 }
 
 cv::Mat CnnPolicy::saliency(const PolicyInput& input) const {
@@ -187,12 +183,8 @@ cv::Mat CnnPolicy::saliency(const PolicyInput& input) const {
   const torch::Tensor flight = torch::from_blob(const_cast<float*>(in.flight.data()),
                                                 {1, static_cast<std::int64_t>(in.flight.size())})
                                    .clone();
-  // the command it flies: with continuity steer()'s, weighed by the command just flown
-  const torch::Tensor out =
-      net_->spec.continuity > 0.0
-          ? deep::run_steer(net_->module, image, flight,
-                            torch::full({1}, in.previous_command, torch::kFloat32))
-          : deep::run_network(net_->module, image, flight);
+  const torch::Tensor out =  // of the command it flies
+      deep::run_command(net_->module, net_->spec, image, flight, in.previous_command);
   const torch::Tensor grad = torch::autograd::grad({out.sum()}, {image})[0];
   const torch::Tensor map = std::get<0>(grad.abs().max(1)).squeeze(0).contiguous();  // H x W
   const cv::Mat small(in.height, in.width, CV_32F, map.data_ptr<float>());

@@ -390,10 +390,12 @@ torch::Tensor run_logits(torch::jit::Module& module, const torch::Tensor& image,
   return module.get_method("logits")({image, flight}).toTensor();
 }
 
-torch::Tensor run_steer(torch::jit::Module& module, const torch::Tensor& image,
-                        const torch::Tensor& flight, const torch::Tensor& previous) {
+torch::Tensor run_command(torch::jit::Module& module, const NetworkSpec& spec,
+                          const torch::Tensor& image, const torch::Tensor& flight, float previous) {
+  if (spec.continuity <= 0.0) return run_network(module, image, flight);
   const torch::jit::GraphOptimizerEnabledGuard plain(false);  // as run_network
-  return module.get_method("steer")({image, flight, previous}).toTensor();
+  const torch::Tensor previous_commands = torch::full({image.size(0)}, previous, torch::kFloat32);
+  return module.get_method("steer")({image, flight, previous_commands}).toTensor();
 }
 
 torch::Tensor image_tensor(const std::vector<cv::Mat>& images, int channels) {

@@ -88,10 +88,10 @@ torch::Tensor run_network(torch::jit::Module& module, const torch::Tensor& image
 // The same -> N x spec.bins logits, of a network on bins (one from make_network).
 torch::Tensor run_logits(torch::jit::Module& module, const torch::Tensor& image,
                          const torch::Tensor& flight);
-// The same with the previous commands (N) -> N commands, unclipped: a network on bins with
-// continuity (its steer()).
-torch::Tensor run_steer(torch::jit::Module& module, const torch::Tensor& image,
-                        const torch::Tensor& flight, const torch::Tensor& previous);
+// The command the policy flies, N unclipped: forward(image, flight), or with spec.continuity
+// steer(image, flight, previous), previous the command just flown (the same for the N frames).
+torch::Tensor run_command(torch::jit::Module& module, const NetworkSpec& spec,
+                          const torch::Tensor& image, const torch::Tensor& flight, float previous);
 
 // One 8-bit H x W x C image as the network's C x H x W floats (0-255), into `out`.
 void to_chw(const cv::Mat& image, int channels, float* out);
