@@ -5,7 +5,7 @@
 # unseen lines of 100 m (lines S+10 to S+29 of world seed S; --lines N: S+10 to S+N+9) in dense and
 # in each of worlds/unseen-*.yaml; last, each forest's distance per failure pooled over the seeds.
 # With --forest park: `dagger --world park --seed S`, flown on the same 20 lines for every seed in
-# park and in park-test (lines 11 to 30 of world seed 1; --lines N: 11 to N+10).
+# park and in park-test (lines 11 to 30 of world seed 1; --lines N: 11 to N+10); last, both pooled.
 #
 # Usage: scripts/compare_learners.sh [--learner ridge|boosted|cnn] [--forest dense|park]
 #                                    [--budget paper|larger] [--iterations N] [--threads N]
@@ -108,3 +108,8 @@ for world in "${worlds[@]}"; do
   for seed in "${seeds[@]}"; do files+=("$out/$learner-$budget-$seed.$tag.json"); done
   echo "$learner $budget, seeds ${seeds[*]}, $tag: $(scripts/pool_evaluations.py "${files[@]}")"
 done
+if [ "$forest" = park ]; then  # the issue's park target counts both test worlds
+  files=()
+  for seed in "${seeds[@]}"; do files+=("$out/$learner-$budget-$seed".park{,-test}.json); done
+  echo "$learner $budget, seeds ${seeds[*]}, park and park-test: $(scripts/pool_evaluations.py "${files[@]}")"
+fi
