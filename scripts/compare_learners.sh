@@ -10,7 +10,8 @@
 # Usage: scripts/compare_learners.sh [--learner ridge|boosted|cnn] [--forest dense|park]
 #                                    [--budget paper|larger] [--iterations N] [--threads N]
 #                                    [--options JSON] [--lines N] [--select RULE] [--out DIR] SEED...
-#   --budget paper   3 iterations of 400 m in 4 flights, the default expert (the paper's protocol)
+#   --budget paper   3 iterations of 400 m in 4 flights, the default expert (the paper's protocol;
+#                    in park 333.3 m, the paper's 1 km of training flights there)
 #   --budget larger  4 iterations of 800 m in 4 flights, the expert on the current view only
 #                    (--expert-memory 0: what it knows is what the frame shows)
 #   --iterations     DAgger iterations instead of the budget's 3 or 4, each of the budget's distance
@@ -65,18 +66,18 @@ case "$learner" in
   cnn) train=(--learner cnn --learner-options "$(merged "{\"threads\": $threads}")") ;;
   *) echo "compare_learners.sh: unknown learner '$learner' (ridge, boosted or cnn)" >&2; exit 2 ;;
 esac
-case "$budget" in
-  paper) train+=(--iterations "${iterations:-3}" --distance-per-iteration 400) ;;
-  larger) train+=(--iterations "${iterations:-4}" --distance-per-iteration 800 --expert-memory 0) ;;
-  *) echo "compare_learners.sh: unknown budget '$budget' (paper or larger)" >&2; exit 2 ;;
-esac
-# the training forest, the test worlds, and each seed's test lines (world seed, first line)
+# the training forest, the test worlds, and the paper's distance per iteration there
 case "$forest" in
   dense) worlds=(dense worlds/unseen-birches.yaml worlds/unseen-old-growth.yaml
                  worlds/unseen-noisy-camera.yaml)
-    out=${out:-runs/compare} ;;
-  park) worlds=(park park-test) out=${out:-runs/compare-park} ;;
+    paper_m=400 out=${out:-runs/compare} ;;
+  park) worlds=(park park-test) paper_m=333.3333 out=${out:-runs/compare-park} ;;
   *) echo "compare_learners.sh: unknown forest '$forest' (dense or park)" >&2; exit 2 ;;
+esac
+case "$budget" in
+  paper) train+=(--iterations "${iterations:-3}" --distance-per-iteration "$paper_m") ;;
+  larger) train+=(--iterations "${iterations:-4}" --distance-per-iteration 800 --expert-memory 0) ;;
+  *) echo "compare_learners.sh: unknown budget '$budget' (paper or larger)" >&2; exit 2 ;;
 esac
 test_lines() {  # SEED: --world-seed and --seeds of its test lines
   if [ "$forest" = park ]; then echo "1 11-$((lines + 10))"
